@@ -1,0 +1,2 @@
+//! The `carve` command-line tool (placeholder).
+fn main() {}

@@ -1,0 +1,1 @@
+//! carve-dem (placeholder).

@@ -1,0 +1,1 @@
+//! carve-ride (placeholder).

@@ -1,0 +1,2 @@
+//! Project tasks: `cargo xtask bench`, later `calibrate` and `validate`.
+fn main() {}
