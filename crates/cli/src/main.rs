@@ -1,2 +1,46 @@
-//! The `carve` command-line tool (placeholder).
-fn main() {}
+//! The `carve` command: the user's door to carve.
+//!
+//! Each subcommand lives in its own module (`board_cmd`, later `run_cmd`, ...); this file
+//! only parses the command line and dispatches.
+
+use std::fmt::Display;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod board_cmd;
+
+/// carve: a rigid miniature snowboard riding DEM snow or a linear spring snow model.
+#[derive(Debug, Parser)]
+#[command(name = "carve", version, about)]
+struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Build a board from a RON board file and write its mesh (STL), drawing (SVG) and
+    /// mass properties (JSON).
+    Board(board_cmd::BoardArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Board(args) => finish(board_cmd::run(&args)),
+    }
+}
+
+/// Prints an error (if any) to stderr and turns the result into an exit code.
+fn finish<E: Display>(result: Result<(), E>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,111 @@
+//! `carve board BOARD.ron --out DIR`: writes `board.stl`, `outline.svg` and `mass.json`.
+
+use std::path::{Path, PathBuf};
+
+use carve_board::{Board, BoardError};
+
+/// Arguments of `carve board`.
+#[derive(Debug, clap::Args)]
+pub struct BoardArgs {
+    /// The RON board file (see `scenarios/boards/` and `docs/board.md`).
+    pub board: PathBuf,
+    /// Output directory; created if missing. Must be empty unless `--force` is given.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Write into a non-empty output directory, overwriting the three files.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// What can go wrong in `carve board`.
+#[derive(Debug, thiserror::Error)]
+pub enum BoardCmdError {
+    /// The board file is unreadable or invalid.
+    #[error(transparent)]
+    Board(#[from] BoardError),
+    /// The output directory exists and is not empty.
+    #[error(
+        "{}: output directory exists and is not empty; choose another or pass --force",
+        .0.display()
+    )]
+    NotEmpty(PathBuf),
+    /// The output path exists and is not a directory.
+    #[error("{}: output path exists and is not a directory", .0.display())]
+    NotADirectory(PathBuf),
+    /// Writing an output file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Serialising the mass report failed.
+    #[error("mass.json: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BoardCmdError + '_ {
+    move |source| BoardCmdError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Checks the output directory may be written, creating it if it does not exist.
+fn prepare_out(out: &Path, force: bool) -> Result<(), BoardCmdError> {
+    if out.exists() {
+        if !out.is_dir() {
+            return Err(BoardCmdError::NotADirectory(out.to_path_buf()));
+        }
+        let mut entries = std::fs::read_dir(out).map_err(io_err(out))?;
+        if entries.next().is_some() && !force {
+            return Err(BoardCmdError::NotEmpty(out.to_path_buf()));
+        }
+        Ok(())
+    } else {
+        std::fs::create_dir_all(out).map_err(io_err(out))
+    }
+}
+
+/// Runs `carve board`.
+pub fn run(args: &BoardArgs) -> Result<(), BoardCmdError> {
+    // Build first: a bad board file must not leave an empty output directory behind.
+    let board = Board::from_file(&args.board)?;
+    prepare_out(&args.out, args.force)?;
+
+    let stl = args.out.join("board.stl");
+    let file = std::fs::File::create(&stl).map_err(io_err(&stl))?;
+    board
+        .write_stl(std::io::BufWriter::new(file))
+        .map_err(io_err(&stl))?;
+
+    let svg = args.out.join("outline.svg");
+    std::fs::write(&svg, board.outline_svg()).map_err(io_err(&svg))?;
+
+    let report = board.mass_report();
+    let json = args.out.join("mass.json");
+    let text = serde_json::to_string_pretty(&report)?;
+    std::fs::write(&json, text + "\n").map_err(io_err(&json))?;
+
+    println!(
+        "{}: {:.1} g, cog ({:.2}, {:.2}, {:.2}) mm, {} triangles, {} base elements, \
+         waist {:.1} mm, base area {:.0} mm²",
+        board.name,
+        report.mass_kg * 1e3,
+        report.cog_m[0] * 1e3,
+        report.cog_m[1] * 1e3,
+        report.cog_m[2] * 1e3,
+        report.triangles,
+        report.base_elements,
+        report.waist_width_m * 1e3,
+        report.base_area_m2 * 1e6
+    );
+    println!(
+        "wrote {}, {}, {}",
+        stl.display(),
+        svg.display(),
+        json.display()
+    );
+    Ok(())
+}
