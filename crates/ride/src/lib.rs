@@ -1,1 +1,24 @@
-//! carve-ride (placeholder).
+//! carve-ride: a rigid board riding a snow model.
+//!
+//! The run loop is written once around the [`Snow`] trait, which both the linear spring
+//! terrain (`carve-terrain`) and the DEM bed implement. The loop owns the board's
+//! rigid-body integration (semi-implicit Euler, see `docs/integration.md`); each step it
+//! hands the snow model the board's current [`BoardState`] and the step `dt`, and the
+//! snow model returns the contact [`Wrench`] on the board (force, and moment about the
+//! board's centre of mass, both in the slope frame) and advances its own state by `dt`.
+//!
+//! Frames (DESIGN.md section 5, `docs/frames.md`): the slope frame has X down the fall
+//! line, Y across the slope, Z out of the snow surface; the board frame has its origin at
+//! the centre of the flat base, X toward the nose, Y across, Z up from the base.
+
+mod body;
+mod error;
+mod posture;
+mod run;
+mod snow;
+
+pub use body::{BoardState, Pose, RigidBody, Wrench};
+pub use error::RideError;
+pub use posture::{orientation_from_angles, wrap_angle, Posture};
+pub use run::{run, EndReason, Progress, RunConfig, RunResult, Sample, SlopeBounds, StartState};
+pub use snow::{stable_step_limit, Snow, SnowError, StableStep};

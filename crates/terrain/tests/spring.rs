@@ -1,0 +1,329 @@
+//! Physics tests of the linear spring model driven by the run loop.
+
+use approx::assert_relative_eq;
+use carve_ride::{
+    orientation_from_angles, run, EndReason, Pose, RideError, RigidBody, RunConfig, RunResult,
+    SlopeBounds, StartState,
+};
+use carve_terrain::{LinearSpring, ReactionDirection, SpringElement, SpringParams};
+use glam::{DMat3, DQuat, DVec3};
+
+const G: f64 = 9.81;
+
+/// A flat rectangular base of `nx` × `ny` elements, length `l` and width `w` (m), with a
+/// circular sidecut of radius `r` (m) over the whole length when `r` is finite: the width
+/// at x is w − 2 (√(r² − x²) ... ) measured from the tips.
+fn base(l: f64, w: f64, r: Option<f64>, nx: usize, ny: usize) -> Vec<SpringElement> {
+    let mut out = Vec::new();
+    let dx = l / nx as f64;
+    for i in 0..nx {
+        let x = -l / 2.0 + (i as f64 + 0.5) * dx;
+        let depth = match r {
+            Some(r) => {
+                let tip = r - (r * r - (l / 2.0).powi(2)).sqrt();
+                let here = r - (r * r - x * x).sqrt();
+                tip - here
+            }
+            None => 0.0,
+        };
+        let half = w / 2.0 - depth;
+        let dy = 2.0 * half / ny as f64;
+        for j in 0..ny {
+            let y = -half + (j as f64 + 0.5) * dy;
+            out.push(SpringElement {
+                centre: DVec3::new(x, y, 0.0),
+                normal: DVec3::NEG_Z,
+                area: dx * dy,
+            });
+        }
+    }
+    out
+}
+
+/// A uniform box of mass `m` and sides (a, b, c) with its centre of mass at `cog`.
+fn body(m: f64, sides: DVec3, cog: DVec3) -> RigidBody {
+    let (a, b, c) = (sides.x, sides.y, sides.z);
+    let i =
+        DMat3::from_diagonal(DVec3::new(b * b + c * c, a * a + c * c, a * a + b * b) * (m / 12.0));
+    RigidBody::new(m, cog, i).unwrap()
+}
+
+fn paper_like(cog: DVec3) -> RigidBody {
+    body(0.573, DVec3::new(0.5, 0.133, 0.04), cog)
+}
+
+fn slope_gravity(deg: f64) -> DVec3 {
+    let t = deg.to_radians();
+    G * DVec3::new(t.sin(), 0.0, -t.cos())
+}
+
+fn config(dt: f64, duration: f64, gravity: DVec3) -> RunConfig {
+    RunConfig {
+        dt,
+        duration,
+        output_interval: 1e-3,
+        gravity,
+        bounds: SlopeBounds {
+            x_min: -0.25,
+            x_max: 2.45,
+            y_min: -0.75,
+            y_max: 0.75,
+        },
+        report_time: 0.8,
+        attack_min_speed: 1e-2,
+        progress_every: 1000,
+    }
+}
+
+fn start() -> StartState {
+    StartState {
+        pose: Pose {
+            origin: DVec3::ZERO,
+            orientation: DQuat::IDENTITY,
+        },
+        velocity: DVec3::ZERO,
+        angular_velocity: DVec3::ZERO,
+        settle: true,
+    }
+}
+
+fn ride(
+    elements: Vec<SpringElement>,
+    body: &RigidBody,
+    reaction: ReactionDirection,
+    dt: f64,
+    duration: f64,
+    gravity: DVec3,
+) -> Result<RunResult, RideError> {
+    let params = SpringParams {
+        reaction,
+        ..SpringParams::default()
+    };
+    let mut snow = LinearSpring::on_plane(params, elements).unwrap();
+    run(
+        body,
+        &mut snow,
+        &start(),
+        &config(dt, duration, gravity),
+        &mut |_| {},
+    )
+}
+
+/// A board at rest on a level spring slope sinks m g / (K A), and stays there.
+#[test]
+fn level_slope_sinkage() {
+    let elements = base(0.5, 0.133, None, 50, 14);
+    let b = paper_like(DVec3::new(0.0, 0.0, 0.019));
+    let area: f64 = elements.iter().map(|e| e.area).sum();
+    let want = b.mass * G / (1.67e5 * area);
+    let res = ride(
+        elements,
+        &b,
+        ReactionDirection::ElementNormal,
+        1e-4,
+        0.2,
+        DVec3::new(0.0, 0.0, -G),
+    )
+    .unwrap();
+    assert_relative_eq!(-res.start_pose.origin.z, want, max_relative = 1e-9);
+    assert!(want > 4e-4 && want < 6e-4, "sinkage {want} m");
+    let last = res.samples.last().unwrap();
+    assert_relative_eq!(-last.state.origin.z, want, max_relative = 1e-6);
+    assert!(
+        last.state.velocity.length() < 1e-9,
+        "{}",
+        last.state.velocity
+    );
+    assert!(last.posture.edge.abs() < 1e-9 && last.posture.pitch.abs() < 1e-9);
+}
+
+/// An off-centre centre of mass settles with the centre of pressure under it.
+#[test]
+fn level_slope_offset_cog_tilts_toward_it() {
+    let elements = base(0.5, 0.133, None, 50, 14);
+    let b = paper_like(DVec3::new(0.0, 0.011, 0.019));
+    let params = SpringParams::default();
+    let snow = LinearSpring::on_plane(params, elements).unwrap();
+    let pose = snow
+        .equilibrium(&b, DVec3::new(0.0, 0.0, -G), start().pose)
+        .unwrap();
+    let yb = pose.orientation * DVec3::Y;
+    assert!(yb.z < 0.0, "the +Y edge (cog side) must be lower: {yb}");
+}
+
+/// A flat plate released on the 23° slope accelerates at g (sin θ − μ_b cos θ).
+#[test]
+fn flat_plate_slides_at_coulomb_acceleration() {
+    let elements = base(0.5, 0.133, None, 50, 14);
+    let b = paper_like(DVec3::ZERO);
+    let g = slope_gravity(23.0);
+    let res = ride(elements, &b, ReactionDirection::ElementNormal, 1e-4, 0.5, g).unwrap();
+    let at = |t: f64| {
+        res.samples
+            .iter()
+            .find(|s| (s.t - t).abs() < 1e-9)
+            .unwrap()
+            .state
+            .velocity
+    };
+    let a = (at(0.4).x - at(0.1).x) / 0.3;
+    let th = 23f64.to_radians();
+    let want = G * (th.sin() - 0.122 * th.cos());
+    assert_relative_eq!(a, want, max_relative = 1e-3);
+    assert!(at(0.4).y.abs() < 1e-12);
+}
+
+/// A symmetric board with a centred centre of gravity runs straight.
+#[test]
+fn symmetric_board_runs_straight() {
+    let elements = base(0.5, 0.133, Some(0.6), 50, 14);
+    let b = paper_like(DVec3::new(0.0, 0.0, 0.019));
+    let res = ride(
+        elements,
+        &b,
+        ReactionDirection::ElementNormal,
+        1e-4,
+        0.8,
+        slope_gravity(23.0),
+    )
+    .unwrap();
+    let s = res.at_report.unwrap();
+    assert!(
+        s.state.origin.y.abs() < 1e-9,
+        "drift {} m",
+        s.state.origin.y
+    );
+    assert!(s.posture.heading.abs() < 1e-9);
+    assert!(s.state.origin.x > 0.5, "it slid: x = {}", s.state.origin.x);
+}
+
+/// With the reaction along the element normal an off-centre board turns toward its
+/// centre of mass; along the slope normal it does not turn at all.
+#[test]
+fn offset_board_turns_toward_cog_only_with_element_normal() {
+    let g = slope_gravity(23.0);
+    for side in [1.0, -1.0] {
+        let b = paper_like(DVec3::new(0.0002, side * 0.011, 0.019));
+        let elements = base(0.5, 0.133, Some(0.6), 50, 14);
+        let res = ride(
+            elements.clone(),
+            &b,
+            ReactionDirection::ElementNormal,
+            1e-4,
+            0.8,
+            g,
+        )
+        .unwrap();
+        let y = res.at_report.unwrap().state.origin.y;
+        assert!(side * y > 1e-3, "side {side}: y(0.8 s) = {y} m");
+        let res = ride(elements, &b, ReactionDirection::SurfaceNormal, 1e-4, 0.8, g).unwrap();
+        let y = res.at_report.unwrap().state.origin.y;
+        assert!(y.abs() < 1e-6, "surface normal: y(0.8 s) = {y} m");
+    }
+}
+
+/// Halving the step changes the 0.8 s position by less than 1 mm.
+#[test]
+fn step_halving_converges() {
+    let g = slope_gravity(23.0);
+    let b = paper_like(DVec3::new(0.0002, 0.011, 0.019));
+    let elements = base(0.5, 0.133, Some(0.6), 50, 14);
+    let p1 = ride(
+        elements.clone(),
+        &b,
+        ReactionDirection::ElementNormal,
+        1e-4,
+        0.8,
+        g,
+    )
+    .unwrap()
+    .at_report
+    .unwrap()
+    .state
+    .origin;
+    let p2 = ride(elements, &b, ReactionDirection::ElementNormal, 5e-5, 0.8, g)
+        .unwrap()
+        .at_report
+        .unwrap()
+        .state
+        .origin;
+    let d = (p1 - p2).length();
+    eprintln!("step halving: |Δp(0.8 s)| = {d:e} m, p = {p1}");
+    assert!(d < 1e-3, "{d}");
+}
+
+/// A step above the stable limit is refused with the numbers; a stable one runs.
+#[test]
+fn unstable_step_refused() {
+    let g = slope_gravity(23.0);
+    let b = paper_like(DVec3::new(0.0, 0.0, 0.019));
+    let elements = base(0.5, 0.133, None, 50, 14);
+    let snow = LinearSpring::on_plane(SpringParams::default(), elements.clone()).unwrap();
+    let lim = snow.stable_step(&b, g).dt_max;
+    assert!(lim > 1e-4 && lim < 1e-2, "limit {lim}");
+    match ride(
+        elements.clone(),
+        &b,
+        ReactionDirection::ElementNormal,
+        1.01 * lim,
+        0.1,
+        g,
+    ) {
+        Err(RideError::UnstableStep { dt_max_s, .. }) => assert_eq!(dt_max_s, lim),
+        other => panic!("expected UnstableStep, got {other:?}"),
+    }
+    // Just below the limit the run stays bounded.
+    let res = ride(
+        elements,
+        &b,
+        ReactionDirection::ElementNormal,
+        0.99 * lim,
+        0.3,
+        g,
+    )
+    .unwrap();
+    assert_eq!(res.end_reason, EndReason::DurationReached);
+    assert!(res.samples.last().unwrap().state.origin.z.abs() < 0.01);
+}
+
+/// A board that leaves the slope's rectangle ends the run with that reason.
+#[test]
+fn leaving_the_slope_ends_the_run() {
+    let g = slope_gravity(23.0);
+    let b = paper_like(DVec3::ZERO);
+    let elements = base(0.5, 0.133, None, 20, 6);
+    let mut snow = LinearSpring::on_plane(SpringParams::default(), elements).unwrap();
+    let mut cfg = config(1e-4, 5.0, g);
+    cfg.bounds.x_max = 0.1;
+    let res = run(&b, &mut snow, &start(), &cfg, &mut |_| {}).unwrap();
+    assert_eq!(res.end_reason, EndReason::LeftSlope);
+    assert!(res.t_end < 1.0);
+    assert!(res.samples.last().unwrap().state.origin.x > 0.1);
+}
+
+/// Bad parameters are refused, never panic.
+#[test]
+fn bad_parameters_refused() {
+    let elements = base(0.5, 0.133, None, 4, 2);
+    for params in [
+        SpringParams {
+            k: -1.0,
+            ..SpringParams::default()
+        },
+        SpringParams {
+            mu: f64::NAN,
+            ..SpringParams::default()
+        },
+        SpringParams {
+            slip_speed: 0.0,
+            ..SpringParams::default()
+        },
+    ] {
+        assert!(LinearSpring::on_plane(params, elements.clone()).is_err());
+    }
+    assert!(LinearSpring::on_plane(SpringParams::default(), vec![]).is_err());
+    let mut bad = elements.clone();
+    bad[0].area = -1.0;
+    assert!(LinearSpring::on_plane(SpringParams::default(), bad).is_err());
+    let _ = orientation_from_angles(0.0, 0.0, 0.0);
+}
