@@ -1,1 +1,58 @@
-//! carve-dem (placeholder).
+//! # carve-dem
+//!
+//! A distinct element (DEM) solver for spheres, usable on its own: no boards in it.
+//!
+//! - [`Particles`]: one array per property, f64 (glam `DVec3`).
+//! - [`MaterialTable`] and [`ContactParams`]: parameters per pair of materials (k_n,
+//!   k_s, η_n, η_s, static and dynamic friction, rolling friction μ_r).
+//! - [`ContactLaw`]: the paper's eq. (1)-(4) assembled from sub-models (normal spring,
+//!   dashpot, tangential spring with history and Coulomb cap, rolling resistance).
+//! - [`PlaneWall`] and [`RigidBody`] (triangle meshes, kinematic or free in 6 DOF).
+//! - [`World`]: Verlet lists built from a cell grid, rayon parallelism with results
+//!   independent of the thread count, the stable step computed and enforced, blow-up
+//!   detection, per-step [`StepStats`], VTK snapshots ([`vtk`]).
+//!
+//! ```
+//! use carve_dem::{ContactParams, MaterialTable, Particles, ParticleSpec, PlaneWall, World, WorldConfig};
+//! use glam::DVec3;
+//!
+//! let mut materials = MaterialTable::new();
+//! let snow = materials.add("snow");
+//! let floor = materials.add("floor");
+//! materials.set_pair(snow, snow, ContactParams::paper_particle()).unwrap();
+//! materials.set_pair(snow, floor, ContactParams::paper_particle()).unwrap();
+//! let mut particles = Particles::new();
+//! particles.push(ParticleSpec::at_rest(DVec3::new(0.0, 0.0, 0.0071), 0.007, 1.1e-4, snow)).unwrap();
+//! let walls = vec![PlaneWall::new(DVec3::ZERO, DVec3::Z, floor).unwrap()];
+//! let mut world = World::new(WorldConfig::default(), materials, particles, walls, vec![]).unwrap();
+//! world.run(20_000).unwrap();
+//! // At rest, the sphere sinks m g / k_n into the floor.
+//! let sink = 0.007 - world.particles().position[0].z;
+//! assert!((sink - 1.1e-4 * 9.81 / 8.91e3).abs() < 1e-9);
+//! ```
+
+pub mod body;
+pub mod contact;
+pub mod error;
+pub mod material;
+pub mod mesh;
+pub mod neighbor;
+pub mod particles;
+mod step;
+pub mod timestep;
+pub mod vtk;
+pub mod wall;
+mod world;
+
+pub use body::{BodyMotion, RigidBody};
+pub use contact::{
+    ContactLaw, DampingModel, NormalModel, RollingModel, TangentialModel, TangentialState,
+};
+pub use error::DemError;
+pub use material::{ContactParams, MaterialId, MaterialTable};
+pub use mesh::MeshShape;
+pub use particles::{Mobility, ParticleSpec, Particles};
+pub use step::StepStats;
+pub use timestep::StepLimit;
+pub use wall::PlaneWall;
+pub use world::{World, WorldConfig};

@@ -1,0 +1,100 @@
+//! The contact law, assembled from small sub-models as LAMMPS `pair granular` does:
+//! a normal spring ([`NormalModel`]), a normal dashpot ([`DampingModel`]), a tangential
+//! spring with history capped by Coulomb friction ([`TangentialModel`]) and rolling
+//! resistance ([`RollingModel`]). The same law serves particle–particle,
+//! particle–wall and particle–mesh contacts.
+
+mod damping;
+mod normal;
+mod rolling;
+mod tangential;
+
+pub use damping::DampingModel;
+pub use normal::NormalModel;
+pub use rolling::RollingModel;
+pub use tangential::{TangentialModel, TangentialParams, TangentialState};
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::material::ContactParams;
+
+/// Which sub-model serves each part of the contact force.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactLaw {
+    /// Normal spring.
+    #[serde(default)]
+    pub normal: NormalModel,
+    /// Normal dashpot.
+    #[serde(default)]
+    pub damping: DampingModel,
+    /// Tangential spring, dashpot and friction cap.
+    #[serde(default)]
+    pub tangential: TangentialModel,
+    /// Rolling resistance.
+    #[serde(default)]
+    pub rolling: RollingModel,
+}
+
+/// The force of one contact on the particle it belongs to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactForce {
+    /// Total force on the particle (N).
+    pub force: DVec3,
+    /// Its tangential part (N).
+    pub tangential: DVec3,
+    /// Normal force magnitude (N, repulsive when positive).
+    pub normal: f64,
+}
+
+impl ContactLaw {
+    /// The force on a particle from one contact. `n` is the unit normal pointing from the
+    /// other body toward the particle, `delta` the overlap (m, > 0), `v_rel` the velocity
+    /// of the particle's contact point relative to the other body's (m/s), `dt` the step
+    /// (s); `state` carries the tangential history and is advanced.
+    #[inline]
+    pub fn force(
+        &self,
+        p: &ContactParams,
+        state: &mut TangentialState,
+        n: DVec3,
+        delta: f64,
+        v_rel: DVec3,
+        dt: f64,
+    ) -> ContactForce {
+        let v_n = v_rel.dot(n);
+        let elastic = self.normal.force(p.k_n, delta);
+        let f_n = self.damping.total(elastic, p.eta_n, v_n);
+        let v_t = v_rel - v_n * n;
+        let tp = TangentialParams {
+            k_s: p.k_s,
+            eta_s: p.eta_s,
+            mu_static: p.mu_static,
+            mu_dynamic: p.mu_dynamic,
+        };
+        let f_t = self.tangential.force(state, &tp, n, v_t, f_n, dt);
+        ContactForce {
+            force: f_n * n + f_t,
+            tangential: f_t,
+            normal: f_n,
+        }
+    }
+
+    /// The torque (N·m) that a contact applies to a particle whose contact point lies a
+    /// distance `lever` (m) from its centre, against the normal `n`, given the tangential
+    /// force `f_t` on the particle of [`ContactLaw::force`] (N) — eq. (3)-(4) when the
+    /// rolling model is the paper's. For the other particle of a pair pass its own lever
+    /// and the same `n` and `f_t`: the sign works out.
+    #[inline]
+    pub fn torque(&self, c: &ContactForce, n: DVec3, lever: f64, mu_roll: f64) -> DVec3 {
+        let from_tangential = -lever * n.cross(c.tangential);
+        self.rolling
+            .torque(from_tangential, lever, c.normal, mu_roll)
+    }
+
+    /// Elastic energy of the normal spring at overlap `delta` (J).
+    pub fn normal_energy(&self, p: &ContactParams, delta: f64) -> f64 {
+        self.normal.energy(p.k_n, delta)
+    }
+}

@@ -1,0 +1,128 @@
+//! Tangential force sub-models: spring with history, dashpot, Coulomb cap with separate
+//! static and dynamic coefficients.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Where the Coulomb cap applies (DESIGN §3: the paper leaves it open; the two readings
+/// give visibly different angles of repose with Table 2's values).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum TangentialModel {
+    /// Spring with history; the cap applies to the spring alone and the dashpot is added
+    /// only while the contact sticks (LIGGGHTS 3.8 `tangential history`).
+    #[default]
+    HistorySpringCap,
+    /// Spring with history plus dashpot; the cap applies to their sum
+    /// (LAMMPS `gran/hooke/history`).
+    HistoryTotalCap,
+    /// No tangential force at all.
+    None,
+}
+
+/// What a contact remembers between steps: the tangential spring's stretch and whether
+/// it is sliding.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct TangentialState {
+    /// Tangential spring displacement ξ (m), kept in the tangent plane.
+    pub xi: DVec3,
+    /// True while the contact slides (dynamic friction applies).
+    pub sliding: bool,
+}
+
+/// Parameters the tangential law needs from a pair.
+#[derive(Clone, Copy, Debug)]
+pub struct TangentialParams {
+    /// Spring stiffness (N/m).
+    pub k_s: f64,
+    /// Dashpot (N·s/m).
+    pub eta_s: f64,
+    /// Static friction coefficient.
+    pub mu_static: f64,
+    /// Dynamic friction coefficient.
+    pub mu_dynamic: f64,
+}
+
+impl TangentialModel {
+    /// Advances the history by one step and returns the tangential force on the particle
+    /// (N). `n` is the unit contact normal, `v_t` the tangential relative velocity of the
+    /// particle's contact point (m/s), `f_n` the normal force (N; a pulling contact has no
+    /// friction), `dt` the step (s).
+    #[inline]
+    pub fn force(
+        self,
+        state: &mut TangentialState,
+        p: &TangentialParams,
+        n: DVec3,
+        v_t: DVec3,
+        f_n: f64,
+        dt: f64,
+    ) -> DVec3 {
+        if self == TangentialModel::None {
+            return DVec3::ZERO;
+        }
+        // Keep ξ in the current tangent plane, with its length, as the contact turns.
+        let old_len2 = state.xi.length_squared();
+        if old_len2 > 0.0 {
+            let projected = state.xi - n * n.dot(state.xi);
+            let new_len2 = projected.length_squared();
+            state.xi = if new_len2 > 0.0 {
+                projected * (old_len2 / new_len2).sqrt()
+            } else {
+                DVec3::ZERO
+            };
+        }
+        state.xi += v_t * dt;
+        let cap_normal = f_n.max(0.0);
+        let spring = -p.k_s * state.xi;
+        let damper = -p.eta_s * v_t;
+        let limit_for = |sliding: bool| {
+            if sliding {
+                p.mu_dynamic * cap_normal
+            } else {
+                p.mu_static * cap_normal
+            }
+        };
+        match self {
+            TangentialModel::HistorySpringCap => {
+                let mag = spring.length();
+                let limit = limit_for(state.sliding);
+                if mag > limit {
+                    // Slips: the spring is shortened to the dynamic limit, no dashpot.
+                    state.sliding = true;
+                    let slide = p.mu_dynamic * cap_normal;
+                    let f = if mag > 0.0 {
+                        spring * (slide / mag)
+                    } else {
+                        DVec3::ZERO
+                    };
+                    state.xi = -f / p.k_s;
+                    f
+                } else {
+                    state.sliding = false;
+                    spring + damper
+                }
+            }
+            TangentialModel::HistoryTotalCap => {
+                let trial = spring + damper;
+                let mag = trial.length();
+                let limit = limit_for(state.sliding);
+                if mag > limit {
+                    state.sliding = true;
+                    let slide = p.mu_dynamic * cap_normal;
+                    let f = if mag > 0.0 {
+                        trial * (slide / mag)
+                    } else {
+                        DVec3::ZERO
+                    };
+                    // The spring takes what the dashpot leaves of the capped force.
+                    state.xi = -(f - damper) / p.k_s;
+                    f
+                } else {
+                    state.sliding = false;
+                    trial
+                }
+            }
+            TangentialModel::None => DVec3::ZERO,
+        }
+    }
+}

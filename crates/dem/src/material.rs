@@ -1,0 +1,190 @@
+//! Materials and the contact parameters of each pair of them.
+//!
+//! The paper gives its parameters per pair (particle–particle, board–particle), not per
+//! material, so the table is indexed by pairs: a material is only a name and an id.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{non_negative, positive, DemError};
+
+/// Index of a material in a [`MaterialTable`].
+pub type MaterialId = u16;
+
+/// Contact parameters between two materials (the Voigt model of the paper, Table 2).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactParams {
+    /// Normal spring stiffness k_n (N/m).
+    pub k_n: f64,
+    /// Tangential spring stiffness k_s (N/m).
+    pub k_s: f64,
+    /// Normal dashpot coefficient η_n (N·s/m).
+    pub eta_n: f64,
+    /// Tangential dashpot coefficient η_s (N·s/m).
+    pub eta_s: f64,
+    /// Static friction coefficient: a sticking contact slips when the tangential force
+    /// would exceed `mu_static` × normal force (dimensionless).
+    pub mu_static: f64,
+    /// Dynamic friction coefficient: the tangential force while sliding (dimensionless).
+    pub mu_dynamic: f64,
+    /// Rolling friction coefficient μ_r of eq. (3)-(4) (dimensionless).
+    pub mu_roll: f64,
+}
+
+impl ContactParams {
+    /// Particle–particle parameters of the paper's Table 2, in SI units:
+    /// k_n = 8.91 N/mm, k_s = 3.18 N/mm, η_n = 1.90e-3 N·s/mm, η_s = 1.14e-3 N·s/mm,
+    /// μ_t = 0.12, μ_r = 28.6.
+    pub fn paper_particle() -> Self {
+        Self {
+            k_n: 8.91e3,
+            k_s: 3.18e3,
+            eta_n: 1.90,
+            eta_s: 1.14,
+            mu_static: 0.12,
+            mu_dynamic: 0.12,
+            mu_roll: 28.6,
+        }
+    }
+
+    /// Board–particle parameters of the paper's Table 2: the particle springs and
+    /// dashpots with static friction 0.167 and dynamic friction 0.122.
+    pub fn paper_board() -> Self {
+        Self {
+            mu_static: 0.167,
+            mu_dynamic: 0.122,
+            ..Self::paper_particle()
+        }
+    }
+
+    /// The same parameters with one friction coefficient for sticking and sliding.
+    pub fn with_friction(self, mu: f64) -> Self {
+        Self {
+            mu_static: mu,
+            mu_dynamic: mu,
+            ..self
+        }
+    }
+
+    /// Checks every field; `what` names the pair in the message.
+    pub fn validate(&self, what: &str) -> Result<(), DemError> {
+        positive(format!("k_n of {what}"), self.k_n)?;
+        positive(format!("k_s of {what}"), self.k_s)?;
+        non_negative(format!("eta_n of {what}"), self.eta_n)?;
+        non_negative(format!("eta_s of {what}"), self.eta_s)?;
+        non_negative(format!("mu_static of {what}"), self.mu_static)?;
+        non_negative(format!("mu_dynamic of {what}"), self.mu_dynamic)?;
+        non_negative(format!("mu_roll of {what}"), self.mu_roll)?;
+        if self.mu_dynamic > self.mu_static {
+            return Err(DemError::InvalidParameter {
+                what: format!("mu_dynamic of {what} (mu_static is {})", self.mu_static),
+                value: self.mu_dynamic,
+                valid: "must not exceed mu_static",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Named materials and the contact parameters of every pair that can meet.
+#[derive(Clone, Debug, Default)]
+pub struct MaterialTable {
+    names: Vec<String>,
+    /// Upper-triangular table, `pairs[index(a, b)]`.
+    pairs: Vec<Option<ContactParams>>,
+}
+
+impl MaterialTable {
+    /// An empty table.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a material and returns its id.
+    pub fn add(&mut self, name: impl Into<String>) -> MaterialId {
+        let old = self.names.len();
+        self.names.push(name.into());
+        let n = self.names.len();
+        // Re-lay the triangular table for the new size.
+        let mut pairs = vec![None; n * (n + 1) / 2];
+        for a in 0..old {
+            for b in a..old {
+                pairs[tri_index(a, b, n)] = self.pairs[tri_index(a, b, old)];
+            }
+        }
+        self.pairs = pairs;
+        (n - 1) as MaterialId
+    }
+
+    /// Sets the contact parameters of the pair (a, b), in either order.
+    pub fn set_pair(
+        &mut self,
+        a: MaterialId,
+        b: MaterialId,
+        params: ContactParams,
+    ) -> Result<(), DemError> {
+        self.check_id(a, "set_pair")?;
+        self.check_id(b, "set_pair")?;
+        params.validate(&format!(
+            "pair '{}'/'{}'",
+            self.names[a as usize], self.names[b as usize]
+        ))?;
+        let n = self.names.len();
+        self.pairs[tri_index(a as usize, b as usize, n)] = Some(params);
+        Ok(())
+    }
+
+    /// The parameters of the pair, if set.
+    pub fn pair(&self, a: MaterialId, b: MaterialId) -> Option<&ContactParams> {
+        let n = self.names.len();
+        if (a as usize) >= n || (b as usize) >= n {
+            return None;
+        }
+        self.pairs[tri_index(a as usize, b as usize, n)].as_ref()
+    }
+
+    /// The parameters of the pair, or an error naming both materials.
+    pub fn require(&self, a: MaterialId, b: MaterialId) -> Result<&ContactParams, DemError> {
+        self.pair(a, b).ok_or_else(|| DemError::MissingPair {
+            a: self.name(a).to_string(),
+            b: self.name(b).to_string(),
+        })
+    }
+
+    /// The name of a material ("?" when out of range).
+    pub fn name(&self, id: MaterialId) -> &str {
+        self.names
+            .get(id as usize)
+            .map(String::as_str)
+            .unwrap_or("?")
+    }
+
+    /// Number of materials.
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Whether the table has no materials.
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    /// Errors unless `id` names a material.
+    pub fn check_id(&self, id: MaterialId, what: &str) -> Result<(), DemError> {
+        if (id as usize) < self.names.len() {
+            Ok(())
+        } else {
+            Err(DemError::UnknownMaterial {
+                what: what.to_string(),
+                id,
+                count: self.names.len(),
+            })
+        }
+    }
+}
+
+fn tri_index(a: usize, b: usize, n: usize) -> usize {
+    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+    // Row a of the upper triangle starts after rows 0..a, which hold n, n-1, ... entries.
+    a * n - a * a.saturating_sub(1) / 2 + (b - a)
+}

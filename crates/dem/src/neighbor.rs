@@ -1,0 +1,280 @@
+//! Neighbour search: a cell grid builds Verlet lists with a skin; a list is rebuilt
+//! only when some particle has moved more than half the skin since the last build, so
+//! the cost per step is O(N) and the build is amortised. Tangential history lives with
+//! the list entries and is carried over at each rebuild.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::contact::TangentialState;
+
+/// Cap on grid cells per particle, so a few particles flung far away cannot make the
+/// dense grid huge: past it the cells grow.
+const MAX_CELLS_PER_PARTICLE: usize = 8;
+
+/// A uniform grid of cells over the particles' bounding box, with particle indices
+/// sorted by cell (and by index within a cell).
+#[derive(Clone, Debug, Default)]
+pub struct CellGrid {
+    /// Lower corner (m).
+    pub origin: DVec3,
+    /// Cell edge (m).
+    pub cell: f64,
+    /// Cells along x, y, z.
+    pub dims: [usize; 3],
+    /// `start[c]..start[c+1]` indexes `sorted` for cell c.
+    pub start: Vec<u32>,
+    /// Particle indices sorted by cell.
+    pub sorted: Vec<u32>,
+}
+
+impl CellGrid {
+    /// Builds the grid for `pos` with cells of at least `min_cell` (m).
+    pub fn build(pos: &[DVec3], min_cell: f64) -> Self {
+        let n = pos.len();
+        if n == 0 {
+            return Self::default();
+        }
+        let (lo, hi) = pos
+            .par_iter()
+            .fold(
+                || (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |(lo, hi), &p| (lo.min(p), hi.max(p)),
+            )
+            .reduce(
+                || (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |a, b| (a.0.min(b.0), a.1.max(b.1)),
+            );
+        let extent = (hi - lo).max(DVec3::splat(0.0));
+        let mut cell = min_cell;
+        let dims_for = |cell: f64| {
+            [
+                (extent.x / cell).floor() as usize + 1,
+                (extent.y / cell).floor() as usize + 1,
+                (extent.z / cell).floor() as usize + 1,
+            ]
+        };
+        let mut dims = dims_for(cell);
+        let cap = MAX_CELLS_PER_PARTICLE * n + 64;
+        while dims[0].saturating_mul(dims[1]).saturating_mul(dims[2]) > cap {
+            cell *= 1.5;
+            dims = dims_for(cell);
+        }
+        let ncell = dims[0] * dims[1] * dims[2];
+        let mut grid = Self {
+            origin: lo,
+            cell,
+            dims,
+            start: vec![0; ncell + 1],
+            sorted: vec![0; n],
+        };
+        let cell_of: Vec<u32> = pos.par_iter().map(|&p| grid.cell_index(p) as u32).collect();
+        for &c in &cell_of {
+            grid.start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            grid.start[c + 1] += grid.start[c];
+        }
+        let mut fill = grid.start.clone();
+        for (i, &c) in cell_of.iter().enumerate() {
+            grid.sorted[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        grid
+    }
+
+    /// Integer cell coordinates of `p`, clamped into the grid.
+    #[inline]
+    pub fn coords(&self, p: DVec3) -> [usize; 3] {
+        let r = (p - self.origin) / self.cell;
+        [
+            (r.x.max(0.0) as usize).min(self.dims[0] - 1),
+            (r.y.max(0.0) as usize).min(self.dims[1] - 1),
+            (r.z.max(0.0) as usize).min(self.dims[2] - 1),
+        ]
+    }
+
+    #[inline]
+    fn cell_index(&self, p: DVec3) -> usize {
+        let c = self.coords(p);
+        (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
+    }
+
+    /// Calls `f` for every particle in the cells that overlap the box [lo, hi].
+    pub fn for_each_in_box(&self, lo: DVec3, hi: DVec3, mut f: impl FnMut(u32)) {
+        if self.sorted.is_empty() {
+            return;
+        }
+        let a = self.coords(lo);
+        let b = self.coords(hi);
+        for z in a[2]..=b[2] {
+            for y in a[1]..=b[1] {
+                let row = (z * self.dims[1] + y) * self.dims[0];
+                let s = self.start[row + a[0]] as usize;
+                let e = self.start[row + b[0] + 1] as usize;
+                for &i in &self.sorted[s..e] {
+                    f(i);
+                }
+            }
+        }
+    }
+}
+
+/// Half Verlet list (each pair once, owner index < partner index) in CSR form, with the
+/// tangential history of each entry and a reverse index for gathering forces.
+#[derive(Clone, Debug, Default)]
+pub struct NeighborList {
+    /// Skin distance (m): pairs closer than r_i + r_j + skin are listed.
+    pub skin: f64,
+    /// `offsets[i]..offsets[i+1]` are the entries owned by particle i.
+    pub offsets: Vec<u32>,
+    /// Owner of each entry (the smaller index).
+    pub owner: Vec<u32>,
+    /// Partner of each entry (the larger index), ascending within an owner.
+    pub partner: Vec<u32>,
+    /// Tangential history of each entry.
+    pub history: Vec<TangentialState>,
+    /// `rev_offsets[j]..rev_offsets[j+1]` index `rev_entries` for the entries whose
+    /// partner is j, in ascending entry order.
+    pub rev_offsets: Vec<u32>,
+    /// Entry indices grouped by partner.
+    pub rev_entries: Vec<u32>,
+    /// Positions at the last build (m).
+    pub reference: Vec<DVec3>,
+    /// The grid of the last build, reused to find particles near bodies.
+    pub grid: CellGrid,
+    /// Number of builds so far.
+    pub builds: u64,
+    /// Set when the list must be rebuilt before the next force evaluation.
+    pub stale: bool,
+}
+
+impl NeighborList {
+    /// An empty list that will be built on first use.
+    pub fn new(skin: f64) -> Self {
+        Self {
+            skin,
+            stale: true,
+            ..Self::default()
+        }
+    }
+
+    /// Number of listed pairs.
+    pub fn len(&self) -> usize {
+        self.partner.len()
+    }
+
+    /// Whether no pairs are listed.
+    pub fn is_empty(&self) -> bool {
+        self.partner.is_empty()
+    }
+
+    /// Rebuilds the list for `pos`/`radius`, keeping the history of pairs listed before.
+    /// `pair_allowed(i, j)` may exclude pairs (e.g. two fixed particles).
+    pub fn rebuild(
+        &mut self,
+        pos: &[DVec3],
+        radius: &[f64],
+        pair_allowed: impl Fn(usize, usize) -> bool + Sync,
+    ) {
+        let n = pos.len();
+        let r_max = radius.iter().copied().fold(0.0, f64::max);
+        let grid = CellGrid::build(pos, 2.0 * r_max + self.skin);
+        let skin = self.skin;
+        let old_offsets = &self.offsets;
+        let old_partner = &self.partner;
+        let old_history = &self.history;
+        let have_old = old_offsets.len() == n + 1;
+        let lists: Vec<(Vec<u32>, Vec<TangentialState>)> = (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| {
+                let xi = pos[i];
+                let ri = radius[i];
+                let mut js: Vec<u32> = Vec::new();
+                let c = grid.coords(xi);
+                let lo = [
+                    c[0].saturating_sub(1),
+                    c[1].saturating_sub(1),
+                    c[2].saturating_sub(1),
+                ];
+                let hi = [
+                    (c[0] + 1).min(grid.dims[0] - 1),
+                    (c[1] + 1).min(grid.dims[1] - 1),
+                    (c[2] + 1).min(grid.dims[2] - 1),
+                ];
+                for z in lo[2]..=hi[2] {
+                    for y in lo[1]..=hi[1] {
+                        let row = (z * grid.dims[1] + y) * grid.dims[0];
+                        let s = grid.start[row + lo[0]] as usize;
+                        let e = grid.start[row + hi[0] + 1] as usize;
+                        for &j in &grid.sorted[s..e] {
+                            let j_us = j as usize;
+                            if j_us <= i {
+                                continue;
+                            }
+                            let reach = ri + radius[j_us] + skin;
+                            if (pos[j_us] - xi).length_squared() < reach * reach
+                                && pair_allowed(i, j_us)
+                            {
+                                js.push(j);
+                            }
+                        }
+                    }
+                }
+                js.sort_unstable();
+                let mut hist = vec![TangentialState::default(); js.len()];
+                if have_old {
+                    // Both lists ascending: carry the history of pairs that stay listed.
+                    let (s, e) = (old_offsets[i] as usize, old_offsets[i + 1] as usize);
+                    let old = &old_partner[s..e];
+                    let mut a = 0;
+                    for (b, &j) in js.iter().enumerate() {
+                        while a < old.len() && old[a] < j {
+                            a += 1;
+                        }
+                        if a < old.len() && old[a] == j {
+                            hist[b] = old_history[s + a];
+                        }
+                    }
+                }
+                (js, hist)
+            })
+            .collect();
+        let total: usize = lists.iter().map(|l| l.0.len()).sum();
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut owner = Vec::with_capacity(total);
+        let mut partner = Vec::with_capacity(total);
+        let mut history = Vec::with_capacity(total);
+        offsets.push(0u32);
+        for (i, (js, hist)) in lists.into_iter().enumerate() {
+            owner.extend(std::iter::repeat_n(i as u32, js.len()));
+            partner.extend_from_slice(&js);
+            history.extend_from_slice(&hist);
+            offsets.push(partner.len() as u32);
+        }
+        let mut rev_offsets = vec![0u32; n + 1];
+        for &j in &partner {
+            rev_offsets[j as usize + 1] += 1;
+        }
+        for j in 0..n {
+            rev_offsets[j + 1] += rev_offsets[j];
+        }
+        let mut fill = rev_offsets.clone();
+        let mut rev_entries = vec![0u32; partner.len()];
+        for (k, &j) in partner.iter().enumerate() {
+            rev_entries[fill[j as usize] as usize] = k as u32;
+            fill[j as usize] += 1;
+        }
+        self.offsets = offsets;
+        self.owner = owner;
+        self.partner = partner;
+        self.history = history;
+        self.rev_offsets = rev_offsets;
+        self.rev_entries = rev_entries;
+        self.reference = pos.to_vec();
+        self.grid = grid;
+        self.builds += 1;
+        self.stale = false;
+    }
+}

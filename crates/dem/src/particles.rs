@@ -1,0 +1,158 @@
+//! Particle storage: one array per property (structure of arrays), f64 throughout.
+
+use glam::DVec3;
+
+use crate::error::{finite_vec, positive, DemError};
+use crate::material::MaterialId;
+
+/// How a particle moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Mobility {
+    /// Integrated from the forces on it.
+    #[default]
+    Free,
+    /// Held in place (e.g. a rough base layer); it still pushes on its neighbours.
+    Fixed,
+}
+
+/// One particle to add, with every property explicit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParticleSpec {
+    /// Centre position (m).
+    pub position: DVec3,
+    /// Velocity of the centre (m/s).
+    pub velocity: DVec3,
+    /// Angular velocity (rad/s).
+    pub angular_velocity: DVec3,
+    /// Radius (m).
+    pub radius: f64,
+    /// Mass (kg).
+    pub mass: f64,
+    /// Material id in the world's material table.
+    pub material: MaterialId,
+    /// Free or fixed.
+    pub mobility: Mobility,
+}
+
+impl ParticleSpec {
+    /// A free particle at rest.
+    pub fn at_rest(position: DVec3, radius: f64, mass: f64, material: MaterialId) -> Self {
+        Self {
+            position,
+            velocity: DVec3::ZERO,
+            angular_velocity: DVec3::ZERO,
+            radius,
+            mass,
+            material,
+            mobility: Mobility::Free,
+        }
+    }
+}
+
+/// All particles, one array per property. Index `i` is the same particle in every array.
+#[derive(Clone, Debug, Default)]
+pub struct Particles {
+    /// Centre positions (m).
+    pub position: Vec<DVec3>,
+    /// Velocities (m/s).
+    pub velocity: Vec<DVec3>,
+    /// Angular velocities (rad/s).
+    pub angular_velocity: Vec<DVec3>,
+    /// Radii (m).
+    pub radius: Vec<f64>,
+    /// Masses (kg).
+    pub mass: Vec<f64>,
+    /// Moments of inertia about the centre (kg·m²); 2/5 m r² for a solid sphere.
+    pub inertia: Vec<f64>,
+    /// Material ids.
+    pub material: Vec<MaterialId>,
+    /// Free or fixed.
+    pub mobility: Vec<Mobility>,
+    /// Total contact force of the last step, gravity excluded (N).
+    pub force: Vec<DVec3>,
+    /// Total contact torque of the last step (N·m).
+    pub torque: Vec<DVec3>,
+}
+
+impl Particles {
+    /// No particles.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    /// Adds a solid sphere (inertia 2/5 m r²) after checking every field; returns its index.
+    pub fn push(&mut self, spec: ParticleSpec) -> Result<usize, DemError> {
+        let i = self.len();
+        let inertia = 0.4 * spec.mass * spec.radius * spec.radius;
+        self.push_with_inertia(spec, inertia)?;
+        Ok(i)
+    }
+
+    /// Adds a particle with an explicit moment of inertia (kg·m²); returns its index.
+    pub fn push_with_inertia(
+        &mut self,
+        spec: ParticleSpec,
+        inertia: f64,
+    ) -> Result<usize, DemError> {
+        let i = self.len();
+        positive(format!("radius of particle {i} (m)"), spec.radius)?;
+        positive(format!("mass of particle {i} (kg)"), spec.mass)?;
+        positive(
+            format!("moment of inertia of particle {i} (kg m^2)"),
+            inertia,
+        )?;
+        finite_vec(format!("position of particle {i}"), spec.position)?;
+        finite_vec(format!("velocity of particle {i}"), spec.velocity)?;
+        finite_vec(
+            format!("angular velocity of particle {i}"),
+            spec.angular_velocity,
+        )?;
+        self.position.push(spec.position);
+        self.velocity.push(spec.velocity);
+        self.angular_velocity.push(spec.angular_velocity);
+        self.radius.push(spec.radius);
+        self.mass.push(spec.mass);
+        self.inertia.push(inertia);
+        self.material.push(spec.material);
+        self.mobility.push(spec.mobility);
+        self.force.push(DVec3::ZERO);
+        self.torque.push(DVec3::ZERO);
+        Ok(i)
+    }
+
+    /// Largest radius (m), 0 when empty.
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// Total linear momentum Σ m v (kg·m/s), summed in index order.
+    pub fn linear_momentum(&self) -> DVec3 {
+        (0..self.len()).fold(DVec3::ZERO, |acc, i| acc + self.mass[i] * self.velocity[i])
+    }
+
+    /// Total angular momentum about the origin, Σ (x × m v + I ω) (kg·m²/s).
+    pub fn angular_momentum(&self) -> DVec3 {
+        (0..self.len()).fold(DVec3::ZERO, |acc, i| {
+            acc + self.position[i].cross(self.mass[i] * self.velocity[i])
+                + self.inertia[i] * self.angular_velocity[i]
+        })
+    }
+
+    /// Kinetic energy, translational plus rotational (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        (0..self.len()).fold(0.0, |acc, i| {
+            acc + 0.5 * self.mass[i] * self.velocity[i].length_squared()
+                + 0.5 * self.inertia[i] * self.angular_velocity[i].length_squared()
+        })
+    }
+}

@@ -1,0 +1,412 @@
+//! One time step, as a pipeline of named passes:
+//!
+//! 1. `pairs`: every listed pair's contact force into a per-pair buffer (parallel over
+//!    pairs; each pair is written by one task only);
+//! 2. `bodies`: particle–mesh contacts of the particles near each body (parallel over
+//!    candidates, summed onto the body in index order);
+//! 3. `particles`: gather each particle's pair forces, add walls, bodies and gravity,
+//!    integrate (semi-implicit Euler), measure (parallel over fixed-size chunks, reduced
+//!    in chunk order);
+//! 4. bodies and walls advance; the list is marked stale when any particle has moved
+//!    more than half the skin.
+//!
+//! Every sum is taken in an order fixed by indices and chunk boundaries, never by
+//! threads, so results are bit-identical whatever the thread count.
+
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::contact::TangentialState;
+use crate::error::DemError;
+use crate::particles::Mobility;
+use crate::world::{BodyContactHistory, PairOut, World};
+
+/// Particles per work unit in the particle pass; fixed so that reductions do not depend
+/// on the thread count.
+const CHUNK: usize = 512;
+
+/// Measurements of one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StepStats {
+    /// Time at the end of the step (s).
+    pub time: f64,
+    /// Steps taken so far.
+    pub step: u64,
+    /// Kinetic energy of the free particles, translational and rotational (J).
+    pub kinetic_energy: f64,
+    /// Largest particle speed (m/s).
+    pub max_speed: f64,
+    /// Particle–particle contacts.
+    pub pair_contacts: usize,
+    /// Particle–wall contacts.
+    pub wall_contacts: usize,
+    /// Particle–body contacts.
+    pub body_contacts: usize,
+    /// Largest overlap as a fraction of the (smaller) radius.
+    pub max_overlap_ratio: f64,
+    /// Whether the neighbour list was rebuilt before this step.
+    pub rebuilt: bool,
+}
+
+#[derive(Clone, Copy, Default)]
+struct Worst {
+    ratio: f64,
+    particle: usize,
+}
+
+impl Worst {
+    fn take(&mut self, ratio: f64, particle: usize) {
+        if ratio > self.ratio || (ratio == self.ratio && particle < self.particle) {
+            self.ratio = ratio;
+            self.particle = particle;
+        }
+    }
+    fn merge(mut self, o: Worst) -> Worst {
+        self.take(o.ratio, o.particle);
+        self
+    }
+}
+
+#[derive(Clone, Copy, Default)]
+struct ChunkStats {
+    kinetic: f64,
+    max_speed2: f64,
+    max_disp2: f64,
+    wall_contacts: usize,
+    overlap: Worst,
+    non_finite: Option<usize>,
+}
+
+impl World {
+    /// Advances the world by one step of `config().dt`.
+    pub fn step(&mut self) -> Result<StepStats, DemError> {
+        let rebuilt = self.list.stale;
+        if rebuilt {
+            self.rebuild_list();
+        }
+        let (pair_contacts, pair_worst) = self.pass_pairs();
+        let (body_contacts, body_worst) = self.pass_bodies();
+        let chunks = self.pass_particles();
+        let dt = self.config.dt;
+        let g = self.config.gravity;
+        for b in &mut self.bodies {
+            b.advance(g, dt);
+        }
+        for w in &mut self.walls {
+            w.point += w.velocity * dt;
+        }
+        self.time += dt;
+        self.steps += 1;
+
+        let mut s = ChunkStats::default();
+        for c in &chunks {
+            s.kinetic += c.kinetic;
+            s.max_speed2 = s.max_speed2.max(c.max_speed2);
+            s.max_disp2 = s.max_disp2.max(c.max_disp2);
+            s.wall_contacts += c.wall_contacts;
+            s.overlap = s.overlap.merge(c.overlap);
+            if s.non_finite.is_none() {
+                s.non_finite = c.non_finite;
+            }
+        }
+        if let Some(i) = s.non_finite {
+            return Err(DemError::BlowUp {
+                time: self.time,
+                step: self.steps,
+                particle: i,
+                cause: "position or velocity became non-finite".into(),
+            });
+        }
+        let worst = s.overlap.merge(pair_worst).merge(body_worst);
+        if worst.ratio > self.config.max_overlap_ratio {
+            return Err(DemError::BlowUp {
+                time: self.time,
+                step: self.steps,
+                particle: worst.particle,
+                cause: format!(
+                    "overlap reached {:.3} of the radius, beyond max_overlap_ratio {} (time step too large, or too fast an impact)",
+                    worst.ratio, self.config.max_overlap_ratio
+                ),
+            });
+        }
+        let half_skin = 0.5 * self.config.skin;
+        if s.max_disp2 > half_skin * half_skin {
+            self.list.stale = true;
+        }
+        Ok(StepStats {
+            time: self.time,
+            step: self.steps,
+            kinetic_energy: s.kinetic,
+            max_speed: s.max_speed2.sqrt(),
+            pair_contacts,
+            wall_contacts: s.wall_contacts,
+            body_contacts,
+            max_overlap_ratio: worst.ratio,
+            rebuilt,
+        })
+    }
+
+    /// Takes `n` steps and returns the statistics of the last one.
+    pub fn run(&mut self, n: u64) -> Result<StepStats, DemError> {
+        let mut last = StepStats::default();
+        for _ in 0..n {
+            last = self.step()?;
+        }
+        Ok(last)
+    }
+
+    fn pass_pairs(&mut self) -> (usize, Worst) {
+        let dt = self.config.dt;
+        let law = self.config.law;
+        let nm = self.n_materials;
+        let params = &self.params;
+        let p = &self.particles;
+        let (pos, vel, omega, radius, mat) = (
+            &p.position,
+            &p.velocity,
+            &p.angular_velocity,
+            &p.radius,
+            &p.material,
+        );
+        let owner = &self.list.owner;
+        let partner = &self.list.partner;
+        self.list
+            .history
+            .par_iter_mut()
+            .zip(self.pair_out.par_iter_mut())
+            .enumerate()
+            .with_min_len(1024)
+            .fold(
+                || (0usize, Worst::default()),
+                |(mut count, mut worst), (k, (h, out))| {
+                    let i = owner[k] as usize;
+                    let j = partner[k] as usize;
+                    let d = pos[i] - pos[j];
+                    let rsum = radius[i] + radius[j];
+                    let d2 = d.length_squared();
+                    if d2 >= rsum * rsum {
+                        *h = TangentialState::default();
+                        *out = PairOut::default();
+                        return (count, worst);
+                    }
+                    let dist = d2.sqrt();
+                    let n = d / dist;
+                    let delta = rsum - dist;
+                    // Lever arms to the middle of the overlap: they add up to the
+                    // distance, so contact torques conserve angular momentum.
+                    let li = radius[i] - 0.5 * delta;
+                    let lj = radius[j] - 0.5 * delta;
+                    let v_rel = vel[i] - vel[j] - (li * omega[i] + lj * omega[j]).cross(n);
+                    let c = &params[mat[i] as usize * nm + mat[j] as usize];
+                    let f = law.force(c, h, n, delta, v_rel, dt);
+                    *out = PairOut {
+                        force: f.force,
+                        torque_owner: law.torque(&f, n, li, c.mu_roll),
+                        torque_partner: law.torque(&f, n, lj, c.mu_roll),
+                    };
+                    count += 1;
+                    worst.take(delta / radius[i].min(radius[j]), i);
+                    (count, worst)
+                },
+            )
+            .reduce(|| (0, Worst::default()), |a, b| (a.0 + b.0, a.1.merge(b.1)))
+    }
+
+    fn pass_bodies(&mut self) -> (usize, Worst) {
+        if self.bodies.is_empty() {
+            return (0, Worst::default());
+        }
+        let dt = self.config.dt;
+        let law = self.config.law;
+        let nm = self.n_materials;
+        let r_max = self.particles.max_radius();
+        let skin = self.config.skin;
+        let params = &self.params;
+        let mut new_history = Vec::with_capacity(self.body_history.len());
+        let mut count = 0;
+        let mut worst = Worst::default();
+        for (b_idx, body) in self.bodies.iter_mut().enumerate() {
+            body.contact_force = DVec3::ZERO;
+            body.contact_torque = DVec3::ZERO;
+            let (lo, hi) = body.world_aabb();
+            let reach = DVec3::splat(r_max + skin);
+            let mut cands: Vec<u32> = Vec::new();
+            self.list
+                .grid
+                .for_each_in_box(lo - reach, hi + reach, |i| cands.push(i));
+            let p = &self.particles;
+            let near = DVec3::splat(r_max);
+            cands.retain(|&i| {
+                let x = p.position[i as usize];
+                x.cmpge(lo - near).all() && x.cmple(hi + near).all()
+            });
+            cands.sort_unstable();
+            let old = &self.body_history;
+            let body_ref = &*body;
+            let com = body_ref.com();
+            let results: Vec<(u32, DVec3, DVec3, DVec3, Vec<BodyContactHistory>, Worst)> = cands
+                .par_iter()
+                .map_init(Vec::new, |buf, &i| {
+                    let iu = i as usize;
+                    let x = p.position[iu];
+                    let r = p.radius[iu];
+                    body_ref.shape.sphere_contacts(body_ref.to_local(x), r, buf);
+                    let prev = history_of(old, b_idx as u32, i);
+                    let c = &params[p.material[iu] as usize * nm + body_ref.material as usize];
+                    let mut f_p = DVec3::ZERO;
+                    let mut t_p = DVec3::ZERO;
+                    let mut t_b = DVec3::ZERO;
+                    let mut hist = Vec::with_capacity(buf.len());
+                    let mut w = Worst::default();
+                    for mc in buf.iter() {
+                        let n = body_ref.orientation * mc.normal;
+                        let delta = r - mc.distance;
+                        let point = body_ref.to_world(mc.point);
+                        let lever = mc.distance;
+                        let v_rel = p.velocity[iu]
+                            - lever * p.angular_velocity[iu].cross(n)
+                            - body_ref.velocity_at(point);
+                        let mut state = match_history(prev, n);
+                        let f = law.force(c, &mut state, n, delta, v_rel, dt);
+                        f_p += f.force;
+                        t_p += law.torque(&f, n, lever, c.mu_roll);
+                        t_b += (point - com).cross(-f.force);
+                        hist.push(BodyContactHistory {
+                            body: b_idx as u32,
+                            particle: i,
+                            normal: n,
+                            state,
+                        });
+                        w.take(delta / r, iu);
+                    }
+                    (i, f_p, t_p, t_b, hist, w)
+                })
+                .collect();
+            for (i, f_p, t_p, t_b, hist, w) in results {
+                if hist.is_empty() {
+                    continue;
+                }
+                self.body_force[i as usize] += f_p;
+                self.body_torque[i as usize] += t_p;
+                body.contact_force -= f_p;
+                body.contact_torque += t_b;
+                count += hist.len();
+                worst = worst.merge(w);
+                new_history.extend(hist);
+            }
+        }
+        self.body_history = new_history;
+        (count, worst)
+    }
+
+    fn pass_particles(&mut self) -> Vec<ChunkStats> {
+        let dt = self.config.dt;
+        let g = self.config.gravity;
+        let law = self.config.law;
+        let nm = self.n_materials;
+        let params = &self.params;
+        let walls = &self.walls;
+        let stride = self.wall_stride;
+        let list = &self.list;
+        let pair_out = &self.pair_out;
+        let p = &mut self.particles;
+        let (radius, mass, inertia, mat, mobility) =
+            (&p.radius, &p.mass, &p.inertia, &p.material, &p.mobility);
+        p.position
+            .par_chunks_mut(CHUNK)
+            .zip(p.velocity.par_chunks_mut(CHUNK))
+            .zip(p.angular_velocity.par_chunks_mut(CHUNK))
+            .zip(p.force.par_chunks_mut(CHUNK))
+            .zip(p.torque.par_chunks_mut(CHUNK))
+            .zip(self.wall_history.par_chunks_mut(CHUNK * stride))
+            .zip(self.body_force.par_chunks_mut(CHUNK))
+            .zip(self.body_torque.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (((((((xs, vs), ws), fs), ts), whs), bfs), bts))| {
+                let mut st = ChunkStats::default();
+                for l in 0..xs.len() {
+                    let i = c * CHUNK + l;
+                    let mut f = bfs[l];
+                    let mut t = bts[l];
+                    bfs[l] = DVec3::ZERO;
+                    bts[l] = DVec3::ZERO;
+                    for out in &pair_out[list.offsets[i] as usize..list.offsets[i + 1] as usize] {
+                        f += out.force;
+                        t += out.torque_owner;
+                    }
+                    for e in list.rev_offsets[i] as usize..list.rev_offsets[i + 1] as usize {
+                        let k = list.rev_entries[e] as usize;
+                        f -= pair_out[k].force;
+                        t += pair_out[k].torque_partner;
+                    }
+                    let x = xs[l];
+                    let v = vs[l];
+                    let w = ws[l];
+                    let r = radius[i];
+                    for (wi, wall) in walls.iter().enumerate() {
+                        let h = &mut whs[l * stride + wi];
+                        let dist = wall.distance(x);
+                        let delta = r - dist;
+                        if delta <= 0.0 {
+                            *h = TangentialState::default();
+                            continue;
+                        }
+                        let n = wall.normal;
+                        let v_rel = v - dist * w.cross(n) - wall.velocity;
+                        let cp = &params[mat[i] as usize * nm + wall.material as usize];
+                        let cf = law.force(cp, h, n, delta, v_rel, dt);
+                        f += cf.force;
+                        t += law.torque(&cf, n, dist, cp.mu_roll);
+                        st.wall_contacts += 1;
+                        st.overlap.take(delta / r, i);
+                    }
+                    fs[l] = f;
+                    ts[l] = t;
+                    if mobility[i] == Mobility::Fixed {
+                        continue;
+                    }
+                    let v_new = v + (f / mass[i] + g) * dt;
+                    let x_new = x + v_new * dt;
+                    let w_new = w + t / inertia[i] * dt;
+                    vs[l] = v_new;
+                    xs[l] = x_new;
+                    ws[l] = w_new;
+                    if !(x_new.is_finite() && v_new.is_finite() && w_new.is_finite())
+                        && st.non_finite.is_none()
+                    {
+                        st.non_finite = Some(i);
+                    }
+                    st.kinetic += 0.5 * mass[i] * v_new.length_squared()
+                        + 0.5 * inertia[i] * w_new.length_squared();
+                    st.max_speed2 = st.max_speed2.max(v_new.length_squared());
+                    st.max_disp2 = st
+                        .max_disp2
+                        .max((x_new - list.reference[i]).length_squared());
+                }
+                st
+            })
+            .collect()
+    }
+}
+
+/// The previous step's contacts of `particle` with `body` (history is sorted by body,
+/// then particle).
+fn history_of(h: &[BodyContactHistory], body: u32, particle: u32) -> &[BodyContactHistory] {
+    let start = h.partition_point(|e| (e.body, e.particle) < (body, particle));
+    let end = h[start..].partition_point(|e| (e.body, e.particle) == (body, particle)) + start;
+    &h[start..end]
+}
+
+/// History of the previous contact whose normal is closest to `n` (within ~25°), or a
+/// fresh one: a contact sliding across triangles of one surface keeps its spring.
+fn match_history(prev: &[BodyContactHistory], n: DVec3) -> TangentialState {
+    let mut best: Option<(f64, TangentialState)> = None;
+    for e in prev {
+        let c = e.normal.dot(n);
+        if c > 0.9 && best.is_none_or(|(bc, _)| c > bc) {
+            best = Some((c, e.state));
+        }
+    }
+    best.map(|b| b.1).unwrap_or_default()
+}

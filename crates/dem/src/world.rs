@@ -1,0 +1,481 @@
+//! The world: particles, walls, bodies, materials and the settings of a run, checked
+//! once when built.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::body::{BodyMotion, RigidBody};
+use crate::contact::{ContactLaw, TangentialModel, TangentialState};
+use crate::error::{finite_vec, positive, DemError};
+use crate::material::{ContactParams, MaterialTable};
+use crate::neighbor::NeighborList;
+use crate::particles::{Mobility, Particles};
+use crate::timestep::{self, Candidate, StepLimit};
+use crate::wall::PlaneWall;
+
+/// Settings of a run. Every field has a documented default (`WorldConfig::default`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// Gravitational acceleration (m/s²). Default (0, 0, −9.81).
+    pub gravity: DVec3,
+    /// Time step (s). Default 1e-5 s (DESIGN §4). Refused above the stable limit.
+    pub dt: f64,
+    /// The contact law's sub-models. Default: Hooke, literal Voigt dashpot, tangential
+    /// history with the cap on the spring (LIGGGHTS), the paper's rolling law.
+    pub law: ContactLaw,
+    /// Verlet skin (m): pairs within r_i + r_j + skin are listed; the list is rebuilt
+    /// when a particle has moved more than half of it. Default 1 mm.
+    pub skin: f64,
+    /// Factor on the single-contact stable step, for particles in several contacts at
+    /// once. Default 0.5.
+    pub safety_factor: f64,
+    /// A run stops with an error when an overlap exceeds this fraction of the smaller
+    /// radius. Default 0.2.
+    pub max_overlap_ratio: f64,
+    /// At the start, overlaps larger than this fraction of the smaller radius are refused.
+    /// Default 0.01.
+    pub initial_overlap_ratio: f64,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            gravity: DVec3::new(0.0, 0.0, -9.81),
+            dt: 1e-5,
+            law: ContactLaw::default(),
+            skin: 1e-3,
+            safety_factor: 0.5,
+            max_overlap_ratio: 0.2,
+            initial_overlap_ratio: 0.01,
+        }
+    }
+}
+
+/// Forces of one listed pair on its owner (the smaller index): the partner receives
+/// the opposite force and its own torque.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct PairOut {
+    pub force: DVec3,
+    pub torque_owner: DVec3,
+    pub torque_partner: DVec3,
+}
+
+/// Tangential history of one particle–body contact, matched from step to step by the
+/// direction of its normal.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BodyContactHistory {
+    pub body: u32,
+    pub particle: u32,
+    pub normal: DVec3,
+    pub state: TangentialState,
+}
+
+/// Particles, walls and rigid bodies under one contact law.
+#[derive(Debug)]
+pub struct World {
+    pub(crate) config: WorldConfig,
+    pub(crate) materials: MaterialTable,
+    pub(crate) particles: Particles,
+    pub(crate) walls: Vec<PlaneWall>,
+    pub(crate) bodies: Vec<RigidBody>,
+    pub(crate) time: f64,
+    pub(crate) steps: u64,
+    pub(crate) list: NeighborList,
+    pub(crate) pair_out: Vec<PairOut>,
+    /// `wall_stride` entries per particle.
+    pub(crate) wall_history: Vec<TangentialState>,
+    pub(crate) wall_stride: usize,
+    pub(crate) body_history: Vec<BodyContactHistory>,
+    /// Per-particle force and torque from bodies, written by the body pass and consumed
+    /// (and zeroed) by the particle pass.
+    pub(crate) body_force: Vec<DVec3>,
+    pub(crate) body_torque: Vec<DVec3>,
+    /// Dense pair table, `params[a * n + b]`.
+    pub(crate) params: Vec<ContactParams>,
+    pub(crate) n_materials: usize,
+    pub(crate) limit: StepLimit,
+}
+
+impl World {
+    /// Builds a world after checking everything: parameters, materials of every pair
+    /// that can meet, the time step against its stable limit, and initial overlaps.
+    pub fn new(
+        config: WorldConfig,
+        materials: MaterialTable,
+        particles: Particles,
+        walls: Vec<PlaneWall>,
+        bodies: Vec<RigidBody>,
+    ) -> Result<Self, DemError> {
+        finite_vec("gravity", config.gravity)?;
+        positive("time step dt (s)", config.dt)?;
+        positive("skin (m)", config.skin)?;
+        positive("safety_factor", config.safety_factor)?;
+        if config.safety_factor > 1.0 {
+            return Err(DemError::InvalidParameter {
+                what: "safety_factor".into(),
+                value: config.safety_factor,
+                valid: "must be in (0, 1]",
+            });
+        }
+        positive("max_overlap_ratio", config.max_overlap_ratio)?;
+        positive("initial_overlap_ratio", config.initial_overlap_ratio)?;
+        let nm = materials.len();
+        let n = particles.len();
+        if particles.velocity.len() != n
+            || particles.radius.len() != n
+            || particles.mass.len() != n
+            || particles.material.len() != n
+        {
+            return Err(DemError::InvalidParameter {
+                what: "particle arrays".into(),
+                value: n as f64,
+                valid: "all per-particle arrays must have the same length (use Particles::push)",
+            });
+        }
+        for i in 0..n {
+            materials.check_id(particles.material[i], &format!("particle {i}"))?;
+        }
+        for (w, wall) in walls.iter().enumerate() {
+            materials.check_id(wall.material, &format!("wall {w}"))?;
+            finite_vec(format!("velocity of wall {w}"), wall.velocity)?;
+        }
+        for (b, body) in bodies.iter().enumerate() {
+            materials.check_id(body.material, &format!("body {b}"))?;
+            finite_vec(format!("position of body {b}"), body.position)?;
+            finite_vec(format!("velocity of body {b}"), body.velocity)?;
+            finite_vec(
+                format!("angular velocity of body {b}"),
+                body.angular_velocity,
+            )?;
+        }
+        // Every pair that can meet must have parameters.
+        let mut present = vec![false; nm];
+        for &m in &particles.material {
+            present[m as usize] = true;
+        }
+        let mut params = vec![ContactParams::paper_particle(); nm * nm];
+        for a in 0..nm {
+            for b in 0..nm {
+                if let Some(p) = materials.pair(a as u16, b as u16) {
+                    params[a * nm + b] = *p;
+                }
+            }
+        }
+        let mut candidates = Vec::new();
+        let worst = worst_particles(&particles, nm);
+        let law = config.law;
+        let push = |cands: &mut Vec<Candidate>,
+                    p: &ContactParams,
+                    inv_m: f64,
+                    inv_mt: f64,
+                    label: String| {
+            let eta_n = law.damping.effective_eta(p.eta_n);
+            cands.push(Candidate {
+                k: p.k_n,
+                eta: eta_n,
+                mass: 1.0 / inv_m,
+                label: format!("normal {label}"),
+            });
+            if law.tangential != TangentialModel::None {
+                cands.push(Candidate {
+                    k: p.k_s,
+                    eta: p.eta_s,
+                    mass: 1.0 / inv_mt,
+                    label: format!("tangential {label}"),
+                });
+            }
+        };
+        for a in 0..nm {
+            for b in a..nm {
+                if !(present[a] && present[b]) {
+                    continue;
+                }
+                let (wa, wb) = (worst[a], worst[b]);
+                if wa.inv_mass + wb.inv_mass == 0.0 {
+                    continue; // fixed against fixed never interacts
+                }
+                let p = materials.require(a as u16, b as u16)?;
+                let label = format!(
+                    "particle-particle '{}'/'{}'",
+                    materials.name(a as u16),
+                    materials.name(b as u16)
+                );
+                push(
+                    &mut candidates,
+                    p,
+                    wa.inv_mass + wb.inv_mass,
+                    wa.inv_tangential + wb.inv_tangential,
+                    label,
+                );
+            }
+        }
+        let mut other_sides: Vec<(u16, f64, String)> = walls
+            .iter()
+            .enumerate()
+            .map(|(w, wall)| (wall.material, 0.0, format!("wall {w}")))
+            .collect();
+        for (b, body) in bodies.iter().enumerate() {
+            let inv = if body.motion == BodyMotion::Free {
+                1.0 / body.mass
+            } else {
+                0.0
+            };
+            other_sides.push((body.material, inv, format!("body {b}")));
+        }
+        for (mat, inv_other, name) in other_sides {
+            for a in 0..nm {
+                if !present[a] || worst[a].inv_mass == 0.0 {
+                    continue;
+                }
+                let p = materials.require(a as u16, mat)?;
+                let label = format!("particle '{}' with {name}", materials.name(a as u16));
+                push(
+                    &mut candidates,
+                    p,
+                    worst[a].inv_mass + inv_other,
+                    worst[a].inv_tangential + inv_other,
+                    label,
+                );
+            }
+        }
+        let limit = timestep::limit(&candidates, config.safety_factor);
+        if config.dt > limit.dt {
+            return Err(DemError::UnstableTimeStep {
+                requested: config.dt,
+                limit: limit.dt,
+                reason: limit.reason.clone(),
+            });
+        }
+        let bytes = estimate_bytes(n, walls.len());
+        const LIMIT: u64 = 16 << 30;
+        if bytes > LIMIT {
+            return Err(DemError::TooLarge {
+                what: format!("a world of {n} particles"),
+                bytes,
+                limit: LIMIT,
+            });
+        }
+        let wall_stride = walls.len().max(1);
+        let mut world = Self {
+            config,
+            materials,
+            particles,
+            walls,
+            bodies,
+            time: 0.0,
+            steps: 0,
+            list: NeighborList::new(config.skin),
+            pair_out: Vec::new(),
+            wall_history: vec![TangentialState::default(); n * wall_stride],
+            wall_stride,
+            body_history: Vec::new(),
+            body_force: vec![DVec3::ZERO; n],
+            body_torque: vec![DVec3::ZERO; n],
+            params,
+            n_materials: nm,
+            limit,
+        };
+        world.rebuild_list();
+        world.check_initial_overlaps()?;
+        Ok(world)
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &WorldConfig {
+        &self.config
+    }
+
+    /// The stable step and what limits it.
+    pub fn step_limit(&self) -> &StepLimit {
+        &self.limit
+    }
+
+    /// The particles.
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// Mutable access to the particles' state. The neighbour list is rebuilt before the
+    /// next step (history of pairs that stay within reach is kept).
+    pub fn particles_mut(&mut self) -> &mut Particles {
+        self.list.stale = true;
+        &mut self.particles
+    }
+
+    /// The walls.
+    pub fn walls(&self) -> &[PlaneWall] {
+        &self.walls
+    }
+
+    /// Mutable walls (e.g. to move one).
+    pub fn walls_mut(&mut self) -> &mut [PlaneWall] {
+        &mut self.walls
+    }
+
+    /// The rigid bodies.
+    pub fn bodies(&self) -> &[RigidBody] {
+        &self.bodies
+    }
+
+    /// One body, mutable (e.g. to set a kinematic body's pose and velocity).
+    pub fn body_mut(&mut self, index: usize) -> Result<&mut RigidBody, DemError> {
+        let count = self.bodies.len();
+        self.bodies.get_mut(index).ok_or(DemError::NoSuchIndex {
+            what: "body",
+            index,
+            count,
+        })
+    }
+
+    /// The material table.
+    pub fn materials(&self) -> &MaterialTable {
+        &self.materials
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Neighbour-list builds so far.
+    pub fn list_builds(&self) -> u64 {
+        self.list.builds
+    }
+
+    /// Changes the time step, checked against the stable limit.
+    pub fn set_dt(&mut self, dt: f64) -> Result<(), DemError> {
+        positive("time step dt (s)", dt)?;
+        if dt > self.limit.dt {
+            return Err(DemError::UnstableTimeStep {
+                requested: dt,
+                limit: self.limit.dt,
+                reason: self.limit.reason.clone(),
+            });
+        }
+        self.config.dt = dt;
+        Ok(())
+    }
+
+    pub(crate) fn rebuild_list(&mut self) {
+        let mobility = &self.particles.mobility;
+        self.list
+            .rebuild(&self.particles.position, &self.particles.radius, |i, j| {
+                !(mobility[i] == Mobility::Fixed && mobility[j] == Mobility::Fixed)
+            });
+        self.pair_out.clear();
+        self.pair_out.resize(self.list.len(), PairOut::default());
+    }
+
+    fn check_initial_overlaps(&self) -> Result<(), DemError> {
+        let p = &self.particles;
+        let ratio = self.config.initial_overlap_ratio;
+        for k in 0..self.list.len() {
+            let (i, j) = (self.list.owner[k] as usize, self.list.partner[k] as usize);
+            let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).length();
+            let tol = ratio * p.radius[i].min(p.radius[j]);
+            if overlap > tol {
+                return Err(DemError::InitialOverlap {
+                    what: format!("particles {i} and {j}"),
+                    overlap,
+                    tolerance: tol,
+                    ratio,
+                });
+            }
+        }
+        for (w, wall) in self.walls.iter().enumerate() {
+            for i in 0..p.len() {
+                let overlap = p.radius[i] - wall.distance(p.position[i]);
+                let tol = ratio * p.radius[i];
+                if overlap > tol {
+                    return Err(DemError::InitialOverlap {
+                        what: format!("particle {i} and wall {w}"),
+                        overlap,
+                        tolerance: tol,
+                        ratio,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Elastic energy stored in the normal and tangential springs of all contacts (J).
+    pub fn elastic_energy(&self) -> f64 {
+        let p = &self.particles;
+        let law = &self.config.law;
+        let nm = self.n_materials;
+        let mut e = 0.0;
+        for k in 0..self.list.len() {
+            let (i, j) = (self.list.owner[k] as usize, self.list.partner[k] as usize);
+            let delta = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).length();
+            if delta > 0.0 {
+                let c = &self.params[p.material[i] as usize * nm + p.material[j] as usize];
+                e += law.normal_energy(c, delta);
+                if law.tangential != TangentialModel::None {
+                    e += 0.5 * c.k_s * self.list.history[k].xi.length_squared();
+                }
+            }
+        }
+        for (w, wall) in self.walls.iter().enumerate() {
+            for i in 0..p.len() {
+                let delta = p.radius[i] - wall.distance(p.position[i]);
+                if delta > 0.0 {
+                    let c = &self.params[p.material[i] as usize * nm + wall.material as usize];
+                    e += law.normal_energy(c, delta);
+                    if law.tangential != TangentialModel::None {
+                        e += 0.5
+                            * c.k_s
+                            * self.wall_history[i * self.wall_stride + w]
+                                .xi
+                                .length_squared();
+                    }
+                }
+            }
+        }
+        e
+    }
+
+    /// Gravitational potential energy −Σ m g·x of the free particles (J).
+    pub fn potential_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| p.mobility[i] == Mobility::Free)
+            .map(|i| -p.mass[i] * self.config.gravity.dot(p.position[i]))
+            .sum()
+    }
+}
+
+#[derive(Clone, Copy, Default)]
+struct Worst {
+    inv_mass: f64,
+    inv_tangential: f64,
+}
+
+/// Per material, the largest 1/m and 1/m + r²/I among its free particles (the lightest
+/// contact partners limit the step).
+fn worst_particles(p: &Particles, nm: usize) -> Vec<Worst> {
+    let mut w = vec![Worst::default(); nm];
+    for i in 0..p.len() {
+        if p.mobility[i] == Mobility::Fixed {
+            continue;
+        }
+        let m = p.material[i] as usize;
+        let inv = 1.0 / p.mass[i];
+        let inv_t = inv + p.radius[i] * p.radius[i] / p.inertia[i];
+        w[m].inv_mass = w[m].inv_mass.max(inv);
+        w[m].inv_tangential = w[m].inv_tangential.max(inv_t);
+    }
+    w
+}
+
+/// Rough memory need (bytes): per-particle arrays plus ~8 listed pairs per particle.
+fn estimate_bytes(n: usize, walls: usize) -> u64 {
+    let per_particle = 10 * 24 + 4 * 8 + 32 * walls.max(1) + 8 * (4 + 4 + 4 + 32 + 72);
+    (n as u64) * per_particle as u64
+}

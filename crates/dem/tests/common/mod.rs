@@ -1,0 +1,87 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use carve_dem::{
+    ContactParams, MaterialTable, ParticleSpec, Particles, PlaneWall, World, WorldConfig,
+};
+use glam::DVec3;
+
+/// Table 2 particle radius (m) and mass (kg).
+pub const R: f64 = 7e-3;
+pub const M: f64 = 1.1e-4;
+
+/// A table with "snow" (0) and "wall" (1), both pairs set to `p`.
+pub fn materials(p: ContactParams) -> MaterialTable {
+    let mut m = MaterialTable::new();
+    let snow = m.add("snow");
+    let wall = m.add("wall");
+    m.set_pair(snow, snow, p).unwrap();
+    m.set_pair(snow, wall, p).unwrap();
+    m
+}
+
+/// One particle at rest at `x`.
+pub fn one(x: DVec3) -> Particles {
+    let mut p = Particles::new();
+    p.push(ParticleSpec::at_rest(x, R, M, 0)).unwrap();
+    p
+}
+
+/// A floor at z = 0.
+pub fn floor() -> Vec<PlaneWall> {
+    vec![PlaneWall::new(DVec3::ZERO, DVec3::Z, 1).unwrap()]
+}
+
+/// World with the given pieces and config.
+pub fn world(
+    config: WorldConfig,
+    p: ContactParams,
+    particles: Particles,
+    walls: Vec<PlaneWall>,
+) -> World {
+    World::new(config, materials(p), particles, walls, vec![]).unwrap()
+}
+
+/// A deterministic pseudo-random sequence in [0, 1) (xorshift64*).
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn in_range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// Particles on a jittered cubic lattice inside a box of `n` per side, spacing `s`
+/// (m), with random velocities of size up to `v` (m/s).
+pub fn cloud(n: usize, s: f64, v: f64, seed: u64) -> Particles {
+    let mut rng = Rng(seed);
+    let mut p = Particles::new();
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let x = DVec3::new(i as f64, j as f64, k as f64) * s
+                    + DVec3::new(
+                        rng.in_range(-0.1, 0.1),
+                        rng.in_range(-0.1, 0.1),
+                        rng.in_range(-0.1, 0.1),
+                    ) * (s - 2.0 * R);
+                let vel = DVec3::new(
+                    rng.in_range(-1.0, 1.0),
+                    rng.in_range(-1.0, 1.0),
+                    rng.in_range(-1.0, 1.0),
+                ) * v;
+                let mut spec = ParticleSpec::at_rest(x, R * rng.in_range(0.8, 1.0), M, 0);
+                spec.velocity = vel;
+                spec.angular_velocity =
+                    DVec3::new(rng.in_range(-1.0, 1.0), rng.in_range(-1.0, 1.0), 0.0) * 50.0;
+                p.push(spec).unwrap();
+            }
+        }
+    }
+    p
+}

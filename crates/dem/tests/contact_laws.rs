@@ -1,0 +1,333 @@
+//! The contact law against answers known in advance.
+
+mod common;
+
+use approx::assert_relative_eq;
+use carve_dem::{
+    ContactParams, DampingModel, PlaneWall, RollingModel, TangentialModel, WorldConfig,
+};
+use common::*;
+use glam::DVec3;
+
+/// A resting sphere sinks m g / k_n into a floor (eq. (1) at equilibrium).
+#[test]
+fn resting_overlap_is_weight_over_stiffness() {
+    let p = ContactParams::paper_particle();
+    let mut w = world(
+        WorldConfig::default(),
+        p,
+        one(DVec3::new(0.0, 0.0, R)),
+        floor(),
+    );
+    w.run(30_000).unwrap();
+    let sink = R - w.particles().position[0].z;
+    assert_relative_eq!(sink, M * 9.81 / p.k_n, max_relative = 1e-6);
+    assert!(w.particles().velocity[0].length() < 1e-9);
+}
+
+/// Resting on another (fixed) sphere, the overlap is again m g / k_n.
+#[test]
+fn resting_on_a_fixed_sphere() {
+    let p = ContactParams::paper_particle();
+    let mut ps = carve_dem::Particles::new();
+    let mut base = carve_dem::ParticleSpec::at_rest(DVec3::ZERO, R, M, 0);
+    base.mobility = carve_dem::Mobility::Fixed;
+    ps.push(base).unwrap();
+    ps.push(carve_dem::ParticleSpec::at_rest(
+        DVec3::new(0.0, 0.0, 2.0 * R),
+        R,
+        M,
+        0,
+    ))
+    .unwrap();
+    let mut w = world(WorldConfig::default(), p, ps, vec![]);
+    w.run(30_000).unwrap();
+    let overlap = 2.0 * R - w.particles().position[1].z;
+    assert_relative_eq!(overlap, M * 9.81 / p.k_n, max_relative = 1e-6);
+    assert_eq!(
+        w.particles().position[0],
+        DVec3::ZERO,
+        "a fixed particle must not move"
+    );
+}
+
+/// Head-on impact of two spheres without gravity: restitution equals the damped
+/// oscillator's exp(−ζ π / √(1−ζ²)) when under-damped.
+#[test]
+fn restitution_matches_damped_oscillator() {
+    let mut p = ContactParams::paper_particle();
+    p.eta_n = 0.2; // ζ ≈ 0.14 for the pair
+    let m_eff = M / 2.0;
+    let zeta = p.eta_n / (2.0 * (p.k_n * m_eff).sqrt());
+    let expected = (-zeta * std::f64::consts::PI / (1.0 - zeta * zeta).sqrt()).exp();
+    let v0 = 0.5;
+    let mut ps = carve_dem::Particles::new();
+    for (x, v) in [(-R - 1e-4, v0), (R + 1e-4, -v0)] {
+        let mut s = carve_dem::ParticleSpec::at_rest(DVec3::new(x, 0.0, 0.0), R, M, 0);
+        s.velocity = DVec3::new(v, 0.0, 0.0);
+        ps.push(s).unwrap();
+    }
+    let cfg = WorldConfig {
+        gravity: DVec3::ZERO,
+        dt: 1e-7,
+        ..WorldConfig::default()
+    };
+    let mut w = world(cfg, p, ps, vec![]);
+    w.run(20_000).unwrap();
+    let v_after = w.particles().velocity[1].x;
+    // Step error of the contact duration is O(dt / t_c) with t_c ≈ 1.7e-4 s.
+    assert_relative_eq!(v_after / v0, expected, max_relative = 2e-3);
+    assert!(v_after > 0.0);
+}
+
+/// With Table 2's damping (ζ ≈ 1.36 for a pair), an impact has zero restitution: the
+/// spheres end at rest relative to each other, never separating.
+#[test]
+fn over_damped_impact_does_not_bounce() {
+    let p = ContactParams::paper_particle();
+    let v0 = 0.5;
+    let mut ps = carve_dem::Particles::new();
+    for (x, v) in [(-R - 1e-4, v0), (R + 1e-4, -v0)] {
+        let mut s = carve_dem::ParticleSpec::at_rest(DVec3::new(x, 0.0, 0.0), R, M, 0);
+        s.velocity = DVec3::new(v, 0.0, 0.0);
+        ps.push(s).unwrap();
+    }
+    let cfg = WorldConfig {
+        gravity: DVec3::ZERO,
+        dt: 1e-6,
+        ..WorldConfig::default()
+    };
+    let mut w = world(cfg, p, ps, vec![]);
+    w.run(20_000).unwrap();
+    let rel = w.particles().velocity[1].x - w.particles().velocity[0].x;
+    assert!(
+        rel.abs() < 1e-3 * v0,
+        "relative velocity after 20 ms: {rel}"
+    );
+    // Clamping tension (LAMMPS limit_damping) lets them part with a small velocity: the
+    // literal Voigt model is what gives zero.
+    let cfg2 = WorldConfig {
+        law: carve_dem::ContactLaw {
+            damping: DampingModel::ViscousNoTension,
+            ..Default::default()
+        },
+        ..cfg
+    };
+    let mut ps2 = carve_dem::Particles::new();
+    for (x, v) in [(-R - 1e-4, v0), (R + 1e-4, -v0)] {
+        let mut s = carve_dem::ParticleSpec::at_rest(DVec3::new(x, 0.0, 0.0), R, M, 0);
+        s.velocity = DVec3::new(v, 0.0, 0.0);
+        ps2.push(s).unwrap();
+    }
+    let mut w2 = world(cfg2, p, ps2, vec![]);
+    w2.run(20_000).unwrap();
+    let rel2 = w2.particles().velocity[1].x - w2.particles().velocity[0].x;
+    assert!(
+        rel2 > 1e-3 * v0,
+        "clamped damping should let them part: {rel2}"
+    );
+}
+
+/// Gravity tilted by θ against a floor: a sphere that cannot roll (the paper's μ_r)
+/// sticks when tan θ < μ and slides at g (sin θ − μ cos θ) when tan θ > μ.
+#[test]
+fn incline_sticks_below_and_slides_above_the_friction_angle() {
+    let mu = 0.3;
+    let p = ContactParams::paper_particle().with_friction(mu);
+    for (theta_deg, slides) in [(14.0_f64, false), (25.0, true), (40.0, true)] {
+        let th = theta_deg.to_radians();
+        let g = 9.81;
+        let cfg = WorldConfig {
+            gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
+            ..WorldConfig::default()
+        };
+        let mut w = world(
+            cfg,
+            p,
+            one(DVec3::new(0.0, 0.0, R - M * g * th.cos() / p.k_n)),
+            floor(),
+        );
+        w.run(5_000).unwrap(); // 50 ms to settle the contact
+        let x0 = w.particles().position[0].x;
+        let v0 = w.particles().velocity[0].x;
+        let t = 0.1;
+        w.run((t / 1e-5) as u64).unwrap();
+        let x1 = w.particles().position[0].x;
+        assert!(
+            w.particles().angular_velocity[0].length() == 0.0,
+            "must not turn"
+        );
+        if slides {
+            let a = g * (th.sin() - mu * th.cos());
+            let expected = v0 * t + 0.5 * a * t * t;
+            assert_relative_eq!(x1 - x0, expected, max_relative = 1e-3);
+        } else {
+            assert!(
+                (x1 - x0).abs() < 1e-9,
+                "θ = {theta_deg}°: crept {:e} m",
+                x1 - x0
+            );
+        }
+    }
+}
+
+/// Static above dynamic friction: a sphere at rest holds at an angle between atan μ_d
+/// and atan μ_s; once pushed into sliding it slides at the dynamic rate.
+#[test]
+fn static_friction_holds_dynamic_friction_slides() {
+    let p = ContactParams {
+        mu_static: 0.167,
+        mu_dynamic: 0.122,
+        ..ContactParams::paper_particle()
+    };
+    let th = 8.0_f64.to_radians(); // tan = 0.1405: between 0.122 and 0.167
+    let g = 9.81;
+    let cfg = WorldConfig {
+        gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
+        ..WorldConfig::default()
+    };
+    let start = DVec3::new(0.0, 0.0, R - M * g * th.cos() / p.k_n);
+    let mut w = world(cfg, p, one(start), floor());
+    w.run(5_000).unwrap();
+    let held = w.particles().position[0].x;
+    w.run(15_000).unwrap();
+    assert_eq!(
+        w.particles().position[0].x,
+        held,
+        "static friction must hold"
+    );
+    // It has moved only by the stretch of the tangential spring, m g sin θ / k_s.
+    assert_relative_eq!(held, M * g * th.sin() / p.k_s, max_relative = 1e-6);
+    // The same, launched down the slope: it keeps sliding, accelerating at the dynamic rate.
+    let mut ps = one(start);
+    ps.velocity[0] = DVec3::new(0.2, 0.0, 0.0);
+    let mut w = world(cfg, p, ps, floor());
+    w.run(1_000).unwrap();
+    let (x0, v0) = (w.particles().position[0].x, w.particles().velocity[0].x);
+    w.run(10_000).unwrap();
+    let a = g * (th.sin() - p.mu_dynamic * th.cos());
+    assert_relative_eq!(
+        w.particles().velocity[0].x - v0,
+        a * 0.1,
+        max_relative = 1e-3
+    );
+    assert!(w.particles().position[0].x > x0);
+}
+
+/// Eq. (3)-(4) on the sub-model: below the threshold no torque, above it r F_s − M_t.
+#[test]
+fn rolling_threshold_sub_model() {
+    let law = RollingModel::PaperThreshold;
+    let r = R;
+    let f_n = 1e-3;
+    let mu_r = 28.6;
+    // Table 2: |r F_s| ≤ μ_t r F_n is far below M_t: never a torque.
+    let t_s = DVec3::new(0.0, 0.12 * r * f_n, 0.0);
+    assert_eq!(law.torque(t_s, r, f_n, mu_r), DVec3::ZERO);
+    // A small μ_r: the torque is reduced by M_t, in its own direction.
+    let mu_r = 0.05;
+    let t_s = DVec3::new(0.0, -0.12 * r * f_n, 0.0);
+    let t = law.torque(t_s, r, f_n, mu_r);
+    assert_relative_eq!(t.y, -(0.12 - 0.05) * r * f_n, max_relative = 1e-12);
+    assert_eq!(t.x, 0.0);
+    assert_eq!(RollingModel::None.torque(t_s, r, f_n, mu_r), t_s);
+}
+
+/// Eq. (3)-(4) in a world: a sphere sliding on a floor under a tilted gravity spins up
+/// at (μ − μ_r) r F_n / I with a small μ_r, and not at all with Table 2's μ_r.
+#[test]
+fn sliding_sphere_spins_up_at_the_rolling_threshold_rate() {
+    let mu = 0.3;
+    let th = 50.0_f64.to_radians();
+    let g = 9.81;
+    for (mu_r, spins) in [(0.05, true), (28.6, false)] {
+        let p = ContactParams {
+            mu_roll: mu_r,
+            ..ContactParams::paper_particle().with_friction(mu)
+        };
+        let cfg = WorldConfig {
+            gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
+            dt: 2e-6,
+            ..WorldConfig::default()
+        };
+        let mut w = world(
+            cfg,
+            p,
+            one(DVec3::new(0.0, 0.0, R - M * g * th.cos() / p.k_n)),
+            floor(),
+        );
+        w.run(2_000).unwrap();
+        let w0 = w.particles().angular_velocity[0].y;
+        w.run(2_500).unwrap(); // 5 ms
+        let dw = w.particles().angular_velocity[0].y - w0;
+        let f_n = M * g * th.cos();
+        let inertia = 0.4 * M * R * R;
+        let lever = R - f_n / p.k_n;
+        if spins {
+            let expected = (mu - mu_r) * lever * f_n / inertia * 5e-3;
+            // Rolling down +x about +y is positive.
+            assert_relative_eq!(dw, expected, max_relative = 1e-3);
+        } else {
+            assert_eq!(dw, 0.0);
+        }
+    }
+}
+
+/// The two readings of the Coulomb cap agree while sliding steadily (the cap is μ F_n
+/// either way) and differ while sticking under a dashpot transient.
+#[test]
+fn both_cap_readings_slide_at_coulomb() {
+    for model in [
+        TangentialModel::HistorySpringCap,
+        TangentialModel::HistoryTotalCap,
+    ] {
+        let mu = 0.3;
+        let p = ContactParams::paper_particle().with_friction(mu);
+        let th = 30.0_f64.to_radians();
+        let g = 9.81;
+        let cfg = WorldConfig {
+            gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
+            law: carve_dem::ContactLaw {
+                tangential: model,
+                ..Default::default()
+            },
+            ..WorldConfig::default()
+        };
+        let mut w = world(
+            cfg,
+            p,
+            one(DVec3::new(0.0, 0.0, R - M * g * th.cos() / p.k_n)),
+            floor(),
+        );
+        w.run(3_000).unwrap();
+        let v0 = w.particles().velocity[0].x;
+        w.run(5_000).unwrap();
+        let a = (w.particles().velocity[0].x - v0) / 0.05;
+        assert_relative_eq!(a, g * (th.sin() - mu * th.cos()), max_relative = 1e-6);
+    }
+}
+
+/// A wall moving at constant speed drags a resting sphere by friction until it moves
+/// with the wall.
+#[test]
+fn moving_wall_drags_by_friction() {
+    let p = ContactParams::paper_particle().with_friction(0.5);
+    let mut walls = floor();
+    walls[0].velocity = DVec3::new(0.05, 0.0, 0.0);
+    let cfg = WorldConfig {
+        law: carve_dem::ContactLaw {
+            rolling: RollingModel::PaperThreshold,
+            ..Default::default()
+        },
+        ..WorldConfig::default()
+    };
+    let mut w = world(
+        cfg,
+        p,
+        one(DVec3::new(0.0, 0.0, R - M * 9.81 / p.k_n)),
+        walls,
+    );
+    w.run(20_000).unwrap();
+    assert_relative_eq!(w.particles().velocity[0].x, 0.05, max_relative = 1e-6);
+    let _ = PlaneWall::new(DVec3::ZERO, DVec3::X, 1).unwrap();
+}
