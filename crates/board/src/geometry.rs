@@ -95,6 +95,17 @@ impl Profile {
     /// (tips, bend ends, contact points, mid-length) plus enough stations between them that
     /// no segment is longer than `res` m or turns more than 3° in a bend.
     pub fn stations(&self, spec: &BoardSpec, res: f64) -> Vec<f64> {
+        self.stations_marked(spec, res)
+            .into_iter()
+            .map(|(s, _)| s)
+            .collect()
+    }
+
+    /// As [`Profile::stations`], each with a flag: true for the stations the convex hull
+    /// needs (breakpoints and stations inside a bend). Between those, the plate is ruled
+    /// and no wider than at the interval's ends, so the other stations add nothing to
+    /// the hull, only coplanar points.
+    pub fn stations_marked(&self, spec: &BoardSpec, res: f64) -> Vec<(f64, bool)> {
         let h = self.half_length;
         let le = 0.5 * spec.effective_edge_m;
         let mut breaks = vec![
@@ -118,15 +129,27 @@ impl Profile {
             let len = b - a;
             // Angle turned over this interval (non-zero only inside a bend).
             let turn = (self.at(b).1.angle_between(self.at(a).1)).abs();
-            let n_len = (len / res).ceil();
+            // The outline is steeper than the centreline along a sidecut: bound the
+            // edge's segment length by the steepest slope in the interval (at the end
+            // nearer a contact point, where |dy/ds| = |s| / √(R² − s²) is largest).
+            let slope = match spec.sidecut {
+                Sidecut::Radius(_) if a.abs().min(b.abs()) >= le - 1e-12 && a * b >= 0.0 => 0.0,
+                Sidecut::Radius(r) => {
+                    let sm = a.abs().max(b.abs()).min(le);
+                    sm / (r * r - sm * sm).max(f64::MIN_POSITIVE).sqrt()
+                }
+                Sidecut::Straight => 0.0,
+            };
+            let outline = len * (1.0 + slope * slope).sqrt();
+            let n_len = (len.max(outline) / res).ceil();
             let n_turn = (turn / step).ceil();
             let n = n_len.max(n_turn).max(1.0) as usize;
             for k in 0..n {
-                out.push(a + len * k as f64 / n as f64);
+                out.push((a + len * k as f64 / n as f64, k == 0 || turn > 1e-6));
             }
         }
         if let Some(last) = breaks.last() {
-            out.push(*last);
+            out.push((*last, true));
         }
         out
     }
@@ -161,6 +184,9 @@ pub struct Built {
     pub stations: Vec<f64>,
     /// Number of cells across the width.
     pub cells_across: usize,
+    /// The points whose convex hull is the plate's convex hull (corners of the hull
+    /// stations), m.
+    pub hull_points: Vec<DVec3>,
 }
 
 /// Builds the structured mesh of a validated spec.
@@ -171,7 +197,8 @@ pub struct Built {
 pub fn build(spec: &BoardSpec) -> Built {
     let profile = Profile::new(spec);
     let res = spec.resolution_m;
-    let stations = profile.stations(spec, res);
+    let marked = profile.stations_marked(spec, res);
+    let stations: Vec<f64> = marked.iter().map(|(s, _)| *s).collect();
     let ny = ((spec.width_m / res).ceil() as usize).max(2);
     let ns = stations.len();
     let row = ny + 1;
@@ -180,9 +207,17 @@ pub fn build(spec: &BoardSpec) -> Built {
     let mut vertices = Vec::with_capacity(2 * ns * row);
     let mut edges = [Vec::with_capacity(ns), Vec::with_capacity(ns)];
     let mut tops = Vec::with_capacity(ns * row);
-    for &s in &stations {
+    let mut hull_points = Vec::new();
+    for &(s, hull) in &marked {
         let (p, up) = profile.at(s);
         let hw = half_width(spec, s);
+        if hull {
+            for y in [-hw, hw] {
+                let b = p + DVec3::new(0.0, y, 0.0);
+                hull_points.push(b);
+                hull_points.push(b + t * up);
+            }
+        }
         for j in 0..=ny {
             let y = hw * (-1.0 + 2.0 * j as f64 / ny as f64);
             let b = p + DVec3::new(0.0, y, 0.0);
@@ -248,5 +283,6 @@ pub fn build(spec: &BoardSpec) -> Built {
         edges,
         stations,
         cells_across: ny,
+        hull_points,
     }
 }

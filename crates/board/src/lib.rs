@@ -61,6 +61,10 @@ pub struct Board {
     pub stations_m: Vec<f64>,
     /// Number of mesh cells across the width.
     pub cells_across: usize,
+    /// Points whose convex hull is the plate's convex hull: the four corners of the
+    /// cross-section at the breakpoints and in the bends, m. (The mesh's own vertices
+    /// hold long runs of coplanar points on which parry's quickhull can fail.)
+    pub hull_points: Vec<DVec3>,
 }
 
 /// A triangle mesh in the board frame.
@@ -100,12 +104,6 @@ impl BoardMesh {
     pub fn to_trimesh(&self) -> Result<parry3d_f64::shape::TriMesh, BoardError> {
         parry3d_f64::shape::TriMesh::new(self.vertices.clone(), self.triangles.clone())
             .map_err(|e| BoardError::Mesh(format!("{e:?}")))
-    }
-
-    /// The convex hull of the vertices (parry's `convex_hull`): points and triangles, for
-    /// broad-phase bounds.
-    pub fn convex_hull(&self) -> (Vec<DVec3>, Vec<[u32; 3]>) {
-        parry3d_f64::transformation::convex_hull(&self.vertices)
     }
 
     /// Axis-aligned bounds (min, max) of the vertices, m.
@@ -212,6 +210,7 @@ impl Board {
             base_area_m2,
             stations_m: built.stations,
             cells_across: built.cells_across,
+            hull_points: built.hull_points,
             spec,
         })
     }
@@ -220,6 +219,37 @@ impl Board {
     pub fn projected_length_m(&self) -> f64 {
         let (lo, hi) = self.mesh.bounds();
         hi.x - lo.x
+    }
+
+    /// The plate's convex hull (parry's `try_convex_hull` of [`Board::hull_points`]):
+    /// points and outward triangles, m, for broad-phase bounds.
+    ///
+    /// The hull is computed on the points scaled to a unit box and scaled back: parry
+    /// treats a plate 1 mm thick and 0.5 m long as flat and returns a two-sided polygon
+    /// otherwise. An affine map preserves the hull and its orientation.
+    pub fn convex_hull(&self) -> Result<(Vec<DVec3>, Vec<[u32; 3]>), BoardError> {
+        let (lo, hi) = self.hull_points.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+        );
+        let centre = 0.5 * (lo + hi);
+        let ext = (hi - lo).max(DVec3::splat(1e-12));
+        let scaled: Vec<DVec3> = self
+            .hull_points
+            .iter()
+            .map(|p| (*p - centre) / ext)
+            .collect();
+        let (pts, tris) = parry3d_f64::transformation::try_convex_hull(&scaled)
+            .map_err(|e| BoardError::Mesh(format!("convex hull: {e:?}")))?;
+        Ok((pts.into_iter().map(|p| p * ext + centre).collect(), tris))
+    }
+
+    /// The plate's convex hull as a parry `ConvexPolyhedron` (from
+    /// [`Board::convex_hull`]).
+    pub fn convex_polyhedron(&self) -> Result<parry3d_f64::shape::ConvexPolyhedron, BoardError> {
+        let (pts, tris) = self.convex_hull()?;
+        parry3d_f64::shape::ConvexPolyhedron::from_convex_mesh(pts, &tris)
+            .ok_or_else(|| BoardError::Mesh("parry rejected the convex hull".into()))
     }
 
     /// The mesh as a parry `TriMesh`. Shorthand for `self.mesh.to_trimesh()`.

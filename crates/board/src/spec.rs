@@ -300,13 +300,13 @@ impl BoardSpec {
                     self.thickness_m
                 )
             } else {
-                "[0, 10] m".to_string()
+                "[0, ∞) m (unused while the angle is 0)".to_string()
             };
-            if !k.bend_radius_m.is_finite() || k.bend_radius_m < 0.0 || k.bend_radius_m > 10.0 {
+            if !k.bend_radius_m.is_finite() || k.bend_radius_m < 0.0 {
                 let reason = if k.bend_radius_m < 0.0 {
                     "negative"
                 } else {
-                    "not a finite number in range"
+                    "not a finite number"
                 };
                 return Err(violation(
                     &format!("{name}.bend_radius_m"),
