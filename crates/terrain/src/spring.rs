@@ -95,17 +95,17 @@ pub enum TerrainError {
     },
 }
 
-/// The linear spring snow model over a surface.
-pub struct LinearSpring {
+/// The linear spring snow model over a surface `S` (the slope plane by default).
+pub struct LinearSpring<S: Surface = PlaneSurface> {
     params: SpringParams,
-    surface: Box<dyn Surface>,
+    surface: S,
     elements: Vec<SpringElement>,
     total_area: f64,
     /// Elements in contact at the last evaluation.
     last_contacts: usize,
 }
 
-impl std::fmt::Debug for LinearSpring {
+impl<S: Surface> std::fmt::Debug for LinearSpring<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LinearSpring")
             .field("params", &self.params)
@@ -115,19 +115,21 @@ impl std::fmt::Debug for LinearSpring {
     }
 }
 
-impl LinearSpring {
+impl LinearSpring<PlaneSurface> {
     /// A linear spring model on the slope plane.
     pub fn on_plane(
         params: SpringParams,
         elements: Vec<SpringElement>,
     ) -> Result<Self, TerrainError> {
-        Self::new(params, Box::new(PlaneSurface), elements)
+        Self::new(params, PlaneSurface, elements)
     }
+}
 
+impl<S: Surface> LinearSpring<S> {
     /// A linear spring model over `surface` reacting on the board's base `elements`.
     pub fn new(
         params: SpringParams,
-        surface: Box<dyn Surface>,
+        surface: S,
         elements: Vec<SpringElement>,
     ) -> Result<Self, TerrainError> {
         let bad = |field, message: String| Err(TerrainError::InvalidParam { field, message });
@@ -212,18 +214,25 @@ impl LinearSpring {
     pub fn wrench(&self, state: &BoardState) -> (Wrench, usize) {
         let p = &self.params;
         let cog = state.cog();
-        let q = state.orientation;
+        let rot = DMat3::from_quat(state.orientation);
+        let row_z = rot.row(2);
+        let z_cut = self.surface.max_height();
+        let (v0, w) = (state.velocity, state.angular_velocity);
         let mut force = DVec3::ZERO;
         let mut moment = DVec3::ZERO;
         let mut contacts = 0;
         let vs2 = p.slip_speed * p.slip_speed;
         for e in &self.elements {
-            let pos = state.to_slope(e.centre);
+            // Cheap cull: above the highest point of the surface, no contact.
+            if state.origin.z + row_z.dot(e.centre) >= z_cut {
+                continue;
+            }
+            let pos = state.origin + rot * e.centre;
             let depth = self.surface.height(pos.x, pos.y) - pos.z;
             if depth <= 0.0 {
                 continue;
             }
-            let n = q * e.normal;
+            let n = rot * e.normal;
             let ns = self.surface.normal(pos.x, pos.y);
             // An element that faces away from the snow (board upside down) gets nothing.
             if n.dot(ns) >= 0.0 {
@@ -234,12 +243,13 @@ impl LinearSpring {
                 ReactionDirection::SurfaceNormal => ns,
             };
             let f_r = p.k * e.area * depth;
-            let v = state.point_velocity(pos);
+            let arm = pos - cog;
+            let v = v0 + w.cross(arm);
             let v_t = v - dir * v.dot(dir);
             let f_f = v_t * (-p.mu * f_r / (v_t.length_squared() + vs2).sqrt());
             let f = dir * f_r + f_f;
             force += f;
-            moment += (pos - cog).cross(f);
+            moment += arm.cross(f);
             contacts += 1;
         }
         (Wrench { force, moment }, contacts)
@@ -359,7 +369,7 @@ impl LinearSpring {
     }
 }
 
-impl Snow for LinearSpring {
+impl<S: Surface> Snow for LinearSpring<S> {
     fn name(&self) -> &str {
         "linear-spring"
     }

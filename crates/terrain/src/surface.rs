@@ -11,6 +11,11 @@ pub trait Surface: Send + Sync {
     fn height(&self, x: f64, y: f64) -> f64;
     /// Unit normal of the surface at (x, y), pointing out of the snow.
     fn normal(&self, x: f64, y: f64) -> DVec3;
+    /// An upper bound of `height` over the whole surface, m (lets a contact search skip
+    /// points above it). Default: +∞ (no skipping).
+    fn max_height(&self) -> f64 {
+        f64::INFINITY
+    }
 }
 
 /// The slope plane itself: z = 0 in the slope frame, normal +Z. It extends without end;
@@ -24,5 +29,8 @@ impl Surface for PlaneSurface {
     }
     fn normal(&self, _x: f64, _y: f64) -> DVec3 {
         DVec3::Z
+    }
+    fn max_height(&self) -> f64 {
+        0.0
     }
 }

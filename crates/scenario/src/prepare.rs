@@ -1,0 +1,182 @@
+//! Assembling a validated scenario into a run: board, snow model, configuration.
+
+use std::path::{Path, PathBuf};
+
+use glam::{DQuat, DVec3};
+
+use carve_board::Board;
+use carve_ride::{
+    orientation_from_angles, Pose, RigidBody, RunConfig, SlopeBounds, Snow, StartState,
+};
+use carve_terrain::{LinearSpring, SpringElement, SpringParams};
+
+use crate::error::ScenarioError;
+use crate::spec::{Scenario, SnowModel};
+
+/// The time at which runs report the board's position, speed and posture separately:
+/// the paper's 0.8 s mark (Figure 9), s.
+pub const REPORT_TIME_S: f64 = 0.8;
+
+/// A scenario made ready to run.
+pub struct Prepared {
+    /// The scenario as loaded.
+    pub scenario: Scenario,
+    /// The scenario file.
+    pub scenario_path: PathBuf,
+    /// The board file, resolved against the scenario's folder.
+    pub board_path: PathBuf,
+    /// The board.
+    pub board: Board,
+    /// The board as a rigid body.
+    pub body: RigidBody,
+    /// The snow model.
+    pub snow: Box<dyn Snow>,
+    /// The run loop's configuration.
+    pub config: RunConfig,
+    /// The start.
+    pub start: StartState,
+}
+
+impl std::fmt::Debug for Prepared {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Prepared")
+            .field("scenario_path", &self.scenario_path)
+            .field("board", &self.board.name)
+            .field("snow", &self.snow.name())
+            .field("config", &self.config)
+            .finish()
+    }
+}
+
+/// Loads a scenario file and prepares it ([`crate::load`] then [`Scenario::prepare`]).
+pub fn prepare_file(path: &Path) -> Result<Prepared, ScenarioError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let scenario = crate::parse(&text, path)?;
+    scenario.prepare_with_text(path, &text)
+}
+
+impl Scenario {
+    /// Gravity in the slope frame, m/s²: g (sin θ, 0, −cos θ).
+    pub fn gravity(&self) -> DVec3 {
+        let th = self.slope.angle_deg.to_radians();
+        self.gravity_m_s2 * DVec3::new(th.sin(), 0.0, -th.cos())
+    }
+
+    /// Builds the board, the snow model and the run configuration; `path` is the
+    /// scenario file (board paths are relative to its folder). Refuses a time step above
+    /// the snow model's stable limit.
+    pub fn prepare(&self, path: &Path) -> Result<Prepared, ScenarioError> {
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        self.prepare_with_text(path, &text)
+    }
+
+    fn prepare_with_text(&self, path: &Path, text: &str) -> Result<Prepared, ScenarioError> {
+        let locate = |field: &str| carve_board::locate_field(text, field);
+        let board_path = if self.board.is_absolute() {
+            self.board.clone()
+        } else {
+            path.parent().unwrap_or(Path::new(".")).join(&self.board)
+        };
+        let board = Board::from_file(&board_path).map_err(|source| ScenarioError::Board {
+            path: path.to_path_buf(),
+            line: locate("board"),
+            source,
+        })?;
+        let body =
+            RigidBody::new(board.mass.mass, board.mass.cog, board.mass.inertia).map_err(|e| {
+                ScenarioError::Snow {
+                    path: path.to_path_buf(),
+                    message: format!("board {}: {e}", board_path.display()),
+                }
+            })?;
+        let gravity = self.gravity();
+        let snow: Box<dyn Snow> = match &self.snow {
+            SnowModel::LinearSpring {
+                k_n_per_m3,
+                mu_b,
+                slip_speed_m_s,
+                reaction,
+            } => {
+                let params = SpringParams {
+                    k: *k_n_per_m3,
+                    mu: *mu_b,
+                    slip_speed: *slip_speed_m_s,
+                    reaction: *reaction,
+                };
+                let elements = board
+                    .base
+                    .iter()
+                    .map(|e| SpringElement {
+                        centre: e.centre,
+                        normal: e.normal,
+                        area: e.area,
+                    })
+                    .collect();
+                Box::new(LinearSpring::on_plane(params, elements).map_err(|e| {
+                    ScenarioError::Snow {
+                        path: path.to_path_buf(),
+                        message: e.to_string(),
+                    }
+                })?)
+            }
+        };
+        let stable = snow.max_stable_step(&body, gravity);
+        if self.time_step_s > stable.dt_max {
+            return Err(ScenarioError::Invalid {
+                path: path.to_path_buf(),
+                line: locate("time_step_s"),
+                field: "time_step_s".into(),
+                value: format!("{}", self.time_step_s),
+                reason: format!(
+                    "above the stable limit {:.4e} s for board {} (mass {} kg) on the {} \
+                     snow model: {}",
+                    stable.dt_max,
+                    board.name,
+                    body.mass,
+                    snow.name(),
+                    stable.reason
+                ),
+            });
+        }
+        let s = &self.slope;
+        let config = RunConfig {
+            dt: self.time_step_s,
+            duration: self.duration_s,
+            output_interval: self.output_interval_s,
+            gravity,
+            bounds: SlopeBounds {
+                x_min: -s.start_from_top_m,
+                x_max: s.length_m - s.start_from_top_m,
+                y_min: -s.width_m / 2.0,
+                y_max: s.width_m / 2.0,
+            },
+            report_time: REPORT_TIME_S,
+            attack_min_speed: self.attack_min_speed_m_s,
+            progress_every: ((0.01 / self.time_step_s).round() as u64).max(1),
+        };
+        let st = &self.start;
+        let orientation: DQuat = orientation_from_angles(st.heading_deg.to_radians(), 0.0, 0.0);
+        let start = StartState {
+            pose: Pose {
+                origin: DVec3::new(st.x_m, st.y_m, 0.0),
+                orientation,
+            },
+            velocity: DVec3::from_array(st.velocity_m_s),
+            angular_velocity: DVec3::from_array(st.angular_velocity_rad_s),
+            settle: st.settle,
+        };
+        Ok(Prepared {
+            scenario: self.clone(),
+            scenario_path: path.to_path_buf(),
+            board_path,
+            board,
+            body,
+            snow,
+            config,
+            start,
+        })
+    }
+}

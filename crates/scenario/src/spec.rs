@@ -1,0 +1,359 @@
+//! The scenario file format and its validation.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use carve_terrain::ReactionDirection;
+
+use crate::error::ScenarioError;
+
+/// One simulated run, as written in a scenario file (RON).
+///
+/// Frames: the slope frame has its origin at the board's initial centre, X down the fall
+/// line, Y across the slope, Z out of the snow (`docs/frames.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name used in reports. Default: empty (the file stem is used).
+    #[serde(default)]
+    pub name: String,
+    /// The board file (RON, `carve-board` format), relative to the scenario file's
+    /// folder (or absolute). Required.
+    pub board: PathBuf,
+    /// The slope. Default: the paper's, see [`Slope`].
+    #[serde(default)]
+    pub slope: Slope,
+    /// The snow model. Required.
+    pub snow: SnowModel,
+    /// How the board starts. Default: at rest at the origin, nose down the fall line,
+    /// settled onto the snow.
+    #[serde(default)]
+    pub start: Start,
+    /// Simulated duration, s. Default 1.2 (the board passes the paper's 0.8 s mark and
+    /// stays on the 2.7 m slope). Range (0, 3600].
+    #[serde(default = "default_duration")]
+    pub duration_s: f64,
+    /// Time step, s. Default 1e-4. Positive, at most the duration, and at most the snow
+    /// model's stable limit (checked when the run is prepared).
+    #[serde(default = "default_dt")]
+    pub time_step_s: f64,
+    /// Interval between rows of `timeseries.csv`, s (rounded to whole steps). Default
+    /// 1e-3. Range [time_step_s, duration_s].
+    #[serde(default = "default_output_interval")]
+    pub output_interval_s: f64,
+    /// Seed of any random choice (the DEM bed's deposition; unused by the linear spring
+    /// model, which is deterministic). Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// Magnitude of gravitational acceleration, m/s². Default 9.81 (the paper gives
+    /// none). Range (0, 100].
+    #[serde(default = "default_gravity")]
+    pub gravity_m_s2: f64,
+    /// In-plane speed of the board centre below which the attack angle is undefined and
+    /// left out of its maximum, m/s. Default 0.01. Range [0, 10].
+    #[serde(default = "default_attack_min_speed")]
+    pub attack_min_speed_m_s: f64,
+}
+
+/// The slope: a rectangle of snow on a plane inclined at `angle_deg`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Slope {
+    /// Inclination of the slope to the horizontal, degrees. Default 23 (section 4).
+    /// Range (0, 90) exclusive.
+    #[serde(default = "default_angle")]
+    pub angle_deg: f64,
+    /// Width across the slope (Y), m, centred on the board's start line. Default 1.5.
+    /// Positive.
+    #[serde(default = "default_width")]
+    pub width_m: f64,
+    /// Length down the fall line (X), m. Default 2.7. Positive.
+    #[serde(default = "default_length")]
+    pub length_m: f64,
+    /// Distance from the slope's top edge down to the board's initial centre, m. Default
+    /// 0.25 (the tail of the 500 mm board at the top edge; the paper does not say).
+    /// Range [0, length_m).
+    #[serde(default = "default_start_from_top")]
+    pub start_from_top_m: f64,
+}
+
+impl Default for Slope {
+    fn default() -> Self {
+        Self {
+            angle_deg: default_angle(),
+            width_m: default_width(),
+            length_m: default_length(),
+            start_from_top_m: default_start_from_top(),
+        }
+    }
+}
+
+/// The snow model the board rides on. A `Dem(..)` variant (the particle bed of the
+/// DEM-bed issue) joins `LinearSpring` here.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum SnowModel {
+    /// The conventional linear spring model, eq. (5)–(6) with Table 3.
+    LinearSpring {
+        /// Spring constant per unit area K, (N/m)/m² (= N/m³). Default 1.67e5
+        /// (Table 3). Positive.
+        #[serde(default = "default_k")]
+        k_n_per_m3: f64,
+        /// Board–slope friction coefficient μ_b. Default 0.122 (Table 3). Range [0, 10].
+        #[serde(default = "default_mu")]
+        mu_b: f64,
+        /// Friction regularisation speed v_s, m/s: an element sliding at u gets
+        /// μ_b F_R u / √(u² + v_s²) (`docs/spring-model.md`). Default 0.001. Range
+        /// (0, 1].
+        #[serde(default = "default_slip_speed")]
+        slip_speed_m_s: f64,
+        /// Direction of the reaction F_Rp: `ElementNormal` (along the penetrated base
+        /// element's normal; the paper's turning trend) or `SurfaceNormal` (along the
+        /// slope's normal; no board turns). Default `ElementNormal`
+        /// (`docs/spring-model.md`).
+        #[serde(default)]
+        reaction: ReactionDirection,
+    },
+}
+
+impl SnowModel {
+    /// The model's name in reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SnowModel::LinearSpring { .. } => "linear-spring",
+        }
+    }
+}
+
+/// How the board starts, slope frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Start {
+    /// Board centre's X (down the fall line), m. Default 0 (the slope frame's origin is
+    /// the board's initial centre).
+    #[serde(default)]
+    pub x_m: f64,
+    /// Board centre's Y (across), m. Default 0.
+    #[serde(default)]
+    pub y_m: f64,
+    /// Heading: angle from the fall line to the nose in the slope plane, positive toward
+    /// +Y, degrees. Default 0 (nose down the fall line). Range [−180, 180].
+    #[serde(default)]
+    pub heading_deg: f64,
+    /// Initial velocity of the board centre, slope frame, m/s. Default (0, 0, 0) (the
+    /// paper's release at rest).
+    #[serde(default)]
+    pub velocity_m_s: [f64; 3],
+    /// Initial angular velocity, slope frame, rad/s. Default (0, 0, 0).
+    #[serde(default)]
+    pub angular_velocity_rad_s: [f64; 3],
+    /// Place the board at its equilibrium on the snow (sinkage, pitch, edge angle) before
+    /// the run. Default true: eq. (5) has no damping, so a board dropped onto the surface
+    /// bounces and its edge angle rings. When false, the board starts with its base
+    /// touching the undisturbed surface, level.
+    #[serde(default = "default_true")]
+    pub settle: bool,
+}
+
+impl Default for Start {
+    fn default() -> Self {
+        Self {
+            x_m: 0.0,
+            y_m: 0.0,
+            heading_deg: 0.0,
+            velocity_m_s: [0.0; 3],
+            angular_velocity_rad_s: [0.0; 3],
+            settle: true,
+        }
+    }
+}
+
+fn default_duration() -> f64 {
+    1.2
+}
+fn default_dt() -> f64 {
+    1e-4
+}
+fn default_output_interval() -> f64 {
+    1e-3
+}
+fn default_gravity() -> f64 {
+    9.81
+}
+fn default_attack_min_speed() -> f64 {
+    0.01
+}
+fn default_angle() -> f64 {
+    23.0
+}
+fn default_width() -> f64 {
+    1.5
+}
+fn default_length() -> f64 {
+    2.7
+}
+fn default_start_from_top() -> f64 {
+    0.25
+}
+fn default_k() -> f64 {
+    1.67e5
+}
+fn default_mu() -> f64 {
+    0.122
+}
+fn default_slip_speed() -> f64 {
+    1e-3
+}
+fn default_true() -> bool {
+    true
+}
+
+/// Reads, parses and validates a scenario file.
+pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse(&text, path)
+}
+
+/// Parses and validates the text of a scenario file; `path` names it in errors.
+pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+    let scenario: Scenario = ron::from_str(text).map_err(|e| ScenarioError::Parse {
+        path: path.to_path_buf(),
+        line: e.span.start.line,
+        col: e.span.start.col,
+        message: e.code.to_string(),
+    })?;
+    scenario
+        .validate()
+        .map_err(|(field, value, reason)| ScenarioError::Invalid {
+            path: path.to_path_buf(),
+            line: carve_board::locate_field(text, &field),
+            field,
+            value,
+            reason,
+        })?;
+    Ok(scenario)
+}
+
+type Violation = (String, String, String);
+
+fn check(field: &str, v: f64, ok: bool, range: &str) -> Result<(), Violation> {
+    if v.is_finite() && ok {
+        Ok(())
+    } else {
+        Err((
+            field.to_string(),
+            format!("{v}"),
+            format!("valid range: {range}"),
+        ))
+    }
+}
+
+impl Scenario {
+    /// Checks every field's range; on failure returns (field, value, reason).
+    pub fn validate(&self) -> Result<(), Violation> {
+        let s = &self.slope;
+        check(
+            "slope.angle_deg",
+            s.angle_deg,
+            s.angle_deg > 0.0 && s.angle_deg < 90.0,
+            "(0, 90) degrees, exclusive",
+        )?;
+        check("slope.width_m", s.width_m, s.width_m > 0.0, "(0, ∞) m")?;
+        check("slope.length_m", s.length_m, s.length_m > 0.0, "(0, ∞) m")?;
+        check(
+            "slope.start_from_top_m",
+            s.start_from_top_m,
+            s.start_from_top_m >= 0.0 && s.start_from_top_m < s.length_m,
+            "[0, slope.length_m) m",
+        )?;
+        match &self.snow {
+            SnowModel::LinearSpring {
+                k_n_per_m3,
+                mu_b,
+                slip_speed_m_s,
+                ..
+            } => {
+                check(
+                    "snow.k_n_per_m3",
+                    *k_n_per_m3,
+                    *k_n_per_m3 > 0.0,
+                    "(0, ∞) N/m³",
+                )?;
+                check("snow.mu_b", *mu_b, (0.0..=10.0).contains(mu_b), "[0, 10]")?;
+                check(
+                    "snow.slip_speed_m_s",
+                    *slip_speed_m_s,
+                    *slip_speed_m_s > 0.0 && *slip_speed_m_s <= 1.0,
+                    "(0, 1] m/s",
+                )?;
+            }
+        }
+        let st = &self.start;
+        let half = s.width_m / 2.0;
+        check(
+            "start.x_m",
+            st.x_m,
+            st.x_m >= -s.start_from_top_m && st.x_m <= s.length_m - s.start_from_top_m,
+            "on the slope: [−slope.start_from_top_m, slope.length_m − slope.start_from_top_m] m",
+        )?;
+        check(
+            "start.y_m",
+            st.y_m,
+            st.y_m.abs() <= half,
+            "on the slope: [−slope.width_m/2, slope.width_m/2] m",
+        )?;
+        check(
+            "start.heading_deg",
+            st.heading_deg,
+            st.heading_deg.abs() <= 180.0,
+            "[−180, 180] degrees",
+        )?;
+        for (name, v) in [
+            ("start.velocity_m_s", st.velocity_m_s),
+            ("start.angular_velocity_rad_s", st.angular_velocity_rad_s),
+        ] {
+            if !v.iter().all(|c| c.is_finite()) {
+                return Err((
+                    name.to_string(),
+                    format!("{v:?}"),
+                    "every component must be finite".into(),
+                ));
+            }
+        }
+        check(
+            "duration_s",
+            self.duration_s,
+            self.duration_s > 0.0 && self.duration_s <= 3600.0,
+            "(0, 3600] s",
+        )?;
+        check(
+            "time_step_s",
+            self.time_step_s,
+            self.time_step_s > 0.0 && self.time_step_s <= self.duration_s,
+            "(0, duration_s] s, and at most the snow model's stable limit",
+        )?;
+        check(
+            "output_interval_s",
+            self.output_interval_s,
+            self.output_interval_s >= self.time_step_s && self.output_interval_s <= self.duration_s,
+            "[time_step_s, duration_s] s",
+        )?;
+        check(
+            "gravity_m_s2",
+            self.gravity_m_s2,
+            self.gravity_m_s2 > 0.0 && self.gravity_m_s2 <= 100.0,
+            "(0, 100] m/s²",
+        )?;
+        check(
+            "attack_min_speed_m_s",
+            self.attack_min_speed_m_s,
+            (0.0..=10.0).contains(&self.attack_min_speed_m_s),
+            "[0, 10] m/s",
+        )?;
+        Ok(())
+    }
+}

@@ -1,0 +1,72 @@
+//! The paper's three boards on the linear spring slope (Figure 9 trend).
+
+use std::path::PathBuf;
+
+use carve_ride::{run, EndReason, RunResult};
+use carve_scenario::{prepare_file, Prepared};
+
+fn scenario(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("../../scenarios/paper/{name}-spring.ron"))
+}
+
+fn ride(p: &mut Prepared, duration: f64, dt: f64) -> RunResult {
+    p.config.duration = duration;
+    p.config.dt = dt;
+    run(&p.body, p.snow.as_mut(), &p.start, &p.config, &mut |_| {}).unwrap()
+}
+
+/// Each paper board turns toward its centre-of-gravity side (+Y in Table 1), and the
+/// lateral displacement at 0.8 s orders R600 > R1000 > Rst.
+#[test]
+fn paper_boards_follow_figure_9_trend() {
+    let mut ys = Vec::new();
+    for name in ["r600", "r1000", "rst"] {
+        let mut p = prepare_file(&scenario(name)).unwrap();
+        assert!(p.body.cog.y > 0.0);
+        let dt = p.scenario.time_step_s;
+        let res = ride(&mut p, 0.8, dt);
+        assert_eq!(res.end_reason, EndReason::DurationReached);
+        let s = res.at_report.unwrap();
+        eprintln!(
+            "{name}: x(0.8) = {:.4} m, y(0.8) = {:.2} mm, speed {:.3} m/s, max |edge| {:.3} deg, \
+             max |attack| {:.3} deg, sinkage {:.4} mm, start edge {:.4} deg",
+            s.state.origin.x,
+            s.state.origin.y * 1e3,
+            s.centre_velocity.length(),
+            res.max_abs_edge.to_degrees(),
+            res.max_abs_attack.to_degrees(),
+            -res.start_pose.origin.z * 1e3,
+            carve_ride::Posture::new(res.start_pose.orientation, glam::DVec3::ZERO, 1.0)
+                .edge
+                .to_degrees(),
+        );
+        assert!(
+            s.state.origin.y > 0.0,
+            "{name} turns toward +Y (its cog side)"
+        );
+        assert!(
+            s.state.origin.x > 0.5 && s.state.origin.x < 1.2,
+            "{name}: x {}",
+            s.state.origin.x
+        );
+        ys.push(s.state.origin.y);
+    }
+    assert!(ys[0] > ys[1] && ys[1] > ys[2], "R600 > R1000 > Rst: {ys:?}");
+}
+
+/// Halving the step changes the R600's 0.8 s position by less than 0.5 mm.
+#[test]
+fn paper_step_halving() {
+    let mut p = prepare_file(&scenario("r600")).unwrap();
+    let a = ride(&mut p, 0.8, 1e-4).at_report.unwrap().state.origin;
+    let mut p = prepare_file(&scenario("r600")).unwrap();
+    let b = ride(&mut p, 0.8, 5e-5).at_report.unwrap().state.origin;
+    let d = (a - b).length();
+    eprintln!(
+        "R600 step halving 1e-4 -> 5e-5 s: |Δp(0.8 s)| = {:.3e} m (Δy = {:.3e} m)",
+        d,
+        (a - b).y
+    );
+    assert!(d < 5e-4, "{d}");
+}
