@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod board_cmd;
+mod run_cmd;
 
 /// carve: a rigid miniature snowboard riding DEM snow or a linear spring snow model.
 #[derive(Debug, Parser)]
@@ -25,12 +26,16 @@ enum Command {
     /// Build a board from a RON board file and write its mesh (STL), drawing (SVG) and
     /// mass properties (JSON).
     Board(board_cmd::BoardArgs),
+    /// Run a scenario (board on a snow model) and write `timeseries.csv` and
+    /// `summary.json`.
+    Run(run_cmd::RunArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Board(args) => finish(board_cmd::run(&args)),
+        Command::Run(args) => finish(run_cmd::run(&args)),
     }
 }
 
