@@ -32,7 +32,7 @@ pub struct StableStep {
 ///    about the board's centre of mass [`BoardState::cog`], slope frame) and advances its
 ///    own state (if any) from t to t + dt with the board treated as a kinematic body
 ///    moving with the state's velocities. The run loop then advances the board.
-pub trait Snow {
+pub trait Snow: Send {
     /// A short name for reports, e.g. `"linear-spring"` or `"dem"`.
     fn name(&self) -> &str;
 
