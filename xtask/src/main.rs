@@ -1,2 +1,103 @@
-//! Project tasks: `cargo xtask bench`, later `calibrate` and `validate`.
-fn main() {}
+//! Project tasks: `cargo xtask bench` (later `calibrate` and `validate`).
+
+mod bench;
+
+use std::process::ExitCode;
+
+const USAGE: &str =
+    "usage: cargo xtask bench [--case paper-bed|pour|all] [--steps N] [--threads 1,2] [--quick]
+
+  bench   solver throughput, one JSON object per line on stdout:
+          paper-bed  Table 2's 22,821 spheres settled on the 23 degree slope (DESIGN sections 3-4)
+          pour       a block of spheres poured into a box (dense 3D contacts)
+          --quick    a tenth of the particles and steps (a smoke test)";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("bench") => match run_bench(&args[1..]) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("xtask bench: {e}");
+                ExitCode::FAILURE
+            }
+        },
+        Some("-h") | Some("--help") | None => {
+            println!("{USAGE}");
+            ExitCode::SUCCESS
+        }
+        Some(other) => {
+            eprintln!("xtask: unknown task '{other}'\n{USAGE}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run_bench(args: &[String]) -> Result<(), String> {
+    let mut case = "all".to_string();
+    let mut steps: Option<u64> = None;
+    let mut threads = vec![1usize, 2];
+    let mut quick = false;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
+        match a.as_str() {
+            "--case" => case = value("--case")?,
+            "--steps" => {
+                let v = value("--steps")?;
+                steps = Some(
+                    v.parse()
+                        .map_err(|_| format!("--steps: '{v}' is not a whole number"))?,
+                );
+            }
+            "--threads" => {
+                let v = value("--threads")?;
+                threads = v
+                    .split(',')
+                    .map(|t| t.trim().parse::<usize>().ok().filter(|&n| n > 0))
+                    .collect::<Option<Vec<_>>>()
+                    .ok_or(format!(
+                        "--threads: '{v}' is not a list of positive whole numbers like 1,2"
+                    ))?;
+            }
+            "--quick" => quick = true,
+            other => return Err(format!("unknown option '{other}'\n{USAGE}")),
+        }
+    }
+    let scale = if quick { 10 } else { 1 };
+    let cases: Vec<&str> = match case.as_str() {
+        "all" => vec!["paper-bed", "pour"],
+        "paper-bed" | "pour" => vec![case.as_str()],
+        other => {
+            return Err(format!(
+                "unknown case '{other}' (valid: paper-bed, pour, all)"
+            ))
+        }
+    };
+    for c in cases {
+        let (mut world, settle, default_steps) = match c {
+            "paper-bed" => (bench::paper_bed(22_821 / scale)?, 3_000, 2_000),
+            _ => (bench::pour(if quick { 10 } else { 20 })?, 20_000, 2_000),
+        };
+        eprintln!(
+            "{c}: settling {} particles for {settle} steps ...",
+            world.particles().len()
+        );
+        let s = world
+            .run(settle / scale as u64)
+            .map_err(|e| e.to_string())?;
+        eprintln!(
+            "{c}: settled, largest speed {:.3e} m/s, {} contacts",
+            s.max_speed,
+            s.pair_contacts + s.wall_contacts
+        );
+        for &t in &threads {
+            let rec = bench::time(c, &world, steps.unwrap_or(default_steps / scale as u64), t)?;
+            println!(
+                "{}",
+                serde_json::to_string(&rec).map_err(|e| e.to_string())?
+            );
+        }
+    }
+    Ok(())
+}

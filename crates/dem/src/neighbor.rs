@@ -120,25 +120,23 @@ impl CellGrid {
     }
 }
 
-/// Half Verlet list (each pair once, owner index < partner index) in CSR form, with the
-/// tangential history of each entry and a reverse index for gathering forces.
+/// Full Verlet list in CSR form: every pair appears twice, once under each particle, so
+/// each particle computes its own contact forces from a read-only snapshot of the state
+/// and no force is ever scattered to another particle. The two copies of a pair are
+/// computed with operations that are exactly antisymmetric under swapping the particles
+/// (negation is exact in IEEE arithmetic), so Newton's third law still holds to the bit.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
     /// Skin distance (m): pairs closer than r_i + r_j + skin are listed.
     pub skin: f64,
-    /// `offsets[i]..offsets[i+1]` are the entries owned by particle i.
+    /// `offsets[i]..offsets[i+1]` are the entries of particle i.
     pub offsets: Vec<u32>,
-    /// Owner of each entry (the smaller index).
-    pub owner: Vec<u32>,
-    /// Partner of each entry (the larger index), ascending within an owner.
+    /// Partner of each entry, ascending within a particle.
     pub partner: Vec<u32>,
-    /// Tangential history of each entry.
+    /// Tangential history of each entry (as seen from its particle).
     pub history: Vec<TangentialState>,
-    /// `rev_offsets[j]..rev_offsets[j+1]` index `rev_entries` for the entries whose
-    /// partner is j, in ascending entry order.
-    pub rev_offsets: Vec<u32>,
-    /// Entry indices grouped by partner.
-    pub rev_entries: Vec<u32>,
+    /// Whether each entry was in contact at the last step (its history is live).
+    pub touching: Vec<bool>,
     /// Positions at the last build (m).
     pub reference: Vec<DVec3>,
     /// The grid of the last build, reused to find particles near bodies.
@@ -159,7 +157,7 @@ impl NeighborList {
         }
     }
 
-    /// Number of listed pairs.
+    /// Number of entries (twice the number of listed pairs).
     pub fn len(&self) -> usize {
         self.partner.len()
     }
@@ -169,8 +167,15 @@ impl NeighborList {
         self.partner.is_empty()
     }
 
+    /// The entries of particle `i`.
+    #[inline]
+    pub fn range(&self, i: usize) -> std::ops::Range<usize> {
+        self.offsets[i] as usize..self.offsets[i + 1] as usize
+    }
+
     /// Rebuilds the list for `pos`/`radius`, keeping the history of pairs listed before.
-    /// `pair_allowed(i, j)` may exclude pairs (e.g. two fixed particles).
+    /// `pair_allowed(i, j)` may exclude pairs (e.g. two fixed particles); it must be
+    /// symmetric.
     pub fn rebuild(
         &mut self,
         pos: &[DVec3],
@@ -184,8 +189,9 @@ impl NeighborList {
         let old_offsets = &self.offsets;
         let old_partner = &self.partner;
         let old_history = &self.history;
+        let old_touching = &self.touching;
         let have_old = old_offsets.len() == n + 1;
-        let lists: Vec<(Vec<u32>, Vec<TangentialState>)> = (0..n)
+        let lists: Vec<(Vec<u32>, Vec<TangentialState>, Vec<bool>)> = (0..n)
             .into_par_iter()
             .with_min_len(256)
             .map(|i| {
@@ -210,7 +216,7 @@ impl NeighborList {
                         let e = grid.start[row + hi[0] + 1] as usize;
                         for &j in &grid.sorted[s..e] {
                             let j_us = j as usize;
-                            if j_us <= i {
+                            if j_us == i {
                                 continue;
                             }
                             let reach = ri + radius[j_us] + skin;
@@ -224,6 +230,7 @@ impl NeighborList {
                 }
                 js.sort_unstable();
                 let mut hist = vec![TangentialState::default(); js.len()];
+                let mut touch = vec![false; js.len()];
                 if have_old {
                     // Both lists ascending: carry the history of pairs that stay listed.
                     let (s, e) = (old_offsets[i] as usize, old_offsets[i + 1] as usize);
@@ -235,43 +242,29 @@ impl NeighborList {
                         }
                         if a < old.len() && old[a] == j {
                             hist[b] = old_history[s + a];
+                            touch[b] = old_touching[s + a];
                         }
                     }
                 }
-                (js, hist)
+                (js, hist, touch)
             })
             .collect();
         let total: usize = lists.iter().map(|l| l.0.len()).sum();
         let mut offsets = Vec::with_capacity(n + 1);
-        let mut owner = Vec::with_capacity(total);
         let mut partner = Vec::with_capacity(total);
         let mut history = Vec::with_capacity(total);
+        let mut touching = Vec::with_capacity(total);
         offsets.push(0u32);
-        for (i, (js, hist)) in lists.into_iter().enumerate() {
-            owner.extend(std::iter::repeat_n(i as u32, js.len()));
+        for (js, hist, touch) in lists {
             partner.extend_from_slice(&js);
             history.extend_from_slice(&hist);
+            touching.extend_from_slice(&touch);
             offsets.push(partner.len() as u32);
         }
-        let mut rev_offsets = vec![0u32; n + 1];
-        for &j in &partner {
-            rev_offsets[j as usize + 1] += 1;
-        }
-        for j in 0..n {
-            rev_offsets[j + 1] += rev_offsets[j];
-        }
-        let mut fill = rev_offsets.clone();
-        let mut rev_entries = vec![0u32; partner.len()];
-        for (k, &j) in partner.iter().enumerate() {
-            rev_entries[fill[j as usize] as usize] = k as u32;
-            fill[j as usize] += 1;
-        }
         self.offsets = offsets;
-        self.owner = owner;
         self.partner = partner;
         self.history = history;
-        self.rev_offsets = rev_offsets;
-        self.rev_entries = rev_entries;
+        self.touching = touching;
         self.reference = pos.to_vec();
         self.grid = grid;
         self.builds += 1;

@@ -1,17 +1,16 @@
 //! One time step, as a pipeline of named passes:
 //!
-//! 1. `pairs`: every listed pair's contact force into a per-pair buffer (parallel over
-//!    pairs; each pair is written by one task only);
-//! 2. `bodies`: particle–mesh contacts of the particles near each body (parallel over
-//!    candidates, summed onto the body in index order);
-//! 3. `particles`: gather each particle's pair forces, add walls, bodies and gravity,
-//!    integrate (semi-implicit Euler), measure (parallel over fixed-size chunks, reduced
-//!    in chunk order);
-//! 4. bodies and walls advance; the list is marked stale when any particle has moved
-//!    more than half the skin.
+//! 1. `bodies`: particle–mesh contacts of the particles near each body (parallel over
+//!    candidates, summed onto each body in particle-index order);
+//! 2. `particles`: each particle computes its own pair contacts from its full neighbour
+//!    list, its walls, the body forces and gravity, and integrates (semi-implicit Euler),
+//!    reading the current state and writing the next one (parallel over fixed-size
+//!    chunks; statistics reduced in chunk order);
+//! 3. the new state replaces the old; bodies and walls advance; the list is marked stale
+//!    when any particle has moved more than half the skin.
 //!
-//! Every sum is taken in an order fixed by indices and chunk boundaries, never by
-//! threads, so results are bit-identical whatever the thread count.
+//! No force is scattered and every sum is taken in an order fixed by indices and chunk
+//! boundaries, never by threads, so results are bit-identical whatever the thread count.
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -20,11 +19,11 @@ use serde::Serialize;
 use crate::contact::TangentialState;
 use crate::error::DemError;
 use crate::particles::Mobility;
-use crate::world::{BodyContactHistory, PairOut, World};
+use crate::world::{BodyContactHistory, World};
 
 /// Particles per work unit in the particle pass; fixed so that reductions do not depend
 /// on the thread count.
-const CHUNK: usize = 512;
+pub(crate) const CHUNK: usize = 512;
 
 /// Measurements of one step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -74,6 +73,7 @@ struct ChunkStats {
     max_speed2: f64,
     max_disp2: f64,
     wall_contacts: usize,
+    pair_contacts: usize,
     overlap: Worst,
     non_finite: Option<usize>,
 }
@@ -85,9 +85,12 @@ impl World {
         if rebuilt {
             self.rebuild_list();
         }
-        let (pair_contacts, pair_worst) = self.pass_pairs();
         let (body_contacts, body_worst) = self.pass_bodies();
         let chunks = self.pass_particles();
+        let p = &mut self.particles;
+        std::mem::swap(&mut p.position, &mut self.next_position);
+        std::mem::swap(&mut p.velocity, &mut self.next_velocity);
+        std::mem::swap(&mut p.angular_velocity, &mut self.next_angular_velocity);
         let dt = self.config.dt;
         let g = self.config.gravity;
         for b in &mut self.bodies {
@@ -105,6 +108,7 @@ impl World {
             s.max_speed2 = s.max_speed2.max(c.max_speed2);
             s.max_disp2 = s.max_disp2.max(c.max_disp2);
             s.wall_contacts += c.wall_contacts;
+            s.pair_contacts += c.pair_contacts;
             s.overlap = s.overlap.merge(c.overlap);
             if s.non_finite.is_none() {
                 s.non_finite = c.non_finite;
@@ -118,7 +122,7 @@ impl World {
                 cause: "position or velocity became non-finite".into(),
             });
         }
-        let worst = s.overlap.merge(pair_worst).merge(body_worst);
+        let worst = s.overlap.merge(body_worst);
         if worst.ratio > self.config.max_overlap_ratio {
             return Err(DemError::BlowUp {
                 time: self.time,
@@ -139,7 +143,7 @@ impl World {
             step: self.steps,
             kinetic_energy: s.kinetic,
             max_speed: s.max_speed2.sqrt(),
-            pair_contacts,
+            pair_contacts: s.pair_contacts,
             wall_contacts: s.wall_contacts,
             body_contacts,
             max_overlap_ratio: worst.ratio,
@@ -154,63 +158,6 @@ impl World {
             last = self.step()?;
         }
         Ok(last)
-    }
-
-    fn pass_pairs(&mut self) -> (usize, Worst) {
-        let dt = self.config.dt;
-        let law = self.config.law;
-        let nm = self.n_materials;
-        let params = &self.params;
-        let p = &self.particles;
-        let (pos, vel, omega, radius, mat) = (
-            &p.position,
-            &p.velocity,
-            &p.angular_velocity,
-            &p.radius,
-            &p.material,
-        );
-        let owner = &self.list.owner;
-        let partner = &self.list.partner;
-        self.list
-            .history
-            .par_iter_mut()
-            .zip(self.pair_out.par_iter_mut())
-            .enumerate()
-            .with_min_len(1024)
-            .fold(
-                || (0usize, Worst::default()),
-                |(mut count, mut worst), (k, (h, out))| {
-                    let i = owner[k] as usize;
-                    let j = partner[k] as usize;
-                    let d = pos[i] - pos[j];
-                    let rsum = radius[i] + radius[j];
-                    let d2 = d.length_squared();
-                    if d2 >= rsum * rsum {
-                        *h = TangentialState::default();
-                        *out = PairOut::default();
-                        return (count, worst);
-                    }
-                    let dist = d2.sqrt();
-                    let n = d / dist;
-                    let delta = rsum - dist;
-                    // Lever arms to the middle of the overlap: they add up to the
-                    // distance, so contact torques conserve angular momentum.
-                    let li = radius[i] - 0.5 * delta;
-                    let lj = radius[j] - 0.5 * delta;
-                    let v_rel = vel[i] - vel[j] - (li * omega[i] + lj * omega[j]).cross(n);
-                    let c = &params[mat[i] as usize * nm + mat[j] as usize];
-                    let f = law.force(c, h, n, delta, v_rel, dt);
-                    *out = PairOut {
-                        force: f.force,
-                        torque_owner: law.torque(&f, n, li, c.mu_roll),
-                        torque_partner: law.torque(&f, n, lj, c.mu_roll),
-                    };
-                    count += 1;
-                    worst.take(delta / radius[i].min(radius[j]), i);
-                    (count, worst)
-                },
-            )
-            .reduce(|| (0, Worst::default()), |a, b| (a.0 + b.0, a.1.merge(b.1)))
     }
 
     fn pass_bodies(&mut self) -> (usize, Worst) {
@@ -289,6 +236,7 @@ impl World {
                 }
                 self.body_force[i as usize] += f_p;
                 self.body_torque[i as usize] += t_p;
+                self.body_chunks[i as usize / CHUNK] = true;
                 body.contact_force -= f_p;
                 body.contact_torque += t_b;
                 count += hist.len();
@@ -301,6 +249,7 @@ impl World {
     }
 
     fn pass_particles(&mut self) -> Vec<ChunkStats> {
+        let n = self.particles.len();
         let dt = self.config.dt;
         let g = self.config.gravity;
         let law = self.config.law;
@@ -308,84 +257,152 @@ impl World {
         let params = &self.params;
         let walls = &self.walls;
         let stride = self.wall_stride;
-        let list = &self.list;
-        let pair_out = &self.pair_out;
+        self.next_position.resize(n, DVec3::ZERO);
+        self.next_velocity.resize(n, DVec3::ZERO);
+        self.next_angular_velocity.resize(n, DVec3::ZERO);
+        let list = &mut self.list;
+        let (offsets, partner, reference) = (&list.offsets, &list.partner, &list.reference);
+        // Each chunk of particles owns the contiguous run of list entries of its particles.
+        let mut hist_chunks = Vec::with_capacity(n.div_ceil(CHUNK));
+        let mut touch_chunks = Vec::with_capacity(n.div_ceil(CHUNK));
+        {
+            let mut hist: &mut [TangentialState] = &mut list.history;
+            let mut touch: &mut [bool] = &mut list.touching;
+            for c in 0..n.div_ceil(CHUNK) {
+                let lo = offsets[c * CHUNK] as usize;
+                let hi = offsets[((c + 1) * CHUNK).min(n)] as usize;
+                let (h, rest_h) = std::mem::take(&mut hist).split_at_mut(hi - lo);
+                let (t, rest_t) = std::mem::take(&mut touch).split_at_mut(hi - lo);
+                hist_chunks.push(h);
+                touch_chunks.push(t);
+                hist = rest_h;
+                touch = rest_t;
+            }
+        }
         let p = &mut self.particles;
+        let (pos, vel, omega) = (&p.position, &p.velocity, &p.angular_velocity);
         let (radius, mass, inertia, mat, mobility) =
             (&p.radius, &p.mass, &p.inertia, &p.material, &p.mobility);
-        p.position
+        self.next_position
             .par_chunks_mut(CHUNK)
-            .zip(p.velocity.par_chunks_mut(CHUNK))
-            .zip(p.angular_velocity.par_chunks_mut(CHUNK))
+            .zip(self.next_velocity.par_chunks_mut(CHUNK))
+            .zip(self.next_angular_velocity.par_chunks_mut(CHUNK))
             .zip(p.force.par_chunks_mut(CHUNK))
             .zip(p.torque.par_chunks_mut(CHUNK))
             .zip(self.wall_history.par_chunks_mut(CHUNK * stride))
+            .zip(self.wall_touch.par_chunks_mut(CHUNK))
             .zip(self.body_force.par_chunks_mut(CHUNK))
             .zip(self.body_torque.par_chunks_mut(CHUNK))
+            .zip(self.body_chunks.par_iter_mut())
+            .zip(
+                hist_chunks
+                    .into_par_iter()
+                    .zip(touch_chunks.into_par_iter()),
+            )
             .enumerate()
-            .map(|(c, (((((((xs, vs), ws), fs), ts), whs), bfs), bts))| {
-                let mut st = ChunkStats::default();
-                for l in 0..xs.len() {
-                    let i = c * CHUNK + l;
-                    let mut f = bfs[l];
-                    let mut t = bts[l];
-                    bfs[l] = DVec3::ZERO;
-                    bts[l] = DVec3::ZERO;
-                    for out in &pair_out[list.offsets[i] as usize..list.offsets[i + 1] as usize] {
-                        f += out.force;
-                        t += out.torque_owner;
-                    }
-                    for e in list.rev_offsets[i] as usize..list.rev_offsets[i + 1] as usize {
-                        let k = list.rev_entries[e] as usize;
-                        f -= pair_out[k].force;
-                        t += pair_out[k].torque_partner;
-                    }
-                    let x = xs[l];
-                    let v = vs[l];
-                    let w = ws[l];
-                    let r = radius[i];
-                    for (wi, wall) in walls.iter().enumerate() {
-                        let h = &mut whs[l * stride + wi];
-                        let dist = wall.distance(x);
-                        let delta = r - dist;
-                        if delta <= 0.0 {
-                            *h = TangentialState::default();
+            .map(
+                |(
+                    c,
+                    ((((((((((xs, vs), ws), fs), ts), whs), wts), bfs), bts), has_body), (hs, tch)),
+                )| {
+                    let mut st = ChunkStats::default();
+                    // Only chunks with a particle touching a body read the body forces.
+                    let with_body = std::mem::take(has_body);
+                    let entry0 = offsets[c * CHUNK] as usize;
+                    for l in 0..xs.len() {
+                        let i = c * CHUNK + l;
+                        let x = pos[i];
+                        let v = vel[i];
+                        let w = omega[i];
+                        let r = radius[i];
+                        let (mut f, mut t) = if with_body {
+                            (std::mem::take(&mut bfs[l]), std::mem::take(&mut bts[l]))
+                        } else {
+                            (DVec3::ZERO, DVec3::ZERO)
+                        };
+                        for k in offsets[i] as usize..offsets[i + 1] as usize {
+                            let kl = k - entry0;
+                            let j = partner[k] as usize;
+                            let d = x - pos[j];
+                            let rsum = r + radius[j];
+                            let d2 = d.length_squared();
+                            if d2 >= rsum * rsum {
+                                if tch[kl] {
+                                    tch[kl] = false;
+                                    hs[kl] = TangentialState::default();
+                                }
+                                continue;
+                            }
+                            tch[kl] = true;
+                            let dist = d2.sqrt();
+                            let nrm = d / dist;
+                            let delta = rsum - dist;
+                            // Lever arms to the middle of the overlap: they add up to the
+                            // distance, so contact torques conserve angular momentum. The
+                            // sums below are written symmetrically in i and j, so the copy
+                            // of this pair under j computes exactly the opposite force.
+                            let li = r - 0.5 * delta;
+                            let lj = radius[j] - 0.5 * delta;
+                            let v_rel = (v - vel[j]) - (li * w + lj * omega[j]).cross(nrm);
+                            let cp = &params[mat[i] as usize * nm + mat[j] as usize];
+                            let cf = law.force(cp, &mut hs[kl], nrm, delta, v_rel, dt);
+                            f += cf.force;
+                            t += law.torque(&cf, nrm, li, cp.mu_roll);
+                            if i < j {
+                                st.pair_contacts += 1;
+                            }
+                            st.overlap.take(delta / r.min(radius[j]), i);
+                        }
+                        let touch = &mut wts[l];
+                        for (wi, wall) in walls.iter().enumerate() {
+                            let dist = wall.distance(x);
+                            let delta = r - dist;
+                            let bit = 1u64 << wi;
+                            if delta <= 0.0 {
+                                if *touch & bit != 0 {
+                                    *touch &= !bit;
+                                    whs[l * stride + wi] = TangentialState::default();
+                                }
+                                continue;
+                            }
+                            *touch |= bit;
+                            let h = &mut whs[l * stride + wi];
+                            let nrm = wall.normal;
+                            let v_rel = v - dist * w.cross(nrm) - wall.velocity;
+                            let cp = &params[mat[i] as usize * nm + wall.material as usize];
+                            let cf = law.force(cp, h, nrm, delta, v_rel, dt);
+                            f += cf.force;
+                            t += law.torque(&cf, nrm, dist, cp.mu_roll);
+                            st.wall_contacts += 1;
+                            st.overlap.take(delta / r, i);
+                        }
+                        fs[l] = f;
+                        ts[l] = t;
+                        if mobility[i] == Mobility::Fixed {
+                            xs[l] = x;
+                            vs[l] = v;
+                            ws[l] = w;
                             continue;
                         }
-                        let n = wall.normal;
-                        let v_rel = v - dist * w.cross(n) - wall.velocity;
-                        let cp = &params[mat[i] as usize * nm + wall.material as usize];
-                        let cf = law.force(cp, h, n, delta, v_rel, dt);
-                        f += cf.force;
-                        t += law.torque(&cf, n, dist, cp.mu_roll);
-                        st.wall_contacts += 1;
-                        st.overlap.take(delta / r, i);
+                        let v_new = v + (f / mass[i] + g) * dt;
+                        let x_new = x + v_new * dt;
+                        let w_new = w + t / inertia[i] * dt;
+                        vs[l] = v_new;
+                        xs[l] = x_new;
+                        ws[l] = w_new;
+                        if !(x_new.is_finite() && v_new.is_finite() && w_new.is_finite())
+                            && st.non_finite.is_none()
+                        {
+                            st.non_finite = Some(i);
+                        }
+                        st.kinetic += 0.5 * mass[i] * v_new.length_squared()
+                            + 0.5 * inertia[i] * w_new.length_squared();
+                        st.max_speed2 = st.max_speed2.max(v_new.length_squared());
+                        st.max_disp2 = st.max_disp2.max((x_new - reference[i]).length_squared());
                     }
-                    fs[l] = f;
-                    ts[l] = t;
-                    if mobility[i] == Mobility::Fixed {
-                        continue;
-                    }
-                    let v_new = v + (f / mass[i] + g) * dt;
-                    let x_new = x + v_new * dt;
-                    let w_new = w + t / inertia[i] * dt;
-                    vs[l] = v_new;
-                    xs[l] = x_new;
-                    ws[l] = w_new;
-                    if !(x_new.is_finite() && v_new.is_finite() && w_new.is_finite())
-                        && st.non_finite.is_none()
-                    {
-                        st.non_finite = Some(i);
-                    }
-                    st.kinetic += 0.5 * mass[i] * v_new.length_squared()
-                        + 0.5 * inertia[i] * w_new.length_squared();
-                    st.max_speed2 = st.max_speed2.max(v_new.length_squared());
-                    st.max_disp2 = st
-                        .max_disp2
-                        .max((x_new - list.reference[i]).length_squared());
-                }
-                st
-            })
+                    st
+                },
+            )
             .collect()
     }
 }

@@ -52,15 +52,6 @@ impl Default for WorldConfig {
     }
 }
 
-/// Forces of one listed pair on its owner (the smaller index): the partner receives
-/// the opposite force and its own torque.
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct PairOut {
-    pub force: DVec3,
-    pub torque_owner: DVec3,
-    pub torque_partner: DVec3,
-}
-
 /// Tangential history of one particle–body contact, matched from step to step by the
 /// direction of its normal.
 #[derive(Clone, Copy, Debug)]
@@ -72,7 +63,7 @@ pub(crate) struct BodyContactHistory {
 }
 
 /// Particles, walls and rigid bodies under one contact law.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct World {
     pub(crate) config: WorldConfig,
     pub(crate) materials: MaterialTable,
@@ -82,15 +73,22 @@ pub struct World {
     pub(crate) time: f64,
     pub(crate) steps: u64,
     pub(crate) list: NeighborList,
-    pub(crate) pair_out: Vec<PairOut>,
+    /// The state being written by a step while the current one is read (swapped after).
+    pub(crate) next_position: Vec<DVec3>,
+    pub(crate) next_velocity: Vec<DVec3>,
+    pub(crate) next_angular_velocity: Vec<DVec3>,
     /// `wall_stride` entries per particle.
     pub(crate) wall_history: Vec<TangentialState>,
     pub(crate) wall_stride: usize,
+    /// Bit w set when the particle touched wall w at the last step.
+    pub(crate) wall_touch: Vec<u64>,
     pub(crate) body_history: Vec<BodyContactHistory>,
     /// Per-particle force and torque from bodies, written by the body pass and consumed
     /// (and zeroed) by the particle pass.
     pub(crate) body_force: Vec<DVec3>,
     pub(crate) body_torque: Vec<DVec3>,
+    /// Per chunk of the particle pass: whether any of its particles has a body force.
+    pub(crate) body_chunks: Vec<bool>,
     /// Dense pair table, `params[a * n + b]`.
     pub(crate) params: Vec<ContactParams>,
     pub(crate) n_materials: usize,
@@ -256,6 +254,13 @@ impl World {
                 limit: LIMIT,
             });
         }
+        if walls.len() > 64 {
+            return Err(DemError::InvalidParameter {
+                what: "number of plane walls".into(),
+                value: walls.len() as f64,
+                valid: "at most 64; model more complex boundaries as a mesh body",
+            });
+        }
         let wall_stride = walls.len().max(1);
         let mut world = Self {
             config,
@@ -266,12 +271,16 @@ impl World {
             time: 0.0,
             steps: 0,
             list: NeighborList::new(config.skin),
-            pair_out: Vec::new(),
+            next_position: Vec::new(),
+            next_velocity: Vec::new(),
+            next_angular_velocity: Vec::new(),
             wall_history: vec![TangentialState::default(); n * wall_stride],
             wall_stride,
+            wall_touch: vec![0; n],
             body_history: Vec::new(),
             body_force: vec![DVec3::ZERO; n],
             body_torque: vec![DVec3::ZERO; n],
+            body_chunks: vec![false; n.div_ceil(crate::step::CHUNK)],
             params,
             n_materials: nm,
             limit,
@@ -368,15 +377,13 @@ impl World {
             .rebuild(&self.particles.position, &self.particles.radius, |i, j| {
                 !(mobility[i] == Mobility::Fixed && mobility[j] == Mobility::Fixed)
             });
-        self.pair_out.clear();
-        self.pair_out.resize(self.list.len(), PairOut::default());
     }
 
     fn check_initial_overlaps(&self) -> Result<(), DemError> {
         let p = &self.particles;
         let ratio = self.config.initial_overlap_ratio;
-        for k in 0..self.list.len() {
-            let (i, j) = (self.list.owner[k] as usize, self.list.partner[k] as usize);
+        for (i, k) in self.list_pairs() {
+            let j = self.list.partner[k] as usize;
             let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).length();
             let tol = ratio * p.radius[i].min(p.radius[j]);
             if overlap > tol {
@@ -405,14 +412,24 @@ impl World {
         Ok(())
     }
 
+    /// Each listed pair once: (particle, entry) with partner > particle.
+    fn list_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        (0..self.particles.len()).flat_map(move |i| {
+            self.list
+                .range(i)
+                .filter(move |&k| self.list.partner[k] as usize > i)
+                .map(move |k| (i, k))
+        })
+    }
+
     /// Elastic energy stored in the normal and tangential springs of all contacts (J).
     pub fn elastic_energy(&self) -> f64 {
         let p = &self.particles;
         let law = &self.config.law;
         let nm = self.n_materials;
         let mut e = 0.0;
-        for k in 0..self.list.len() {
-            let (i, j) = (self.list.owner[k] as usize, self.list.partner[k] as usize);
+        for (i, k) in self.list_pairs() {
+            let j = self.list.partner[k] as usize;
             let delta = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).length();
             if delta > 0.0 {
                 let c = &self.params[p.material[i] as usize * nm + p.material[j] as usize];

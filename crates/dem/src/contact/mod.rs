@@ -53,7 +53,7 @@ impl ContactLaw {
     /// other body toward the particle, `delta` the overlap (m, > 0), `v_rel` the velocity
     /// of the particle's contact point relative to the other body's (m/s), `dt` the step
     /// (s); `state` carries the tangential history and is advanced.
-    #[inline]
+    #[inline(always)]
     pub fn force(
         &self,
         p: &ContactParams,
@@ -86,7 +86,7 @@ impl ContactLaw {
     /// force `f_t` on the particle of [`ContactLaw::force`] (N) — eq. (3)-(4) when the
     /// rolling model is the paper's. For the other particle of a pair pass its own lever
     /// and the same `n` and `f_t`: the sign works out.
-    #[inline]
+    #[inline(always)]
     pub fn torque(&self, c: &ContactForce, n: DVec3, lever: f64, mu_roll: f64) -> DVec3 {
         let from_tangential = -lever * n.cross(c.tangential);
         self.rolling

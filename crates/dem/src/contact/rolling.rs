@@ -20,14 +20,15 @@ impl RollingModel {
     /// The torque a contact applies to a particle (N·m), given the torque of its
     /// tangential force `tangential_torque` (N·m), the lever arm `r` (m), the normal force
     /// `f_n` (N) and μ_r.
-    #[inline]
+    #[inline(always)]
     pub fn torque(self, tangential_torque: DVec3, r: f64, f_n: f64, mu_r: f64) -> DVec3 {
         match self {
             RollingModel::None => tangential_torque,
             RollingModel::PaperThreshold => {
                 let m_t = mu_r * r * f_n.max(0.0);
-                let mag = tangential_torque.length();
-                if mag > m_t {
+                let mag2 = tangential_torque.length_squared();
+                if mag2 > m_t * m_t {
+                    let mag = mag2.sqrt();
                     tangential_torque * ((mag - m_t) / mag)
                 } else {
                     DVec3::ZERO

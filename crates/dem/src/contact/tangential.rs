@@ -47,7 +47,7 @@ impl TangentialModel {
     /// (N). `n` is the unit contact normal, `v_t` the tangential relative velocity of the
     /// particle's contact point (m/s), `f_n` the normal force (N; a pulling contact has no
     /// friction), `dt` the step (s).
-    #[inline]
+    #[inline(always)]
     pub fn force(
         self,
         state: &mut TangentialState,
@@ -60,16 +60,23 @@ impl TangentialModel {
         if self == TangentialModel::None {
             return DVec3::ZERO;
         }
-        // Keep ξ in the current tangent plane, with its length, as the contact turns.
+        // Keep ξ in the current tangent plane, with its length, as the contact turns. When
+        // the normal has barely turned (|n·ξ| < 1e-8 |ξ|) the length changes by less than
+        // 1e-16 relative, below round-off, and the square root is skipped.
         let old_len2 = state.xi.length_squared();
         if old_len2 > 0.0 {
-            let projected = state.xi - n * n.dot(state.xi);
-            let new_len2 = projected.length_squared();
-            state.xi = if new_len2 > 0.0 {
-                projected * (old_len2 / new_len2).sqrt()
+            let dn = n.dot(state.xi);
+            let projected = state.xi - n * dn;
+            if dn * dn > 1e-16 * old_len2 {
+                let new_len2 = projected.length_squared();
+                state.xi = if new_len2 > 0.0 {
+                    projected * (old_len2 / new_len2).sqrt()
+                } else {
+                    DVec3::ZERO
+                };
             } else {
-                DVec3::ZERO
-            };
+                state.xi = projected;
+            }
         }
         state.xi += v_t * dt;
         let cap_normal = f_n.max(0.0);
@@ -84,11 +91,12 @@ impl TangentialModel {
         };
         match self {
             TangentialModel::HistorySpringCap => {
-                let mag = spring.length();
+                let mag2 = spring.length_squared();
                 let limit = limit_for(state.sliding);
-                if mag > limit {
+                if mag2 > limit * limit {
                     // Slips: the spring is shortened to the dynamic limit, no dashpot.
                     state.sliding = true;
+                    let mag = mag2.sqrt();
                     let slide = p.mu_dynamic * cap_normal;
                     let f = if mag > 0.0 {
                         spring * (slide / mag)
@@ -104,10 +112,11 @@ impl TangentialModel {
             }
             TangentialModel::HistoryTotalCap => {
                 let trial = spring + damper;
-                let mag = trial.length();
+                let mag2 = trial.length_squared();
                 let limit = limit_for(state.sliding);
-                if mag > limit {
+                if mag2 > limit * limit {
                     state.sliding = true;
+                    let mag = mag2.sqrt();
                     let slide = p.mu_dynamic * cap_normal;
                     let f = if mag > 0.0 {
                         trial * (slide / mag)
