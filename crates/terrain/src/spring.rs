@@ -211,6 +211,7 @@ impl<S: Surface> LinearSpring<S> {
     /// Contact wrench on the board at `state` (force, moment about the centre of mass,
     /// slope frame) and the number of elements in contact. Pure: the spring model has no
     /// state of its own.
+    #[inline]
     pub fn wrench(&self, state: &BoardState) -> (Wrench, usize) {
         let p = &self.params;
         let cog = state.cog();

@@ -24,12 +24,15 @@ pub trait Surface: Send + Sync {
 pub struct PlaneSurface;
 
 impl Surface for PlaneSurface {
+    #[inline]
     fn height(&self, _x: f64, _y: f64) -> f64 {
         0.0
     }
+    #[inline]
     fn normal(&self, _x: f64, _y: f64) -> DVec3 {
         DVec3::Z
     }
+    #[inline]
     fn max_height(&self) -> f64 {
         0.0
     }
