@@ -239,7 +239,7 @@ pub fn run(
     let i_body = body.inertia;
     let i_inv = body.inertia_inv();
 
-    let mut samples = Vec::with_capacity((total_steps / out_every + 2) as usize);
+    let mut samples = Vec::with_capacity((total_steps / out_every + 2).min(1 << 20) as usize);
     let mut at_report = None;
     let mut max_abs_edge = 0.0_f64;
     let mut max_abs_attack = 0.0_f64;

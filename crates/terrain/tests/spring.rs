@@ -327,3 +327,15 @@ fn bad_parameters_refused() {
     assert!(LinearSpring::on_plane(SpringParams::default(), bad).is_err());
     let _ = orientation_from_angles(0.0, 0.0, 0.0);
 }
+
+/// A centre of mass far outside the base has no resting pose: an error, not a panic.
+#[test]
+fn no_equilibrium_is_an_error() {
+    let elements = base(0.5, 0.133, None, 20, 6);
+    let snow = LinearSpring::on_plane(SpringParams::default(), elements).unwrap();
+    let b = paper_like(DVec3::new(0.0, 0.5, 0.019));
+    let r = snow.equilibrium(&b, DVec3::new(0.0, 0.0, -G), start().pose);
+    assert!(r.is_err(), "{r:?}");
+    let r = snow.equilibrium(&b, DVec3::new(0.0, 0.0, 1.0), start().pose);
+    assert!(r.is_err());
+}
