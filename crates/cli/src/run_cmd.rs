@@ -93,11 +93,10 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
 
     let total = ((prepared.config.duration / prepared.config.dt) - 1e-9).ceil() as u64;
     let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-    let style = ProgressStyle::with_template(
-        "{prefix} [{bar:30}] {pos}/{len} steps {msg} ({elapsed}, eta {eta})",
-    )
-    .map(|s| s.progress_chars("=> "))
-    .unwrap_or_else(|_| ProgressStyle::default_bar());
+    let style =
+        ProgressStyle::with_template("{prefix} [{bar:24}] {pos}/{len} steps, {msg}, eta {eta}")
+            .map(|s| s.progress_chars("=> "))
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
     bar.set_style(style);
     bar.set_prefix(format!(
         "{} on {}",
@@ -109,7 +108,11 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
         let bar = &bar;
         let mut on_progress = |p: &carve_ride::Progress| {
             bar.set_position(p.step);
-            bar.set_message(format!("t = {:.3} s, speed {:.3} m/s", p.t, p.speed));
+            let rate = p.step as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            bar.set_message(format!(
+                "{rate:.0} steps/s, t = {:.3} s, board {:.3} m/s",
+                p.t, p.speed
+            ));
         };
         carve_ride::run(
             &prepared.body,
