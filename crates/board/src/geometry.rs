@@ -102,54 +102,76 @@ impl Profile {
     }
 
     /// As [`Profile::stations`], each with a flag: true for the stations the convex hull
-    /// needs (breakpoints and stations inside a bend). Between those, the plate is ruled
-    /// and no wider than at the interval's ends, so the other stations add nothing to
-    /// the hull, only coplanar points.
+    /// needs: the tips, the ends of the flat part, the bends (ends and inside), and a
+    /// contact point that lies on a kick. Between those the plate is ruled and no wider
+    /// than at the ends, so other stations add only coplanar and collinear points, on
+    /// which parry's quickhull builds inverted slivers.
     pub fn stations_marked(&self, spec: &BoardSpec, res: f64) -> Vec<(f64, bool)> {
         let h = self.half_length;
         let le = 0.5 * spec.effective_edge_m;
+        let kicked = |k: &KickGeom| k.angle > 0.0 && k.start < h;
+        let (nk, tk) = (kicked(&self.nose), kicked(&self.tail));
+        // Ends of the flat part (distance from mid-length on each side).
+        let fnose = if nk { self.nose.start } else { h };
+        let ftail = if tk { self.tail.start } else { h };
+        // A contact point on the flat part is a hull vertex only when the flat part's far
+        // end is narrower than full width (it lies inside the sidecut); otherwise it is
+        // collinear with the full-width flat ends and would only add a degenerate point.
+        let sidecut = matches!(spec.sidecut, Sidecut::Radius(_));
+        let tail_contact = sidecut && ((tk && le > ftail) || (le < ftail && le > fnose));
+        let nose_contact = sidecut && ((nk && le > fnose) || (le < fnose && le > ftail));
         let mut breaks = vec![
-            -h,
-            -self.tail.start,
-            -(self.tail.start + self.tail.bend_length()),
-            -le,
-            0.0,
-            le,
-            self.nose.start,
-            self.nose.start + self.nose.bend_length(),
-            h,
+            (-h, true),
+            (-self.tail.start, tk),
+            (-(self.tail.start + self.tail.bend_length()), tk),
+            (-le, tail_contact),
+            (0.0, false),
+            (le, nose_contact),
+            (self.nose.start, nk),
+            (self.nose.start + self.nose.bend_length(), nk),
+            (h, true),
         ];
-        breaks.retain(|b| b.is_finite() && *b >= -h && *b <= h);
-        breaks.sort_by(f64::total_cmp);
-        breaks.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        breaks.retain(|(b, _)| b.is_finite() && *b >= -h && *b <= h);
+        breaks.sort_by(|a, b| a.0.total_cmp(&b.0));
+        breaks.dedup_by(|a, b| {
+            let same = (a.0 - b.0).abs() < 1e-9;
+            if same {
+                b.1 |= a.1;
+            }
+            same
+        });
         let step = MAX_BEND_STEP_DEG.to_radians();
         let mut out = Vec::new();
         for w in breaks.windows(2) {
-            let (a, b) = (w[0], w[1]);
+            let ((a, a_hull), (b, _)) = (w[0], w[1]);
             let len = b - a;
             // Angle turned over this interval (non-zero only inside a bend).
             let turn = (self.at(b).1.angle_between(self.at(a).1)).abs();
-            // The outline is steeper than the centreline along a sidecut: bound the
-            // edge's segment length by the steepest slope in the interval (at the end
-            // nearer a contact point, where |dy/ds| = |s| / √(R² − s²) is largest).
-            let slope = match spec.sidecut {
-                Sidecut::Radius(_) if a.abs().min(b.abs()) >= le - 1e-12 && a * b >= 0.0 => 0.0,
-                Sidecut::Radius(r) => {
-                    let sm = a.abs().max(b.abs()).min(le);
-                    sm / (r * r - sm * sm).max(f64::MIN_POSITIVE).sqrt()
-                }
-                Sidecut::Straight => 0.0,
-            };
-            let outline = len * (1.0 + slope * slope).sqrt();
-            let n_len = (len.max(outline) / res).ceil();
+            // Along a sidecut the outline is a circular arc, steeper than the centreline
+            // near the contact points: there the stations are spaced evenly in the arc's
+            // angle, so no edge segment is longer than `res`.
             let n_turn = (turn / step).ceil();
-            let n = n_len.max(n_turn).max(1.0) as usize;
+            let arc = match spec.sidecut {
+                Sidecut::Radius(r) if a.abs().max(b.abs()) <= le + 1e-12 => {
+                    let fa = (a / r).clamp(-1.0, 1.0).asin();
+                    let fb = (b / r).clamp(-1.0, 1.0).asin();
+                    Some((r, fa, fb))
+                }
+                _ => None,
+            };
+            let arc_len = arc.map_or(len, |(r, fa, fb)| (r * (fb - fa)).max(len));
+            let n = (arc_len / res).ceil().max(n_turn).max(1.0) as usize;
             for k in 0..n {
-                out.push((a + len * k as f64 / n as f64, k == 0 || turn > 1e-6));
+                let f = k as f64 / n as f64;
+                let s = match arc {
+                    Some((r, fa, fb)) => r * (fa + (fb - fa) * f).sin(),
+                    None => a + len * f,
+                };
+                out.push((s, (k == 0 && a_hull) || turn > 1e-6));
             }
         }
         if let Some(last) = breaks.last() {
-            out.push((*last, true));
+            out.push((last.0, true));
         }
         out
     }

@@ -36,6 +36,9 @@ pub const MIN_RESOLUTION_M: f64 = 0.0005;
 /// Largest accepted mesh resolution, m.
 pub const MAX_RESOLUTION_M: f64 = 0.05;
 
+/// Largest number of base cells a board mesh may have (about 4 × this many triangles).
+pub const MAX_BASE_CELLS: f64 = 2.0e6;
+
 /// Largest accepted kick angle, degrees.
 pub const MAX_KICK_ANGLE_DEG: f64 = 75.0;
 
@@ -243,6 +246,26 @@ impl BoardSpec {
             true,
             "m",
         )?;
+        // Keep the mesh to a size that fits in memory: cells along × cells across. Along
+        // a sidecut the stations follow the arc, whose length R asin(c/R) is at most
+        // π/2 times its chord: the factor 2 covers it.
+        let cells = 2.0
+            * (self.length_m / self.resolution_m).ceil()
+            * (self.width_m / self.resolution_m).ceil().max(2.0);
+        if cells > MAX_BASE_CELLS {
+            let lo = (2.0 * self.length_m * self.width_m / MAX_BASE_CELLS).sqrt();
+            return Err(violation(
+                "resolution_m",
+                self.resolution_m,
+                &format!(
+                    "the mesh would have about {cells:.0} base cells (at most {MAX_BASE_CELLS:.0})"
+                ),
+                format!(
+                    "[{:.6}, {MAX_RESOLUTION_M}] m for this board's size",
+                    lo.max(MIN_RESOLUTION_M)
+                ),
+            ));
+        }
         if let Sidecut::Radius(r) = self.sidecut {
             let c = 0.5 * self.effective_edge_m;
             let rmin = min_sidecut_radius(self.width_m, self.effective_edge_m);

@@ -211,3 +211,31 @@ fn garbage_never_panics() {
         }
     }
 }
+
+#[test]
+fn a_mesh_too_fine_for_memory_is_refused() {
+    let text = edit("length_m: 0.5", "length_m: 8.0")
+        .replace("width_m: 0.133", "width_m: 1.5")
+        .replace("resolution_m: 0.0035", "resolution_m: 0.0005");
+    assert_invalid(&text, "resolution_m", "resolution_m:", "base cells");
+}
+
+#[test]
+fn a_nearly_semicircular_sidecut_still_builds_a_bounded_mesh() {
+    // Width close to the effective edge: the smallest valid radius is just above L_e/2,
+    // the arc meets the contact points almost at right angles.
+    let text = edit("sidecut: Radius(0.6)", "sidecut: Radius(0.2001)")
+        .replace("width_m: 0.133", "width_m: 0.41");
+    let b = Board::from_str_at(&text, Path::new("steep.ron")).unwrap();
+    assert!(b.waist_width_m > 0.0);
+    assert!(
+        b.mesh.triangles.len() < 200_000,
+        "{}",
+        b.mesh.triangles.len()
+    );
+    for e in &b.edges {
+        for w in e.windows(2) {
+            assert!(w[0].distance(w[1]) <= 0.0035 * (1.0 + 1e-9));
+        }
+    }
+}

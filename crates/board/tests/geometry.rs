@@ -583,26 +583,35 @@ fn property_random_valid_boards_give_valid_meshes_and_mass() {
         for v in &board.mesh.vertices {
             assert!(
                 inside_hull(&hp, &ht, *v, 1e-9),
-                "case {case}: vertex outside hull"
+                "case {case}: vertex {v:?} outside hull\n{spec:?}"
             );
         }
-        let mut pts = board.hull_points.clone();
+        // The total cog is the mass-weighted mean of the plate's cog (inside the plate's
+        // hull, checked above) and the weight's centre (inside its box), hence inside the
+        // hull of plate and weight. Checked exactly rather than with a second quickhull,
+        // which slivers on points collinear between the plate and a far weight.
         if let (Some(b), Some(spec_b)) = (board.ballast, spec.ballast) {
-            pts.extend(box_corners(&b, spec_b.size_m));
+            let m = board.plate.mass + b.mass;
+            let mean = (board.plate.cog * board.plate.mass + b.cog * b.mass) / m;
+            assert_relative_eq!(board.mass.cog, mean, epsilon = 1e-12);
+            assert_relative_eq!(board.mass.mass, m, max_relative = 1e-12);
             if let Placement::Cog(c) = spec_b.placement {
                 assert_relative_eq!(board.mass.cog, DVec3::from_array(c), epsilon = 1e-9);
+            } else if let Placement::Position(p) = spec_b.placement {
+                assert_relative_eq!(b.cog, DVec3::from_array(p), epsilon = 1e-15);
             }
+            let corners = box_corners(&b, spec_b.size_m);
+            let (lo, hi) = board.mesh.bounds();
+            let lo = corners.iter().fold(lo, |a, c| a.min(*c));
+            let hi = corners.iter().fold(hi, |a, c| a.max(*c));
+            let c = board.mass.cog;
+            assert!(
+                c.cmpge(lo).all() && c.cmple(hi).all(),
+                "case {case}: cog outside"
+            );
+        } else {
+            assert_eq!(board.mass, board.plate);
         }
-        // Scaled to a unit box for parry's quickhull, as Board::convex_hull does.
-        let ext = board.mesh.bounds().1 - board.mesh.bounds().0;
-        let ext = ext.max(DVec3::splat(0.05));
-        let scaled: Vec<DVec3> = pts.iter().map(|p| *p / ext).collect();
-        let (hp, ht) = parry3d_f64::transformation::convex_hull(&scaled);
-        let hp: Vec<DVec3> = hp.into_iter().map(|p| p * ext).collect();
-        assert!(
-            inside_hull(&hp, &ht, board.mass.cog, 1e-9),
-            "case {case}: total cog outside hull"
-        );
         let i = board.mass.inertia;
         assert!(i.determinant() > 0.0 && i.x_axis.x > 0.0);
         board.mesh.to_trimesh().unwrap();
