@@ -320,9 +320,9 @@ impl World {
                         } else {
                             (DVec3::ZERO, DVec3::ZERO)
                         };
-                        for k in offsets[i] as usize..offsets[i + 1] as usize {
-                            let kl = k - entry0;
-                            let j = partner[k] as usize;
+                        let (k0, k1) = (offsets[i] as usize, offsets[i + 1] as usize);
+                        for (kl, &j) in (k0 - entry0..k1 - entry0).zip(&partner[k0..k1]) {
+                            let j = j as usize;
                             let d = x - pos[j];
                             let rsum = r + radius[j];
                             let d2 = d.length_squared();
