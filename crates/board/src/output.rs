@@ -102,18 +102,22 @@ impl Board {
     }
 
     /// An SVG drawing of the board: top view (outline, sidecut) and side view (profile,
-    /// kicks), true scale in millimetres, with the main dimensions.
+    /// kicks), true scale in millimetres, with the main dimensions, the ballast (dashed
+    /// box) and the centre of gravity (cross).
     pub fn outline_svg(&self) -> String {
         let mm = 1000.0;
         let s = &self.spec;
         let (lo, hi) = self.mesh.bounds();
         let margin = 40.0;
         let x0 = margin - lo.x * mm; // svg x of board x = 0
-        let width_mm = (hi.x - lo.x) * mm + 2.0 * margin;
+        let width_mm = (hi.x - lo.x) * mm + 3.0 * margin + 60.0;
         let half_w = 0.5 * s.width_m * mm;
         let top_cy = margin + 20.0 + half_w; // svg y of board y = 0 in the top view
         let side_top = top_cy + half_w + 70.0;
-        let side_z0 = side_top + (hi.z * mm).max(10.0) + 10.0; // svg y of z = 0
+        let ballast_top = self.ballast.map_or(0.0, |b| {
+            b.cog.z + 0.5 * s.ballast.map_or(0.0, |sb| sb.size_m[2])
+        });
+        let side_z0 = side_top + (hi.z.max(ballast_top) * mm).max(10.0) + 10.0; // svg y of z = 0
         let height_mm = side_z0 + 60.0;
         let mut out = String::new();
         out.push_str(&format!(
@@ -183,9 +187,43 @@ impl Board {
             ),
         };
         out.push_str(&format!(
-            "<text x=\"{:.3}\" y=\"{:.3}\">{sidecut}</text>\n",
-            x0 + le2 + 8.0,
-            top_cy + half_w + 26.0
+            "<text x=\"{x0:.3}\" y=\"{:.3}\" text-anchor=\"middle\">{sidecut}</text>\n",
+            top_cy + half_w + 24.0
+        ));
+        // Ballast (dashed box) and centre of gravity (cross) in both views.
+        let cross = |cx: f64, cy: f64| {
+            format!(
+                "<g stroke=\"#06c\" stroke-width=\"0.5\"><line x1=\"{:.3}\" y1=\"{cy:.3}\" \
+                 x2=\"{:.3}\" y2=\"{cy:.3}\"/><line x1=\"{cx:.3}\" y1=\"{:.3}\" x2=\"{cx:.3}\" \
+                 y2=\"{:.3}\"/></g><text x=\"{:.3}\" y=\"{:.3}\" fill=\"#06c\">cog</text>\n",
+                cx - 4.0,
+                cx + 4.0,
+                cy - 4.0,
+                cy + 4.0,
+                cx + 3.0,
+                cy - 3.0
+            )
+        };
+        let boxed = |cx: f64, cy: f64, w: f64, h: f64| {
+            format!(
+                "<rect x=\"{:.3}\" y=\"{:.3}\" width=\"{w:.3}\" height=\"{h:.3}\" fill=\"none\" \
+                 stroke=\"#06c\" stroke-width=\"0.4\" stroke-dasharray=\"2 1\"/>\n",
+                cx - 0.5 * w,
+                cy - 0.5 * h
+            )
+        };
+        let ballast_size = s.ballast.map(|b| b.size_m);
+        if let (Some(b), Some(size)) = (self.ballast, ballast_size) {
+            out.push_str(&boxed(
+                x0 + b.cog.x * mm,
+                top_cy - b.cog.y * mm,
+                size[0] * mm,
+                size[1] * mm,
+            ));
+        }
+        out.push_str(&cross(
+            x0 + self.mass.cog.x * mm,
+            top_cy - self.mass.cog.y * mm,
         ));
         // Side view: base and top profile along the +Y edge.
         let profile = crate::geometry::Profile::new(s);
@@ -210,6 +248,18 @@ impl Board {
             side_z0 - hi.z * mm,
             side_z0,
             &format!("nose height {:.1}", hi.z * mm),
+        ));
+        if let (Some(b), Some(size)) = (self.ballast, ballast_size) {
+            out.push_str(&boxed(
+                x0 + b.cog.x * mm,
+                side_z0 - b.cog.z * mm,
+                size[0] * mm,
+                size[2] * mm,
+            ));
+        }
+        out.push_str(&cross(
+            x0 + self.mass.cog.x * mm,
+            side_z0 - self.mass.cog.z * mm,
         ));
         for (name, k, sign) in [("nose", &s.nose, 1.0), ("tail", &s.tail, -1.0)] {
             let xt = x0 + sign * (0.5 * s.length_m - k.length_m) * mm;
