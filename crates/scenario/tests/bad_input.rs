@@ -135,3 +135,31 @@ fn unstable_step_refused_with_numbers() {
     assert!(msg.contains("stable limit"), "{msg}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every truncation and a few corruptions of a good scenario are errors, never panics.
+#[test]
+fn truncated_and_corrupt_text_never_panics() {
+    let full = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper/r600-spring.ron"),
+    )
+    .unwrap();
+    let mut cut = 0;
+    for (i, _) in full.char_indices() {
+        if parse(&full[..i], Path::new("t.ron")).is_err() {
+            cut += 1;
+        }
+    }
+    assert!(cut > 0);
+    for (from, to) in [
+        ("k_n_per_m3: 1.67e5", "k_n_per_m3: NaN"),
+        ("k_n_per_m3: 1.67e5", "k_n_per_m3: inf"),
+        ("mu_b: 0.122", "mu_b: -0.122"),
+        ("time_step_s: 1e-4", "time_step_s: \"fast\""),
+        ("angle_deg: 23.0", "angle_deg: 23.0.0"),
+        ("reaction: ElementNormal", "reaction: Sideways"),
+        ("snow: LinearSpring", "snow: Dem"),
+    ] {
+        let r = parse(&full.replacen(from, to, 1), Path::new("t.ron"));
+        assert!(r.is_err(), "{from} -> {to}");
+    }
+}
