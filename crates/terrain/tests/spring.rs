@@ -125,6 +125,10 @@ fn level_slope_sinkage() {
         DVec3::new(0.0, 0.0, -G),
     )
     .unwrap();
+    eprintln!(
+        "level sinkage: settled {:.6e} m, m g/(K A) = {want:.6e} m",
+        -res.start_pose.origin.z
+    );
     assert_relative_eq!(-res.start_pose.origin.z, want, max_relative = 1e-9);
     assert!(want > 4e-4 && want < 6e-4, "sinkage {want} m");
     let last = res.samples.last().unwrap();
@@ -169,6 +173,7 @@ fn flat_plate_slides_at_coulomb_acceleration() {
     let a = (at(0.4).x - at(0.1).x) / 0.3;
     let th = 23f64.to_radians();
     let want = G * (th.sin() - 0.122 * th.cos());
+    eprintln!("flat plate: a = {a:.6} m/s², g (sin θ − μ_b cos θ) = {want:.6} m/s²");
     assert_relative_eq!(a, want, max_relative = 1e-3);
     assert!(at(0.4).y.abs() < 1e-12);
 }
@@ -188,6 +193,7 @@ fn symmetric_board_runs_straight() {
     )
     .unwrap();
     let s = res.at_report.unwrap();
+    eprintln!("symmetric board: y(0.8 s) = {:e} m", s.state.origin.y);
     assert!(
         s.state.origin.y.abs() < 1e-9,
         "drift {} m",
@@ -215,9 +221,11 @@ fn offset_board_turns_toward_cog_only_with_element_normal() {
         )
         .unwrap();
         let y = res.at_report.unwrap().state.origin.y;
+        eprintln!("fixture R600-like, cog side {side}: y(0.8 s) = {y:e} m (element normal)");
         assert!(side * y > 1e-3, "side {side}: y(0.8 s) = {y} m");
         let res = ride(elements, &b, ReactionDirection::SurfaceNormal, 1e-4, 0.8, g).unwrap();
         let y = res.at_report.unwrap().state.origin.y;
+        eprintln!("fixture R600-like, cog side {side}: y(0.8 s) = {y:e} m (surface normal)");
         assert!(y.abs() < 1e-6, "surface normal: y(0.8 s) = {y} m");
     }
 }
