@@ -56,4 +56,4 @@ pub use particles::{Mobility, ParticleSpec, Particles};
 pub use step::StepStats;
 pub use timestep::StepLimit;
 pub use wall::PlaneWall;
-pub use world::{World, WorldConfig};
+pub use world::{SleepConfig, World, WorldConfig};

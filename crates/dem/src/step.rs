@@ -12,6 +12,8 @@
 //! No force is scattered and every sum is taken in an order fixed by indices and chunk
 //! boundaries, never by threads, so results are bit-identical whatever the thread count.
 
+use std::sync::atomic::Ordering::Relaxed;
+
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -85,6 +87,8 @@ impl World {
         if rebuilt {
             self.rebuild_list();
         }
+        // Wake requests made during the last step are read (and cleared) now.
+        std::mem::swap(&mut self.wake_now, &mut self.wake_next);
         let (body_contacts, body_worst) = self.pass_bodies();
         let chunks = self.pass_particles();
         let p = &mut self.particles;
@@ -177,12 +181,28 @@ impl World {
             body.contact_force = DVec3::ZERO;
             body.contact_torque = DVec3::ZERO;
             let (lo, hi) = body.world_aabb();
-            let reach = DVec3::splat(r_max + skin);
+            let sleep = self.config.sleep;
+            let margin = if sleep.enabled {
+                sleep.body_margin.max(r_max)
+            } else {
+                r_max
+            };
+            let reach = DVec3::splat(margin + skin);
             let mut cands: Vec<u32> = Vec::new();
             self.list
                 .grid
                 .for_each_in_box(lo - reach, hi + reach, |i| cands.push(i));
             let p = &self.particles;
+            if sleep.enabled {
+                // Particles near a body are kept awake.
+                let m = DVec3::splat(margin);
+                for &i in &cands {
+                    let x = p.position[i as usize];
+                    if x.cmpge(lo - m).all() && x.cmple(hi + m).all() {
+                        self.wake_now[i as usize].store(true, Relaxed);
+                    }
+                }
+            }
             let near = DVec3::splat(r_max);
             cands.retain(|&i| {
                 let x = p.position[i as usize];
@@ -279,6 +299,8 @@ impl World {
                 touch = rest_t;
             }
         }
+        let sleep_cfg = self.config.sleep;
+        let (wake_now, wake_next) = (&self.wake_now, &self.wake_next);
         let p = &mut self.particles;
         let (pos, vel, omega) = (&p.position, &p.velocity, &p.angular_velocity);
         let (radius, mass, inertia, mat, mobility) =
@@ -294,6 +316,7 @@ impl World {
             .zip(self.body_force.par_chunks_mut(CHUNK))
             .zip(self.body_torque.par_chunks_mut(CHUNK))
             .zip(self.body_chunks.par_iter_mut())
+            .zip(self.sleep.par_chunks_mut(CHUNK))
             .zip(
                 hist_chunks
                     .into_par_iter()
@@ -303,7 +326,10 @@ impl World {
             .map(
                 |(
                     c,
-                    ((((((((((xs, vs), ws), fs), ts), whs), wts), bfs), bts), has_body), (hs, tch)),
+                    (
+                        ((((((((((xs, vs), ws), fs), ts), whs), wts), bfs), bts), has_body), sls),
+                        (hs, tch),
+                    ),
                 )| {
                     let mut st = ChunkStats::default();
                     // Only chunks with a particle touching a body read the body forces.
@@ -315,6 +341,25 @@ impl World {
                         let v = vel[i];
                         let w = omega[i];
                         let r = radius[i];
+                        if sleep_cfg.enabled {
+                            let sl = &mut sls[l];
+                            let woken = wake_now[i].swap(false, Relaxed);
+                            if sl.asleep && !woken {
+                                if sl.copies_owed > 0 {
+                                    // The other half of the double buffer still holds an
+                                    // older state: give it this one, once.
+                                    sl.copies_owed -= 1;
+                                    xs[l] = x;
+                                    vs[l] = v;
+                                    ws[l] = w;
+                                }
+                                continue;
+                            }
+                            if sl.asleep {
+                                sl.asleep = false;
+                                sl.quiet = 0;
+                            }
+                        }
                         let (mut f, mut t) = if with_body {
                             (std::mem::take(&mut bfs[l]), std::mem::take(&mut bts[l]))
                         } else {
@@ -384,9 +429,30 @@ impl World {
                             ws[l] = w;
                             continue;
                         }
-                        let v_new = v + (f / mass[i] + g) * dt;
+                        let mut v_new = v + (f / mass[i] + g) * dt;
                         let x_new = x + v_new * dt;
-                        let w_new = w + t / inertia[i] * dt;
+                        let mut w_new = w + t / inertia[i] * dt;
+                        if sleep_cfg.enabled {
+                            let sl = &mut sls[l];
+                            let quiet = v_new.length_squared() < sleep_cfg.speed * sleep_cfg.speed
+                                && w_new.length_squared()
+                                    < sleep_cfg.angular_speed * sleep_cfg.angular_speed;
+                            if quiet {
+                                sl.quiet = sl.quiet.saturating_add(1);
+                                if sl.quiet >= sleep_cfg.quiet_steps {
+                                    sl.asleep = true;
+                                    sl.copies_owed = 1;
+                                    v_new = DVec3::ZERO;
+                                    w_new = DVec3::ZERO;
+                                }
+                            } else {
+                                sl.quiet = 0;
+                                // A moving particle wakes its listed neighbours next step.
+                                for &j in &partner[k0..k1] {
+                                    wake_next[j as usize].store(true, Relaxed);
+                                }
+                            }
+                        }
                         vs[l] = v_new;
                         xs[l] = x_new;
                         ws[l] = w_new;

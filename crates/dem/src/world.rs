@@ -36,6 +36,41 @@ pub struct WorldConfig {
     /// At the start, overlaps larger than this fraction of the smaller radius are refused.
     /// Default 0.01.
     pub initial_overlap_ratio: f64,
+    /// Sleeping of particles at rest. Default off (every particle integrated).
+    pub sleep: SleepConfig,
+}
+
+/// Sleeping: a particle that has been quiet for a while stops being integrated (its
+/// contacts are not evaluated from its side; it stays exactly where it is, velocity
+/// zero) until something wakes it: a neighbour within its list that moves faster than
+/// `speed`, or a rigid body whose bounds come within `body_margin`. Cost then follows the
+/// moving part of a bed instead of its size.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SleepConfig {
+    /// Whether particles may sleep. Default false.
+    pub enabled: bool,
+    /// A particle is quiet below this speed (m/s); a neighbour above it wakes sleepers.
+    /// Default 1e-3 m/s.
+    pub speed: f64,
+    /// ... and below this angular speed (rad/s). Default 0.1 rad/s.
+    pub angular_speed: f64,
+    /// Consecutive quiet steps before a particle sleeps. Default 200.
+    pub quiet_steps: u32,
+    /// Particles this close (m) to a rigid body's bounds are kept awake. Default 0.02 m.
+    pub body_margin: f64,
+}
+
+impl Default for SleepConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            speed: 1e-3,
+            angular_speed: 0.1,
+            quiet_steps: 200,
+            body_margin: 0.02,
+        }
+    }
 }
 
 impl Default for WorldConfig {
@@ -48,6 +83,7 @@ impl Default for WorldConfig {
             safety_factor: 0.5,
             max_overlap_ratio: 0.2,
             initial_overlap_ratio: 0.01,
+            sleep: SleepConfig::default(),
         }
     }
 }
@@ -62,8 +98,17 @@ pub(crate) struct BodyContactHistory {
     pub state: TangentialState,
 }
 
+/// Whether a particle sleeps, and for how long it has been quiet.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct SleepState {
+    pub asleep: bool,
+    /// Copies of its state still owed to the other half of the double buffer.
+    pub copies_owed: u8,
+    pub quiet: u32,
+}
+
 /// Particles, walls and rigid bodies under one contact law.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct World {
     pub(crate) config: WorldConfig,
     pub(crate) materials: MaterialTable,
@@ -89,6 +134,11 @@ pub struct World {
     pub(crate) body_torque: Vec<DVec3>,
     /// Per chunk of the particle pass: whether any of its particles has a body force.
     pub(crate) body_chunks: Vec<bool>,
+    /// Sleep state per particle.
+    pub(crate) sleep: Vec<SleepState>,
+    /// Wake requests made during the last step (read this step) and this step.
+    pub(crate) wake_now: Vec<std::sync::atomic::AtomicBool>,
+    pub(crate) wake_next: Vec<std::sync::atomic::AtomicBool>,
     /// Dense pair table, `params[a * n + b]`.
     pub(crate) params: Vec<ContactParams>,
     pub(crate) n_materials: usize,
@@ -118,6 +168,11 @@ impl World {
         }
         positive("max_overlap_ratio", config.max_overlap_ratio)?;
         positive("initial_overlap_ratio", config.initial_overlap_ratio)?;
+        if config.sleep.enabled {
+            positive("sleep.speed (m/s)", config.sleep.speed)?;
+            positive("sleep.angular_speed (rad/s)", config.sleep.angular_speed)?;
+            positive("sleep.body_margin (m)", config.sleep.body_margin)?;
+        }
         let nm = materials.len();
         let n = particles.len();
         if particles.velocity.len() != n
@@ -281,6 +336,13 @@ impl World {
             body_force: vec![DVec3::ZERO; n],
             body_torque: vec![DVec3::ZERO; n],
             body_chunks: vec![false; n.div_ceil(crate::step::CHUNK)],
+            sleep: vec![SleepState::default(); n],
+            wake_now: (0..n)
+                .map(|_| std::sync::atomic::AtomicBool::new(false))
+                .collect(),
+            wake_next: (0..n)
+                .map(|_| std::sync::atomic::AtomicBool::new(false))
+                .collect(),
             params,
             n_materials: nm,
             limit,
@@ -309,6 +371,7 @@ impl World {
     /// next step (history of pairs that stay within reach is kept).
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.list.stale = true;
+        self.wake_all();
         &mut self.particles
     }
 
@@ -422,6 +485,26 @@ impl World {
         })
     }
 
+    /// Whether particle `i` sleeps (false when out of range).
+    pub fn is_asleep(&self, i: usize) -> bool {
+        self.sleep.get(i).is_some_and(|s| s.asleep)
+    }
+
+    /// Number of free particles that are awake.
+    pub fn awake_count(&self) -> usize {
+        (0..self.particles.len())
+            .filter(|&i| self.particles.mobility[i] == Mobility::Free && !self.sleep[i].asleep)
+            .count()
+    }
+
+    /// Wakes every particle (e.g. after moving them by hand).
+    pub fn wake_all(&mut self) {
+        for s in &mut self.sleep {
+            s.asleep = false;
+            s.quiet = 0;
+        }
+    }
+
     /// Elastic energy stored in the normal and tangential springs of all contacts (J).
     pub fn elastic_energy(&self) -> f64 {
         let p = &self.particles;
@@ -465,6 +548,43 @@ impl World {
             .filter(|&i| p.mobility[i] == Mobility::Free)
             .map(|i| -p.mass[i] * self.config.gravity.dot(p.position[i]))
             .sum()
+    }
+}
+
+impl Clone for World {
+    fn clone(&self) -> Self {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let copy = |v: &Vec<AtomicBool>| {
+            v.iter()
+                .map(|a| AtomicBool::new(a.load(Ordering::Relaxed)))
+                .collect()
+        };
+        Self {
+            config: self.config,
+            materials: self.materials.clone(),
+            particles: self.particles.clone(),
+            walls: self.walls.clone(),
+            bodies: self.bodies.clone(),
+            time: self.time,
+            steps: self.steps,
+            list: self.list.clone(),
+            next_position: self.next_position.clone(),
+            next_velocity: self.next_velocity.clone(),
+            next_angular_velocity: self.next_angular_velocity.clone(),
+            wall_history: self.wall_history.clone(),
+            wall_stride: self.wall_stride,
+            wall_touch: self.wall_touch.clone(),
+            body_history: self.body_history.clone(),
+            body_force: self.body_force.clone(),
+            body_torque: self.body_torque.clone(),
+            body_chunks: self.body_chunks.clone(),
+            sleep: self.sleep.clone(),
+            wake_now: copy(&self.wake_now),
+            wake_next: copy(&self.wake_next),
+            params: self.params.clone(),
+            n_materials: self.n_materials,
+            limit: self.limit.clone(),
+        }
     }
 }
 
