@@ -74,3 +74,32 @@ fn rebuild_frequency_does_not_change_the_result() {
             .fold(0.0, f64::max);
     assert!(worst < 1e-12, "positions differ by {worst:e} m");
 }
+
+/// A state exported mid-run and imported into a fresh world continues bit for bit:
+/// tangential history and sleep survive the round trip.
+#[test]
+fn exported_state_continues_bit_for_bit() {
+    let mut a = pour(1e-3);
+    a.run(800).unwrap();
+    let saved = a.export_state();
+    assert!(
+        saved.pair_history.len() > 100,
+        "history to carry: {}",
+        saved.pair_history.len()
+    );
+    a.run(400).unwrap();
+    let mut b = pour(1e-3);
+    b.import_state(&saved).unwrap();
+    b.run(400).unwrap();
+    assert_eq!(a.particles().position, b.particles().position);
+    assert_eq!(a.particles().velocity, b.particles().velocity);
+    assert_eq!(a.time(), b.time());
+    // A state of another world is refused.
+    let mut c = world(
+        WorldConfig::default(),
+        ContactParams::paper_particle(),
+        one(DVec3::new(0.0, 0.0, R)),
+        floor(),
+    );
+    assert!(c.import_state(&saved).is_err());
+}

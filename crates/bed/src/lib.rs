@@ -1,0 +1,21 @@
+//! # carve-bed
+//!
+//! The DEM snow bed of the seed paper: a monolayer of Table 2 particles laid on the slope,
+//! settled until it is at rest and cached on disk, and [`DemSnow`], which puts a board's
+//! mesh on it as a kinematic body driven by the run loop of `carve-ride`. Sleeping
+//! (carve-dem) keeps the cost to the board's wake.
+//!
+//! Frame: the slope frame of `carve-ride` (X down the fall line, Y across, Z out of the
+//! snow); the base plane lies at z = −2r so the top of the settled layer is at z ≈ 0.
+
+mod build;
+pub mod cache;
+mod error;
+pub mod groove;
+mod snow;
+mod spec;
+
+pub use build::{key, laid_world, materials, settled_state, validate, Materials, Origin};
+pub use error::BedError;
+pub use snow::{DemSnow, Placement};
+pub use spec::{Base, BedSpec, ContactSpec, SlopeGeometry};

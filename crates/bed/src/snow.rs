@@ -1,0 +1,226 @@
+//! The DEM bed as a snow model the board rides on.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use carve_board::Board;
+use carve_dem::{ContactParams, MeshShape, RigidBody as DemBody, World};
+use carve_ride::{BoardState, Pose, RigidBody, Snow, SnowError, StableStep, Wrench};
+use glam::DVec3;
+
+use crate::build::{self, Origin};
+use crate::error::BedError;
+use crate::spec::{BedSpec, SlopeGeometry};
+
+/// How the board is put down on the bed before the run (`docs/dem-bed.md`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    /// Height above the bed's highest particle under the board where lowering starts, m.
+    pub clearance_m: f64,
+    /// Lowering speed until the first contact, m/s.
+    pub approach_m_s: f64,
+    /// Lowering speed after the first contact, m/s (slow, so the over-damped contacts'
+    /// dashpots do not carry the board).
+    pub press_m_s: f64,
+    /// Give up after this much simulated time, s.
+    pub max_s: f64,
+}
+
+impl Default for Placement {
+    fn default() -> Self {
+        Self {
+            clearance_m: 2e-3,
+            approach_m_s: 0.05,
+            press_m_s: 1e-3,
+            max_s: 0.5,
+        }
+    }
+}
+
+/// A board riding a DEM bed: the bed's world with the board as a kinematic mesh body that
+/// the run loop moves each step.
+pub struct DemSnow {
+    world: World,
+    placement: Placement,
+    /// Particle positions when the board was released (m).
+    released: Vec<DVec3>,
+    origin: Origin,
+}
+
+impl std::fmt::Debug for DemSnow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DemSnow")
+            .field("particles", &self.world.particles().len())
+            .field("origin", &self.origin)
+            .finish()
+    }
+}
+
+impl DemSnow {
+    /// The settled bed (cached or built, see [`build::settled_state`]) with `board`'s
+    /// mesh as a kinematic body. `contact_mesh` is the board whose mesh the particles
+    /// touch (it may be a coarser meshing of the same board); `board` gives the mass
+    /// properties. `base_dir` anchors the spec's relative cache folder.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        spec: &BedSpec,
+        geom: &SlopeGeometry,
+        gravity: DVec3,
+        dt: f64,
+        board: &Board,
+        contact_mesh: &Board,
+        board_contact: ContactParams,
+        base_dir: &Path,
+        progress: &mut dyn FnMut(&str),
+    ) -> Result<Self, BedError> {
+        let (state, origin) = build::settled_state(spec, geom, gravity, base_dir, progress)?;
+        let shape = MeshShape::new(
+            contact_mesh.mesh.vertices.clone(),
+            contact_mesh.mesh.triangles.clone(),
+            &format!("board {}", board.name),
+        )?;
+        let mut body = DemBody::kinematic(
+            Arc::new(shape),
+            0,
+            DVec3::new(0.0, 0.0, 1.0),
+            glam::DQuat::IDENTITY,
+        );
+        body.com_local = board.mass.cog;
+        body.mass = board.mass.mass;
+        let (mut world, ids) =
+            build::laid_world(spec, geom, gravity, dt, board_contact, vec![body])?;
+        world.body_mut(0)?.material = ids.board;
+        world.import_state(&state)?;
+        Ok(Self {
+            released: world.particles().position.clone(),
+            world,
+            placement: Placement::default(),
+            origin,
+        })
+    }
+
+    /// The particle world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Where the settled bed came from.
+    pub fn origin(&self) -> &Origin {
+        &self.origin
+    }
+
+    /// Particle positions when the board was released, m.
+    pub fn released_positions(&self) -> &[DVec3] {
+        &self.released
+    }
+
+    /// How the board is put down.
+    pub fn set_placement(&mut self, p: Placement) {
+        self.placement = p;
+    }
+
+    fn set_board(&mut self, state: &BoardState) -> Result<(), SnowError> {
+        let b = self
+            .world
+            .body_mut(0)
+            .map_err(|e| SnowError(e.to_string()))?;
+        b.position = state.origin;
+        b.orientation = state.orientation;
+        b.velocity = state.velocity;
+        b.angular_velocity = state.angular_velocity;
+        Ok(())
+    }
+
+    /// Height (m) of the highest particle top within the board's horizontal bounds at `pose`.
+    fn top_under(&mut self, pose: Pose) -> Result<f64, SnowError> {
+        self.set_board(&BoardState::at_rest(pose, DVec3::ZERO))?;
+        let (lo, hi) = self.world.bodies()[0].world_aabb();
+        let p = self.world.particles();
+        let mut top = f64::NEG_INFINITY;
+        for i in 0..p.len() {
+            let x = p.position[i];
+            if x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y {
+                top = top.max(x.z + p.radius[i]);
+            }
+        }
+        if top.is_finite() {
+            Ok(top)
+        } else {
+            Err(SnowError(
+                "no particles under the board's start position".into(),
+            ))
+        }
+    }
+}
+
+impl Snow for DemSnow {
+    fn name(&self) -> &str {
+        "dem"
+    }
+
+    /// Lowers the board, held at the requested in-plane position and attitude, onto the
+    /// bed: fast until it first touches, then slowly until the bed carries its weight's
+    /// normal component. Returns that pose; the run then releases it.
+    fn settle(
+        &mut self,
+        body: &RigidBody,
+        gravity: DVec3,
+        requested: Pose,
+    ) -> Result<Pose, SnowError> {
+        let pl = self.placement;
+        let dt = self.world.config().dt;
+        let mut pose = requested;
+        // The base's lowest point in the board frame (the board frame's z = 0 is the base).
+        pose.origin.z = self.top_under(requested)? + pl.clearance_m;
+        let weight_n = body.mass * (-gravity.z);
+        let mut touched = false;
+        let steps = (pl.max_s / dt).ceil() as u64;
+        for _ in 0..steps {
+            let v = if touched {
+                pl.press_m_s
+            } else {
+                pl.approach_m_s
+            };
+            let mut st = BoardState::at_rest(pose, body.cog);
+            st.velocity = DVec3::new(0.0, 0.0, -v);
+            self.set_board(&st)?;
+            let stats = self.world.step().map_err(|e| SnowError(e.to_string()))?;
+            let f = self.world.bodies()[0].contact_force;
+            if stats.body_contacts > 0 {
+                touched = true;
+            }
+            if f.z >= weight_n {
+                self.released = self.world.particles().position.clone();
+                return Ok(pose);
+            }
+            pose.origin.z -= v * dt;
+        }
+        Err(SnowError(format!(
+            "the bed did not carry the board's weight ({weight_n:.3} N normal to the slope) within {} s of lowering",
+            pl.max_s
+        )))
+    }
+
+    fn max_stable_step(&self, _body: &RigidBody, _gravity: DVec3) -> StableStep {
+        let l = self.world.step_limit();
+        StableStep {
+            dt_max: l.dt,
+            reason: l.reason.clone(),
+        }
+    }
+
+    fn step(&mut self, state: &BoardState, dt: f64) -> Result<Wrench, SnowError> {
+        if self.world.config().dt != dt {
+            self.world
+                .set_dt(dt)
+                .map_err(|e| SnowError(e.to_string()))?;
+        }
+        self.set_board(state)?;
+        self.world.step().map_err(|e| SnowError(e.to_string()))?;
+        let b = &self.world.bodies()[0];
+        Ok(Wrench {
+            force: b.contact_force,
+            moment: b.contact_torque,
+        })
+    }
+}

@@ -1,0 +1,170 @@
+//! What makes a bed: every choice the paper leaves open is a field with a default
+//! (`docs/dem-bed.md` gives the reasons).
+
+use carve_dem::{ContactLaw, ContactParams, SleepConfig};
+use serde::{Deserialize, Serialize};
+
+/// Contact parameters in a scenario file (SI units), defaulting to Table 2's particles.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactSpec {
+    /// Normal spring k_n, N/m. Default 8910 (Table 2: 8.91 N/mm).
+    pub k_n: f64,
+    /// Tangential spring k_s, N/m. Default 3180 (Table 2: 3.18 N/mm).
+    pub k_s: f64,
+    /// Normal dashpot η_n, N·s/m. Default 1.90 (Table 2: 1.90e-3 N·s/mm).
+    pub eta_n: f64,
+    /// Tangential dashpot η_s, N·s/m. Default 1.14 (Table 2: 1.14e-3 N·s/mm).
+    pub eta_s: f64,
+    /// Static friction coefficient. Default 0.12 (Table 2, μ_t).
+    pub mu_static: f64,
+    /// Dynamic friction coefficient. Default 0.12 (Table 2, μ_t).
+    pub mu_dynamic: f64,
+    /// Rolling friction μ_r of eq. (3)-(4). Default 28.6 (Table 2; taken literally the
+    /// particles never turn: `docs/dem-contact.md`).
+    pub mu_roll: f64,
+}
+
+impl Default for ContactSpec {
+    fn default() -> Self {
+        Self::from(ContactParams::paper_particle())
+    }
+}
+
+impl From<ContactParams> for ContactSpec {
+    fn from(p: ContactParams) -> Self {
+        Self {
+            k_n: p.k_n,
+            k_s: p.k_s,
+            eta_n: p.eta_n,
+            eta_s: p.eta_s,
+            mu_static: p.mu_static,
+            mu_dynamic: p.mu_dynamic,
+            mu_roll: p.mu_roll,
+        }
+    }
+}
+
+impl From<ContactSpec> for ContactParams {
+    fn from(s: ContactSpec) -> Self {
+        ContactParams {
+            k_n: s.k_n,
+            k_s: s.k_s,
+            eta_n: s.eta_n,
+            eta_s: s.eta_s,
+            mu_static: s.mu_static,
+            mu_dynamic: s.mu_dynamic,
+            mu_roll: s.mu_roll,
+        }
+    }
+}
+
+/// The slope's base under the particles.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Base {
+    /// A plane with its own friction against the particles (springs and dashpots as
+    /// particle–particle). The friction must exceed tan(slope angle) for the bed to hold.
+    FrictionPlane {
+        /// Particle–base friction coefficient. Default 0.5 (tan 23° = 0.424).
+        mu: f64,
+    },
+}
+
+impl Default for Base {
+    fn default() -> Self {
+        Base::FrictionPlane { mu: 0.5 }
+    }
+}
+
+/// The bed: particles, how they are laid and settled, walls, solver settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BedSpec {
+    /// Number of particles. Default 22,821 (Table 2).
+    pub particles: usize,
+    /// Particle radius, m. Default 0.007 (Table 2).
+    pub radius_m: f64,
+    /// Particle mass, kg. Default 1.1e-4 (Table 2: 0.11 g).
+    pub mass_kg: f64,
+    /// Particle–particle contact. Default Table 2.
+    pub particle_contact: ContactSpec,
+    /// The base under the monolayer. Default a friction plane with μ = 0.5.
+    pub base: Base,
+    /// Friction of the four containing walls at the slope's edges (springs and dashpots as
+    /// particle–particle). Default 0.12.
+    pub wall_mu: f64,
+    /// Contact sub-models. Default: literal Voigt dashpot, tangential cap on the spring
+    /// (LIGGGHTS reading), the paper's rolling law.
+    pub law: ContactLaw,
+    /// The bed counts as settled when no particle moves faster than this, m/s.
+    /// Default 1e-4.
+    pub settle_speed_m_s: f64,
+    /// Give up settling after this much simulated time, s. Default 0.5.
+    pub settle_max_s: f64,
+    /// Time step used to settle the bed, s. Default 1e-5.
+    pub settle_dt_s: f64,
+    /// Verlet skin, m. Default 1e-3.
+    pub skin_m: f64,
+    /// Sleeping of particles at rest during the board's run. Default on, 1 mm/s,
+    /// 200 quiet steps, kept awake within 20 mm of the board's bounds.
+    pub sleep: SleepConfig,
+    /// Where settled beds are cached, relative to the working directory. Default
+    /// `.carve/beds`.
+    pub cache_dir: String,
+}
+
+impl Default for BedSpec {
+    fn default() -> Self {
+        Self {
+            particles: 22_821,
+            radius_m: 0.007,
+            mass_kg: 1.1e-4,
+            particle_contact: ContactSpec::default(),
+            base: Base::default(),
+            wall_mu: 0.12,
+            law: ContactLaw::default(),
+            settle_speed_m_s: 1e-4,
+            settle_max_s: 0.5,
+            settle_dt_s: 1e-5,
+            skin_m: 1e-3,
+            sleep: SleepConfig {
+                enabled: true,
+                ..SleepConfig::default()
+            },
+            cache_dir: ".carve/beds".into(),
+        }
+    }
+}
+
+/// The slope the bed covers (slope frame: X down the fall line from the board's start,
+/// Y across, Z out of the snow surface; the settled bed's top is at z ≈ 0).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SlopeGeometry {
+    /// Slope angle, degrees.
+    pub angle_deg: f64,
+    /// Width across the fall line, m.
+    pub width_m: f64,
+    /// Length along the fall line, m.
+    pub length_m: f64,
+    /// Distance from the top edge down to the slope frame's origin, m.
+    pub start_from_top_m: f64,
+}
+
+impl SlopeGeometry {
+    /// The paper's slope: 23°, 1.5 m × 2.7 m, origin 0.25 m below the top edge.
+    pub fn paper() -> Self {
+        Self {
+            angle_deg: 23.0,
+            width_m: 1.5,
+            length_m: 2.7,
+            start_from_top_m: 0.25,
+        }
+    }
+
+    /// Gravity in the slope frame, m/s².
+    pub fn gravity(&self) -> glam::DVec3 {
+        let th = self.angle_deg.to_radians();
+        glam::DVec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos())
+    }
+}
