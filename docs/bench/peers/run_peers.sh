@@ -17,12 +17,16 @@
 #   NSTEPS    timed steps [2000]
 #   REPEATS   repeats per (code, ranks) [3]
 # Each JSON line also carries load1_before/after (1-min load average) and
-# other_cpu_busy: cores' worth of CPU used by other processes during the run.
+# other_cpu_busy: cores' worth of CPU used by other processes during the run, and
+# steal: cores' worth taken by the hypervisor (as the guest kernel reports it).
 #   RANKS     MPI rank counts to time ["1 2"]
 #   CODES     codes to time ["lammps liggghts"]
 #   MAXLOAD   wait while the 1-min load average exceeds this [1.5]
 #   MAXWAIT   give up waiting for low load after this many seconds and run anyway [300]
 #   SETTLE_NP MPI ranks used for settling (not timed) [2]
+#   NICE      niceness of the timed runs, e.g. -10 (root) to keep other developers'
+#             compiles from taking a core from an MPI rank during the seconds of a
+#             timed loop; recorded in each JSON line [0]
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -37,6 +41,7 @@ CODES="${CODES:-lammps liggghts}"
 MAXLOAD="${MAXLOAD:-1.5}"
 MAXWAIT="${MAXWAIT:-300}"
 SETTLE_NP="${SETTLE_NP:-2}"
+NICE="${NICE:-0}"
 N=22821
 
 log() { echo "[run_peers] $*" >&2; }
@@ -126,27 +131,31 @@ for variant in $VARIANTS; do
                 # run under a small Python wrapper that also measures how busy the
                 # machine's other processes were during the run (from /proc/stat,
                 # minus this run's own CPU time): other_cpu_busy = cores' worth.
-                python3 - "$variant" "$code" "$np" "$NSTEPS" "$lg" "$nsettle" \
+                python3 - "$variant" "$code" "$np" "$NSTEPS" "$lg" "$nsettle" "$NICE" \
                     "$(mpi_prefix "$np")" "$exe" -in "$tin" -var restart "$rst" \
                     -var nsteps "$NSTEPS" -var integrator "$integrator" \
                     -log "$lg" -screen none <<'PY' | tee -a "$results"
 import json, os, resource, subprocess, sys, time
-variant, code, np_, steps, lg, nsettle, prefix = sys.argv[1:8]
-cmd = prefix.split() + sys.argv[8:]
+variant, code, np_, steps, lg, nsettle, nice, prefix = sys.argv[1:9]
+cmd = prefix.split() + sys.argv[9:]
+if int(nice) != 0:
+    cmd = ["nice", "-n", nice] + cmd
 hz = os.sysconf("SC_CLK_TCK")
 
 def busy():
     f = [int(x) for x in open("/proc/stat").readline().split()[1:]]
-    return (sum(f[:8]) - f[3] - f[4]) / hz  # user..steal less idle, iowait; s
+    # (user..softirq less idle, iowait; steal) in seconds
+    return (sum(f[:7]) - f[3] - f[4]) / hz, f[7] / hz
 
 load0 = os.getloadavg()[0]
-b0, t0 = busy(), time.time()
+(b0, s0), t0 = busy(), time.time()
 r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
 subprocess.run(cmd, check=True, stdout=sys.stderr)  # keep stdout for JSON only
 r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-b1, t1 = busy(), time.time()
+(b1, s1), t1 = busy(), time.time()
 own = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 other = max(0.0, (b1 - b0) - own) / (t1 - t0)
+steal = (s1 - s0) / (t1 - t0)
 wall = vmax = None
 for line in open(lg):
     if line.startswith("Loop time of"):
@@ -168,7 +177,7 @@ print(json.dumps({
     "wall_s": wall, "particle_steps_per_s": round(n * int(steps) / wall),
     "variant": variant, "settle_steps": int(nsettle),
     "load1_before": round(load0, 2), "load1_after": round(os.getloadavg()[0], 2),
-    "other_cpu_busy": round(other, 2), "vmax_end_m_s": vmax,
+    "other_cpu_busy": round(other, 2), "steal": round(steal, 2), "nice": int(nice), "vmax_end_m_s": vmax,
 }, separators=(",", ":")), flush=True)
 PY
             done
