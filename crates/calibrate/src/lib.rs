@@ -1,0 +1,33 @@
+//! # carve-calibrate
+//!
+//! The angle-of-repose identification test of Yoshida et al. (section 5, Figure 8),
+//! simulated with carve-dem, and a search of the DEM contact parameters that makes the
+//! simulated angle match a target (`cargo xtask calibrate`, docs/calibration.md).
+//!
+//! - [`AngleTest`]: the container, the fill behind a division plate, how the plate
+//!   leaves, the rest criteria and the measurement, as a RON file.
+//! - [`run_test`] / [`run_seeds`]: one test per seed of the initial packing.
+//! - [`measure`]: the surface-profile line fit with its uncertainty.
+//! - [`Calibration`] and [`calibrate`]: free parameters with bounds, a bracketing search.
+//! - [`SnowMaterial`]: the snow material file DEM scenarios name.
+//!
+//! All quantities are SI (m, kg, s, N); angles are in degrees.
+
+pub mod angle;
+pub mod config;
+pub mod error;
+pub mod material;
+pub mod report;
+pub mod search;
+pub mod sim;
+
+pub use angle::{geometric_heap, inclined_heap, measure, AngleFit};
+pub use config::{
+    AngleTest, Boundaries, Calibration, Container, Fill, FreeParam, Measure, Param, Plate,
+    PlateRemoval, RestCriterion,
+};
+pub use error::CalibrateError;
+pub use material::SnowMaterial;
+pub use report::{write_outputs, Written};
+pub use search::{calibrate, search, CalibrationResult, Evaluation};
+pub use sim::{build_world, fill_sites, run_seeds, run_test, HeapRun, SeedSpread};
