@@ -1,6 +1,7 @@
 //! Project tasks: `cargo xtask bench` (later `calibrate` and `validate`).
 
 mod bench;
+mod calibrate;
 
 use std::process::ExitCode;
 
@@ -22,8 +23,15 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+        Some("calibrate") => match calibrate::run(&args[1..]) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("xtask calibrate: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Some("-h") | Some("--help") | None => {
-            println!("{USAGE}");
+            println!("{USAGE}\n\n{}", calibrate::USAGE);
             ExitCode::SUCCESS
         }
         Some(other) => {

@@ -62,6 +62,15 @@ pub fn validate(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(), BedError> {
             })
         }
     };
+    if !(geom.angle_deg > 0.0 && geom.angle_deg < 90.0) {
+        return Err(BedError::Invalid {
+            field: "slope.angle_deg",
+            value: geom.angle_deg.to_string(),
+            valid: "must be in (0, 90) degrees".into(),
+        });
+    }
+    pos("slope.width_m", geom.width_m)?;
+    pos("slope.length_m", geom.length_m)?;
     pos("radius_m", spec.radius_m)?;
     pos("mass_kg", spec.mass_kg)?;
     pos("settle_speed_m_s", spec.settle_speed_m_s)?;
@@ -83,15 +92,11 @@ pub fn validate(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(), BedError> {
         });
     }
     let Base::FrictionPlane { mu } = spec.base;
-    let tan = geom.angle_deg.to_radians().tan();
-    if !(mu.is_finite() && mu > tan) {
+    if !(mu.is_finite() && mu >= 0.0) {
         return Err(BedError::Invalid {
             field: "base.mu",
             value: mu.to_string(),
-            valid: format!(
-                "must exceed tan({}°) = {tan:.3}, or a monolayer slides off the base",
-                geom.angle_deg
-            ),
+            valid: "must be finite and >= 0 (at or below tan(slope angle) the layer slides down and is held by the bottom wall)".into(),
         });
     }
     // Refuse up front what cannot fit in memory: ~1 KB per particle in the solver.

@@ -112,3 +112,141 @@ pub fn displacement_grid(
     }
     (nx, ny, g)
 }
+
+/// What the groove measurements found, written as `groove.json`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct GrooveSummary {
+    /// Particles displaced by more than 1 mm since the board's release.
+    pub moved_particles: usize,
+    /// Largest displacement of any particle, m.
+    pub max_displacement_m: f64,
+    /// Mean groove depth along lines parallel to the board centre's path, by lateral
+    /// offset (m, left of the direction of travel positive): (offset, mean depth), m.
+    pub depth_by_offset_m: Vec<(f64, f64)>,
+    /// The deepest of those means, m.
+    pub groove_depth_m: f64,
+}
+
+/// Lines parallel to `path` at lateral `offset` (m), left of the direction of travel.
+pub fn offset_path(path: &[(f64, f64)], offset: f64) -> Vec<(f64, f64)> {
+    (0..path.len())
+        .map(|k| {
+            let (a, b) = (path[k.saturating_sub(1)], path[(k + 1).min(path.len() - 1)]);
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let len = (dx * dx + dy * dy).sqrt();
+            if len < 1e-12 {
+                path[k]
+            } else {
+                (path[k].0 - dy / len * offset, path[k].1 + dx / len * offset)
+            }
+        })
+        .collect()
+}
+
+/// Measures the groove of a finished run.
+pub fn summarize(
+    released: &[DVec3],
+    now: &[DVec3],
+    radius: &[f64],
+    path: &[(f64, f64)],
+    floor: f64,
+) -> GrooveSummary {
+    let moved = released
+        .iter()
+        .zip(now)
+        .filter(|(a, b)| (**b - **a).length() > 1e-3)
+        .count();
+    let max_d = released
+        .iter()
+        .zip(now)
+        .map(|(a, b)| (*b - *a).length())
+        .fold(0.0, f64::max);
+    // Resample the path every 5 mm so the depth is an average along its length.
+    let mut fine = Vec::new();
+    for w in path.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+        let n = (len / 5e-3).ceil().max(1.0) as usize;
+        for k in 0..n {
+            let t = k as f64 / n as f64;
+            fine.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+        }
+    }
+    let mut by_offset = Vec::new();
+    if fine.len() >= 2 {
+        for k in -8..=8 {
+            let off = k as f64 * 0.01;
+            let d = depth_along(released, now, radius, &offset_path(&fine, off), floor);
+            let mean = d.iter().sum::<f64>() / d.len() as f64;
+            by_offset.push((off, mean));
+        }
+    }
+    let groove = by_offset.iter().map(|p| p.1).fold(0.0, f64::max);
+    GrooveSummary {
+        moved_particles: moved,
+        max_displacement_m: max_d,
+        depth_by_offset_m: by_offset,
+        groove_depth_m: groove,
+    }
+}
+
+/// Writes `groove.vtk`, `groove.json` and the top-view heat map `groove.png` of a
+/// finished DEM run into `dir`.
+pub fn write_outputs(
+    snow: &crate::DemSnow,
+    dir: &Path,
+    path: &[(f64, f64)],
+) -> Result<Vec<std::path::PathBuf>, Box<dyn std::error::Error>> {
+    let w = snow.world();
+    let p = w.particles();
+    let released = snow.released_positions();
+    let mut files = Vec::new();
+    let vtk = dir.join("groove.vtk");
+    write_displacement_vtk(&vtk, released, &p.position, &p.radius)?;
+    files.push(vtk);
+    let floor = w.walls().first().map_or(-0.014, |b| b.point.z);
+    let summary = summarize(released, &p.position, &p.radius, path, floor);
+    let json = dir.join("groove.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&summary)? + "\n")?;
+    files.push(json);
+    if path.len() >= 2 {
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for &(x, y) in path {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        let m = 0.3;
+        let (x0, x1, y0, y1) = (x0 - m, x1 + m, y0 - m, y1 + m);
+        let cell = 0.01;
+        let (nx, ny, g) = displacement_grid(released, &p.position, (x0, x1), (y0, y1), cell);
+        let mm: Vec<f64> = g.iter().map(|v| v * 1e3).collect();
+        let png = dir.join("groove.png");
+        carve_plot::Figure::single(
+            carve_plot::HeatMap::new(
+                "Particle displacement since release (top view, slope frame)",
+                (x0, x0 + nx as f64 * cell),
+                (y0, y0 + ny as f64 * cell),
+                nx,
+                ny,
+                mm,
+            )
+            .labels("x down the fall line (m)", "y across the slope (m)")
+            .value_label("largest displacement in 10 mm cell (mm)")
+            .polyline(
+                "board centre",
+                path.to_vec(),
+                carve_plot::Rgb(255, 255, 255),
+            ),
+        )
+        .save_png(&png)?;
+        files.push(png);
+    }
+    Ok(files)
+}

@@ -1,6 +1,6 @@
 //! The DEM bed as a snow model the board rides on.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use carve_board::Board;
@@ -199,6 +199,18 @@ impl Snow for DemSnow {
             "the bed did not carry the board's weight ({weight_n:.3} N normal to the slope) within {} s of lowering",
             pl.max_s
         )))
+    }
+
+    fn progress_note(&self) -> Option<String> {
+        Some(format!(
+            "{} of {} particles awake",
+            self.world.awake_count(),
+            self.world.particles().len()
+        ))
+    }
+
+    fn write_outputs(&self, dir: &Path, path_xy: &[(f64, f64)]) -> Result<Vec<PathBuf>, SnowError> {
+        crate::groove::write_outputs(self, dir, path_xy).map_err(|e| SnowError(e.to_string()))
     }
 
     fn max_stable_step(&self, _body: &RigidBody, _gravity: DVec3) -> StableStep {

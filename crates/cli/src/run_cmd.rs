@@ -109,8 +109,13 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
         let mut on_progress = |p: &carve_ride::Progress| {
             bar.set_position(p.step);
             let rate = p.step as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            let note = p
+                .note
+                .as_deref()
+                .map(|n| format!(", {n}"))
+                .unwrap_or_default();
             bar.set_message(format!(
-                "{rate:.0} steps/s, t = {:.3} s, board {:.3} m/s",
+                "{rate:.0} steps/s, t = {:.3} s, board {:.3} m/s{note}",
                 p.t, p.speed
             ));
         };
@@ -134,6 +139,26 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
     let mut w = std::io::BufWriter::new(file);
     carve_scenario::output::write_timeseries(&mut w, &result).map_err(io_err(&csv_path))?;
     w.flush().map_err(io_err(&csv_path))?;
+
+    // The snow model's own outputs (the DEM bed's groove).
+    let path_xy: Vec<(f64, f64)> = result
+        .samples
+        .iter()
+        .map(|s| (s.state.origin.x, s.state.origin.y))
+        .collect();
+    let extra = prepared
+        .snow
+        .write_outputs(&args.out, &path_xy)
+        .map_err(|e| RunCmdError::Run {
+            path: args.scenario.clone(),
+            source: carve_ride::RideError::Snow {
+                model: prepared.snow.name().to_string(),
+                source: e,
+            },
+        })?;
+    for f in &extra {
+        eprintln!("wrote {}", f.display());
+    }
 
     let summary = carve_scenario::output::summary(&prepared, &result, wall_s);
     let json_path = args.out.join("summary.json");

@@ -131,6 +131,7 @@ impl World {
             // Both halves of the double buffer must hold the restored state.
             st.copies_owed = u8::from(a);
         }
+        self.chunk_dormant.iter_mut().for_each(|d| *d = false);
         Ok(())
     }
 }

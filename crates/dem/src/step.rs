@@ -89,6 +89,7 @@ impl World {
         }
         // Wake requests made during the last step are read (and cleared) now.
         std::mem::swap(&mut self.wake_now, &mut self.wake_next);
+        std::mem::swap(&mut self.chunk_wake_now, &mut self.chunk_wake_next);
         let (body_contacts, body_worst) = self.pass_bodies();
         let chunks = self.pass_particles();
         let p = &mut self.particles;
@@ -200,6 +201,7 @@ impl World {
                     let x = p.position[i as usize];
                     if x.cmpge(lo - m).all() && x.cmple(hi + m).all() {
                         self.wake_now[i as usize].store(true, Relaxed);
+                        self.chunk_wake_now[i as usize / CHUNK].store(true, Relaxed);
                     }
                 }
             }
@@ -301,6 +303,7 @@ impl World {
         }
         let sleep_cfg = self.config.sleep;
         let (wake_now, wake_next) = (&self.wake_now, &self.wake_next);
+        let (chunk_wake_now, chunk_wake_next) = (&self.chunk_wake_now, &self.chunk_wake_next);
         let p = &mut self.particles;
         let (pos, vel, omega) = (&p.position, &p.velocity, &p.angular_velocity);
         let (radius, mass, inertia, mat, mobility) =
@@ -316,7 +319,11 @@ impl World {
             .zip(self.body_force.par_chunks_mut(CHUNK))
             .zip(self.body_torque.par_chunks_mut(CHUNK))
             .zip(self.body_chunks.par_iter_mut())
-            .zip(self.sleep.par_chunks_mut(CHUNK))
+            .zip(
+                self.sleep
+                    .par_chunks_mut(CHUNK)
+                    .zip(self.chunk_dormant.par_iter_mut()),
+            )
             .zip(
                 hist_chunks
                     .into_par_iter()
@@ -327,13 +334,26 @@ impl World {
                 |(
                     c,
                     (
-                        ((((((((((xs, vs), ws), fs), ts), whs), wts), bfs), bts), has_body), sls),
+                        (
+                            (((((((((xs, vs), ws), fs), ts), whs), wts), bfs), bts), has_body),
+                            (sls, dormant),
+                        ),
                         (hs, tch),
                     ),
                 )| {
                     let mut st = ChunkStats::default();
                     // Only chunks with a particle touching a body read the body forces.
                     let with_body = std::mem::take(has_body);
+                    // A chunk whose particles all sleep, that nobody woke, costs nothing.
+                    if sleep_cfg.enabled {
+                        let woken = chunk_wake_now[c].load(Relaxed);
+                        if woken {
+                            chunk_wake_now[c].store(false, Relaxed);
+                        }
+                        if *dormant && !woken && !with_body {
+                            return st;
+                        }
+                    }
                     let entry0 = offsets[c * CHUNK] as usize;
                     for l in 0..xs.len() {
                         let i = c * CHUNK + l;
@@ -343,7 +363,10 @@ impl World {
                         let r = radius[i];
                         if sleep_cfg.enabled {
                             let sl = &mut sls[l];
-                            let woken = wake_now[i].swap(false, Relaxed);
+                            let woken = wake_now[i].load(Relaxed);
+                            if woken {
+                                wake_now[i].store(false, Relaxed);
+                            }
                             if sl.asleep && !woken {
                                 if sl.copies_owed > 0 {
                                     // The other half of the double buffer still holds an
@@ -450,6 +473,7 @@ impl World {
                                 // A moving particle wakes its listed neighbours next step.
                                 for &j in &partner[k0..k1] {
                                     wake_next[j as usize].store(true, Relaxed);
+                                    chunk_wake_next[j as usize / CHUNK].store(true, Relaxed);
                                 }
                             }
                         }
@@ -465,6 +489,12 @@ impl World {
                             + 0.5 * inertia[i] * w_new.length_squared();
                         st.max_speed2 = st.max_speed2.max(v_new.length_squared());
                         st.max_disp2 = st.max_disp2.max((x_new - reference[i]).length_squared());
+                    }
+                    if sleep_cfg.enabled {
+                        *dormant = sls.iter().enumerate().all(|(l, sl)| {
+                            (sl.asleep && sl.copies_owed == 0)
+                                || mobility[c * CHUNK + l] == Mobility::Fixed
+                        });
                     }
                     st
                 },

@@ -139,6 +139,10 @@ pub struct World {
     /// Wake requests made during the last step (read this step) and this step.
     pub(crate) wake_now: Vec<std::sync::atomic::AtomicBool>,
     pub(crate) wake_next: Vec<std::sync::atomic::AtomicBool>,
+    /// The same per chunk of the particle pass, and whether a chunk is entirely asleep.
+    pub(crate) chunk_wake_now: Vec<std::sync::atomic::AtomicBool>,
+    pub(crate) chunk_wake_next: Vec<std::sync::atomic::AtomicBool>,
+    pub(crate) chunk_dormant: Vec<bool>,
     /// Dense pair table, `params[a * n + b]`.
     pub(crate) params: Vec<ContactParams>,
     pub(crate) n_materials: usize,
@@ -343,6 +347,13 @@ impl World {
             wake_next: (0..n)
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
+            chunk_wake_now: (0..n.div_ceil(crate::step::CHUNK))
+                .map(|_| std::sync::atomic::AtomicBool::new(false))
+                .collect(),
+            chunk_wake_next: (0..n.div_ceil(crate::step::CHUNK))
+                .map(|_| std::sync::atomic::AtomicBool::new(false))
+                .collect(),
+            chunk_dormant: vec![false; n.div_ceil(crate::step::CHUNK)],
             params,
             n_materials: nm,
             limit,
@@ -503,6 +514,7 @@ impl World {
             s.asleep = false;
             s.quiet = 0;
         }
+        self.chunk_dormant.iter_mut().for_each(|d| *d = false);
     }
 
     /// Elastic energy stored in the normal and tangential springs of all contacts (J).
@@ -581,6 +593,9 @@ impl Clone for World {
             sleep: self.sleep.clone(),
             wake_now: copy(&self.wake_now),
             wake_next: copy(&self.wake_next),
+            chunk_wake_now: copy(&self.chunk_wake_now),
+            chunk_wake_next: copy(&self.chunk_wake_next),
+            chunk_dormant: self.chunk_dormant.clone(),
             params: self.params.clone(),
             n_materials: self.n_materials,
             limit: self.limit.clone(),

@@ -114,7 +114,7 @@ pub struct Sample {
 }
 
 /// Progress report handed to the callback.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Progress {
     /// Steps done.
     pub step: u64,
@@ -124,6 +124,8 @@ pub struct Progress {
     pub t: f64,
     /// Speed of the board centre, m/s.
     pub speed: f64,
+    /// The snow model's own note ([`Snow::progress_note`]), e.g. awake particles.
+    pub note: Option<String>,
 }
 
 /// Everything a run produced.
@@ -283,6 +285,7 @@ pub fn run(
                 total_steps,
                 t,
                 speed: centre_velocity.length(),
+                note: snow.progress_note(),
             });
         }
         if let Some(e) = end {

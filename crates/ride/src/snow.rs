@@ -54,6 +54,24 @@ pub trait Snow: Send {
 
     /// Contact wrench on the board at `state`, then advance the snow by `dt` seconds.
     fn step(&mut self, state: &BoardState, dt: f64) -> Result<Wrench, SnowError>;
+
+    /// A short note on the model's own state for progress lines (e.g. the DEM bed's awake
+    /// particles). Called at the progress interval only. Default none.
+    fn progress_note(&self) -> Option<String> {
+        None
+    }
+
+    /// Writes the model's own outputs after a run into `dir` (e.g. the groove a DEM bed
+    /// keeps), given the board centre's path in the slope plane (x, y in m); returns the
+    /// files written. Default none.
+    fn write_outputs(
+        &self,
+        dir: &std::path::Path,
+        path_xy: &[(f64, f64)],
+    ) -> Result<Vec<std::path::PathBuf>, SnowError> {
+        let _ = (dir, path_xy);
+        Ok(Vec::new())
+    }
 }
 
 /// Largest step of the run loop's semi-implicit Euler scheme for a linear system with

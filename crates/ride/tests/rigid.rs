@@ -201,7 +201,7 @@ fn progress_reported() {
         &mut Air,
         &start(DVec3::ZERO),
         &config(1e-3, 1.0, DVec3::ZERO),
-        &mut |p| calls.push(*p),
+        &mut |p| calls.push(p.clone()),
     )
     .unwrap();
     assert_eq!(calls.first().unwrap().step, 0);

@@ -30,7 +30,9 @@ mod error;
 pub mod output;
 mod prepare;
 mod spec;
+mod truth;
 
 pub use error::ScenarioError;
 pub use prepare::{prepare_file, Prepared, REPORT_TIME_S};
 pub use spec::{load, parse, Scenario, Slope, SnowModel, Start};
+pub use truth::{Scatter, Sensor};

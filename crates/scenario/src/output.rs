@@ -80,6 +80,7 @@ pub fn summary(prepared: &Prepared, result: &RunResult, wall_s: f64) -> Value {
     };
     let reaction = match &prepared.scenario.snow {
         crate::SnowModel::LinearSpring { reaction, .. } => Some(reaction.as_str()),
+        crate::SnowModel::Dem { .. } => None,
     };
     json!({
         "scenario": name,

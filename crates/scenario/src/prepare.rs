@@ -122,6 +122,59 @@ impl Scenario {
                     }
                 })?)
             }
+            SnowModel::Dem {
+                bed,
+                board_contact,
+                contact_mesh_m,
+            } => {
+                let s = &self.slope;
+                let geom = carve_bed::SlopeGeometry {
+                    angle_deg: s.angle_deg,
+                    width_m: s.width_m,
+                    length_m: s.length_m,
+                    start_from_top_m: s.start_from_top_m,
+                };
+                let bed_err = |e: carve_bed::BedError| match e {
+                    carve_bed::BedError::Invalid {
+                        field,
+                        value,
+                        valid,
+                    } => ScenarioError::Invalid {
+                        path: path.to_path_buf(),
+                        line: locate(field.split('.').next().unwrap_or(field)),
+                        field: format!("snow.bed.{field}"),
+                        value,
+                        reason: valid,
+                    },
+                    other => ScenarioError::Snow {
+                        path: path.to_path_buf(),
+                        message: other.to_string(),
+                    },
+                };
+                carve_bed::validate(bed, &geom).map_err(bed_err)?;
+                let mut coarse = board.spec.clone();
+                coarse.resolution_m = *contact_mesh_m;
+                let contact = Board::from_spec(coarse).map_err(|source| ScenarioError::Board {
+                    path: path.to_path_buf(),
+                    line: locate("contact_mesh_m"),
+                    source,
+                })?;
+                let mut progress = |line: &str| eprintln!("{line}");
+                Box::new(
+                    carve_bed::DemSnow::new(
+                        bed,
+                        &geom,
+                        gravity,
+                        self.time_step_s,
+                        &board,
+                        &contact,
+                        (*board_contact).into(),
+                        Path::new("."),
+                        &mut progress,
+                    )
+                    .map_err(bed_err)?,
+                )
+            }
         };
         let stable = snow.max_stable_step(&body, gravity);
         if self.time_step_s > stable.dt_max {

@@ -54,6 +54,14 @@ pub struct Scenario {
     /// left out of its maximum, m/s. Default 0.01. Range [0, 10].
     #[serde(default = "default_attack_min_speed")]
     pub attack_min_speed_m_s: f64,
+    /// Sensor model of a truth scenario (`carve synth`, `docs/recordings.md`):
+    /// `Some((camera_rate_hz: 100.0, ..))`. Default `None`; ignored by `carve run`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<crate::truth::Sensor>,
+    /// Trial-to-trial scatter of a truth scenario (`carve synth`): `Some((position_m:
+    /// 0.002, ..))`. Default `None`; ignored by `carve run`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scatter: Option<crate::truth::Scatter>,
 }
 
 /// The slope: a rectangle of snow on a plane inclined at `angle_deg`.
@@ -115,6 +123,40 @@ pub enum SnowModel {
         #[serde(default)]
         reaction: ReactionDirection,
     },
+    /// The DEM particle bed of the paper (section 3.1, Table 2): a settled monolayer of
+    /// particles the board's mesh rides on (`docs/dem-bed.md`).
+    Dem {
+        /// The bed: particles, base, walls, settling, sleeping, cache. Default: the
+        /// paper's 22,821 particles of Table 2 on a friction plane with μ = 0.5.
+        #[serde(default)]
+        bed: Box<carve_bed::BedSpec>,
+        /// Board–particle contact. Default Table 2: the particles' springs and dashpots,
+        /// static friction 0.167, dynamic friction 0.122.
+        #[serde(default = "default_board_contact")]
+        board_contact: carve_bed::ContactSpec,
+        /// Largest edge of the board's contact mesh, m: the mesh the particles touch is
+        /// made at this resolution (a 7 mm particle needs no finer; the mass properties
+        /// come from the board file as given). Default 0.01. Range [0.001, 0.05].
+        #[serde(default = "default_contact_mesh")]
+        contact_mesh_m: f64,
+    },
+}
+
+fn default_board_contact() -> carve_bed::ContactSpec {
+    carve_dem_board_contact()
+}
+
+fn carve_dem_board_contact() -> carve_bed::ContactSpec {
+    let p = carve_bed::ContactSpec::default();
+    carve_bed::ContactSpec {
+        mu_static: 0.167,
+        mu_dynamic: 0.122,
+        ..p
+    }
+}
+
+fn default_contact_mesh() -> f64 {
+    0.01
 }
 
 impl SnowModel {
@@ -122,6 +164,7 @@ impl SnowModel {
     pub fn name(&self) -> &'static str {
         match self {
             SnowModel::LinearSpring { .. } => "linear-spring",
+            SnowModel::Dem { .. } => "dem",
         }
     }
 }
@@ -291,6 +334,38 @@ impl Scenario {
                     "(0, 1] m/s",
                 )?;
             }
+            SnowModel::Dem {
+                board_contact,
+                contact_mesh_m,
+                ..
+            } => {
+                check(
+                    "snow.contact_mesh_m",
+                    *contact_mesh_m,
+                    (0.001..=0.05).contains(contact_mesh_m),
+                    "[0.001, 0.05] m",
+                )?;
+                let c = board_contact;
+                for (name, v, ok) in [
+                    ("snow.board_contact.k_n", c.k_n, c.k_n > 0.0),
+                    ("snow.board_contact.k_s", c.k_s, c.k_s > 0.0),
+                    ("snow.board_contact.eta_n", c.eta_n, c.eta_n >= 0.0),
+                    ("snow.board_contact.eta_s", c.eta_s, c.eta_s >= 0.0),
+                    (
+                        "snow.board_contact.mu_static",
+                        c.mu_static,
+                        c.mu_static >= c.mu_dynamic,
+                    ),
+                    (
+                        "snow.board_contact.mu_dynamic",
+                        c.mu_dynamic,
+                        c.mu_dynamic >= 0.0,
+                    ),
+                    ("snow.board_contact.mu_roll", c.mu_roll, c.mu_roll >= 0.0),
+                ] {
+                    check(name, v, v.is_finite() && ok, "finite, positive springs, non-negative dashpots and friction, mu_static >= mu_dynamic")?;
+                }
+            }
         }
         let st = &self.start;
         let half = s.width_m / 2.0;
@@ -354,6 +429,12 @@ impl Scenario {
             (0.0..=10.0).contains(&self.attack_min_speed_m_s),
             "[0, 10] m/s",
         )?;
+        if let Some(sensor) = &self.sensor {
+            sensor.validate()?;
+        }
+        if let Some(scatter) = &self.scatter {
+            scatter.validate()?;
+        }
         Ok(())
     }
 }

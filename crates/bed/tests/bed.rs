@@ -1,0 +1,252 @@
+//! The bed on a reduced slope (so CI stays fast): it settles and stays at rest, is cached
+//! and rebuilt when its inputs change, and a board on it sinks, slides and cuts a groove.
+
+use std::path::{Path, PathBuf};
+
+use carve_bed::{cache, settled_state, BedSpec, DemSnow, Origin, SlopeGeometry};
+use carve_board::Board;
+use carve_dem::ContactParams;
+use carve_ride::{run, Pose, RigidBody, RunConfig, SlopeBounds, Snow, StartState};
+use glam::{DQuat, DVec3};
+
+/// A 0.4 m × 0.9 m strip of the paper's slope with about 2,000 particles.
+fn small() -> (BedSpec, SlopeGeometry) {
+    let spec = BedSpec {
+        particles: 2_000,
+        ..BedSpec::default()
+    };
+    let geom = SlopeGeometry {
+        angle_deg: 23.0,
+        width_m: 0.4,
+        length_m: 0.9,
+        start_from_top_m: 0.27,
+    };
+    (spec, geom)
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("carve-bed-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn quiet(_: &str) {}
+
+#[test]
+fn bed_settles_caches_and_rebuilds_on_changed_inputs() {
+    let (spec, geom) = small();
+    let dir = temp_dir("cache");
+    let g = geom.gravity();
+    let (a, origin) = settled_state(&spec, &geom, g, &dir, &mut quiet).unwrap();
+    assert!(matches!(origin, Origin::Built { .. }), "{origin:?}");
+    assert!(a.asleep.iter().all(|&s| s), "a settled bed sleeps");
+    // Same inputs: read back, identical.
+    let (b, origin) = settled_state(&spec, &geom, g, &dir, &mut quiet).unwrap();
+    assert!(matches!(origin, Origin::Cached { .. }), "{origin:?}");
+    assert_eq!(a, b);
+    // A changed input builds another bed (a different key and file).
+    let other = BedSpec {
+        wall_mu: 0.2,
+        ..spec.clone()
+    };
+    assert_ne!(
+        carve_bed::key(&spec, &geom, g),
+        carve_bed::key(&other, &geom, g)
+    );
+    let (_, origin) = settled_state(&other, &geom, g, &dir, &mut quiet).unwrap();
+    assert!(matches!(origin, Origin::Built { .. }));
+    // The cache folder is not part of the key.
+    let moved = BedSpec {
+        cache_dir: "elsewhere".into(),
+        ..spec.clone()
+    };
+    assert_eq!(
+        carve_bed::key(&spec, &geom, g),
+        carve_bed::key(&moved, &geom, g)
+    );
+}
+
+#[test]
+fn corrupt_truncated_or_foreign_cache_files_are_never_used() {
+    let (spec, geom) = small();
+    let dir = temp_dir("corrupt");
+    let g = geom.gravity();
+    let key = carve_bed::key(&spec, &geom, g);
+    let (state, _) = settled_state(&spec, &geom, g, &dir, &mut quiet).unwrap();
+    let path = cache::path_for(&dir.join(&spec.cache_dir), key);
+    let good = std::fs::read(&path).unwrap();
+    let check = |bytes: &[u8], needle: &str| {
+        std::fs::write(&path, bytes).unwrap();
+        match cache::load(&path, key, spec.particles) {
+            Err(cache::CacheMiss::Unusable(why)) => assert!(why.contains(needle), "{why}"),
+            other => panic!(
+                "expected an unusable file ({needle}), got {:?}",
+                other.map(|_| ())
+            ),
+        }
+        let mut lines = Vec::new();
+        let (rebuilt, origin) = settled_state(&spec, &geom, g, &dir, &mut |l: &str| {
+            lines.push(l.to_string())
+        })
+        .unwrap();
+        assert!(matches!(origin, Origin::Built { .. }));
+        assert!(
+            lines.iter().any(|l| l.contains("ignoring the cached bed")),
+            "{lines:?}"
+        );
+        assert_eq!(rebuilt, state, "a rebuilt bed is the same bed");
+    };
+    let mut flipped = good.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x40;
+    check(&flipped, "checksum");
+    check(&good[..good.len() - 100], "truncated");
+    let mut foreign = good.clone();
+    foreign[12] ^= 1; // the key stored in the header
+    check(&foreign, "other inputs");
+    check(
+        b"not a bed at all, just some text that is long enough to pass the size check",
+        "magic",
+    );
+}
+
+#[test]
+fn settled_bed_stays_at_rest_without_a_board() {
+    let (mut spec, geom) = small();
+    spec.sleep.enabled = false; // every particle integrated: no sleeping to hide drift
+    let dir = temp_dir("rest");
+    let g = geom.gravity();
+    let (state, _) = settled_state(&spec, &geom, g, &dir, &mut quiet).unwrap();
+    let (mut w, _) =
+        carve_bed::laid_world(&spec, &geom, g, 1e-5, ContactParams::paper_board(), vec![]).unwrap();
+    w.import_state(&state).unwrap();
+    w.run(50_000).unwrap(); // 0.5 s
+    let drift = state
+        .position
+        .iter()
+        .zip(&w.particles().position)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0, f64::max);
+    assert!(drift < 1e-6, "largest drift over 0.5 s: {drift:e} m");
+}
+
+/// The R600 board of the paper on the reduced bed, for 0.15 s.
+fn ride(sleep: bool, name: &str) -> (DemSnow, carve_ride::RunResult, Pose) {
+    let (mut spec, geom) = small();
+    spec.sleep.enabled = sleep;
+    let dir = temp_dir(name);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/boards/r600.ron");
+    let board = Board::from_file(&root).unwrap();
+    let mut coarse = board.spec.clone();
+    coarse.resolution_m = 0.01;
+    let contact = Board::from_spec(coarse).unwrap();
+    let g = geom.gravity();
+    let mut snow = DemSnow::new(
+        &spec,
+        &geom,
+        g,
+        1e-5,
+        &board,
+        &contact,
+        ContactParams::paper_board(),
+        &dir,
+        &mut quiet,
+    )
+    .unwrap();
+    let body = RigidBody::new(board.mass.mass, board.mass.cog, board.mass.inertia).unwrap();
+    let requested = Pose {
+        origin: DVec3::ZERO,
+        orientation: DQuat::IDENTITY,
+    };
+    let placed = snow.settle(&body, g, requested).unwrap();
+    let start = StartState {
+        pose: placed,
+        velocity: DVec3::ZERO,
+        angular_velocity: DVec3::ZERO,
+        settle: false,
+    };
+    let cfg = RunConfig {
+        dt: 1e-5,
+        duration: 0.15,
+        output_interval: 1e-3,
+        gravity: g,
+        bounds: SlopeBounds {
+            x_min: -geom.start_from_top_m,
+            x_max: geom.length_m - geom.start_from_top_m,
+            y_min: -geom.width_m / 2.0,
+            y_max: geom.width_m / 2.0,
+        },
+        report_time: 0.1,
+        attack_min_speed: 0.01,
+        progress_every: 1_000,
+    };
+    let result = run(&body, &mut snow, &start, &cfg, &mut |_| {}).unwrap();
+    (snow, result, placed)
+}
+
+#[test]
+fn board_sinks_slides_and_cuts_a_groove_and_sleeping_does_not_change_it() {
+    let (snow, result, placed) = ride(true, "ride-sleep");
+    // Placed on the layer's top (z ≈ 0), a little into it.
+    assert!(
+        placed.origin.z < 1e-3 && placed.origin.z > -3e-3,
+        "placed at z = {}",
+        placed.origin.z
+    );
+    let first = result.samples.first().unwrap().state.origin;
+    let last = result.samples.last().unwrap().state.origin;
+    // It sinks a little after release, then slides down the fall line.
+    let lowest = result
+        .samples
+        .iter()
+        .map(|s| s.state.origin.z)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        lowest < first.z,
+        "it sinks after release: {lowest} vs {}",
+        first.z
+    );
+    assert!(last.x - first.x > 0.01, "it slides: {} m", last.x - first.x);
+    // Where the board passed, particles moved and the surface dropped; far away, nothing.
+    let path: Vec<(f64, f64)> = result
+        .samples
+        .iter()
+        .map(|s| (s.state.origin.x, s.state.origin.y))
+        .collect();
+    let p = snow.world().particles();
+    let released = snow.released_positions();
+    let s = carve_bed::groove::summarize(released, &p.position, &p.radius, &path, -0.014);
+    // With Table 2 and the literal μ_r the layer yields elastically under the board (tens
+    // of µm) and the board glides: see docs/dem-bed.md.
+    let under = (0..p.len())
+        .filter(|&i| {
+            let x = released[i];
+            x.y.abs() < 0.03 && x.x > first.x && x.x < last.x && (p.position[i] - x).length() > 1e-6
+        })
+        .count();
+    assert!(
+        under > 10,
+        "particles displaced where the board passed: {under}"
+    );
+    assert!(
+        s.groove_depth_m > 0.0,
+        "groove depth {:e}",
+        s.groove_depth_m
+    );
+    let far_moved = (0..p.len())
+        .filter(|&i| {
+            let x = released[i];
+            (x.y.abs() > 0.15 || x.x > last.x + 0.35) && (p.position[i] - x).length() > 1e-9
+        })
+        .count();
+    assert_eq!(far_moved, 0, "particles far from the path must not move");
+    // Sleeping on versus off: the board ends within 1 mm.
+    let (_, awake, _) = ride(false, "ride-awake");
+    let a = awake.samples.last().unwrap().state.origin;
+    assert!(
+        (a - last).length() < 1e-3,
+        "board end differs by {:e} m",
+        (a - last).length()
+    );
+}
