@@ -7,7 +7,8 @@ use std::time::Instant;
 use carve_calibrate::{calibrate, write_outputs, Calibration};
 
 /// Usage of the task.
-pub const USAGE: &str = "usage: cargo xtask calibrate --target-angle DEG [--config FILE.ron] [--quick]
+pub const USAGE: &str =
+    "usage: cargo xtask calibrate --target-angle DEG [--config FILE.ron] [--quick]
                         [--out DIR] [--material FILE.ron]
 
   calibrate  search the free DEM contact parameters (default mu_t, then eta_n, eta_s) so
@@ -31,10 +32,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
         match a.as_str() {
             "--target-angle" => {
                 let v = value("--target-angle")?;
-                target = Some(
-                    v.parse()
-                        .map_err(|_| format!("--target-angle: '{v}' is not a number of degrees"))?,
-                );
+                target =
+                    Some(v.parse().map_err(|_| {
+                        format!("--target-angle: '{v}' is not a number of degrees")
+                    })?);
             }
             "--config" => config = Some(value("--config")?.into()),
             "--quick" => quick = true,
@@ -128,6 +129,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
     if res.converged {
         Ok(())
     } else {
-        Err("max_evaluations spent before the target was reached (outputs hold the best found)".into())
+        Err(
+            "max_evaluations spent before the target was reached (outputs hold the best found)"
+                .into(),
+        )
     }
 }
