@@ -1,0 +1,284 @@
+//! Running scenarios, and synthetic recordings (`carve synth`): a truth scenario run N
+//! times with trial-to-trial scatter, seen through a sensor model.
+
+use std::path::{Path, PathBuf};
+
+use glam::{DQuat, DVec3};
+use serde_json::json;
+
+use carve_ride::{orientation_from_angles, RigidBody, RunResult};
+use carve_scenario::{Prepared, Scatter, Sensor};
+
+use crate::error::HarnessError;
+use crate::recording::{
+    write_set, CameraFrame, ImuSample, Kind, Metadata, Mounting, Provenance, TrialEntry, FORMAT,
+};
+use crate::stats::Rng;
+
+/// Runs a prepared scenario to the end (no progress output).
+pub fn run_prepared(prepared: &mut Prepared) -> Result<RunResult, HarnessError> {
+    carve_ride::run(
+        &prepared.body,
+        prepared.snow.as_mut(),
+        &prepared.start,
+        &prepared.config,
+        &mut |_| {},
+    )
+    .map_err(|source| HarnessError::Run {
+        path: prepared.scenario_path.clone(),
+        source,
+    })
+}
+
+/// What one trial drew.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Draw {
+    /// Start offset of the board centre along X, m.
+    pub dx_m: f64,
+    /// Start offset along Y, m.
+    pub dy_m: f64,
+    /// Heading offset, degrees.
+    pub dheading_deg: f64,
+    /// Ballast angle, degrees (centre of gravity rotated about the board X axis).
+    pub ballast_deg: f64,
+    /// Orientation bias of the sensor, small rotation vector in the sensor frame, rad.
+    pub angle_bias_rad: DVec3,
+    /// Gyro bias, rad/s.
+    pub gyro_bias: DVec3,
+    /// Accelerometer bias, m/s².
+    pub accel_bias: DVec3,
+}
+
+fn gauss3(rng: &mut Rng, sd: f64) -> DVec3 {
+    DVec3::new(rng.gauss(sd), rng.gauss(sd), rng.gauss(sd))
+}
+
+impl Draw {
+    /// Draws one trial's scatter and biases, in a fixed order.
+    pub fn new(rng: &mut Rng, scatter: &Scatter, sensor: &Sensor) -> Self {
+        Self {
+            dx_m: rng.gauss(scatter.position_m),
+            dy_m: rng.gauss(scatter.position_m),
+            dheading_deg: rng.gauss(scatter.heading_deg),
+            ballast_deg: rng.gauss(scatter.ballast_angle_deg),
+            angle_bias_rad: gauss3(rng, sensor.imu_angle_bias_deg.to_radians()),
+            gyro_bias: gauss3(rng, sensor.gyro_bias_rad_s),
+            accel_bias: gauss3(rng, sensor.accel_bias_m_s2),
+        }
+    }
+
+    fn to_json(self) -> serde_json::Value {
+        json!({
+            "start_dx_m": self.dx_m,
+            "start_dy_m": self.dy_m,
+            "heading_offset_deg": self.dheading_deg,
+            "ballast_angle_deg": self.ballast_deg,
+            "imu_angle_bias_deg": (self.angle_bias_rad * 180.0 / std::f64::consts::PI).to_array(),
+            "gyro_bias_rad_s": self.gyro_bias.to_array(),
+            "accel_bias_m_s2": self.accel_bias.to_array(),
+        })
+    }
+}
+
+/// Applies a trial's scatter to a prepared run: start position and heading, and the
+/// centre of gravity rotated by the ballast angle about the board's X axis.
+pub fn apply_draw(prepared: &mut Prepared, d: &Draw) -> Result<(), HarnessError> {
+    let st = &prepared.scenario.start;
+    prepared.start.pose.origin += DVec3::new(d.dx_m, d.dy_m, 0.0);
+    prepared.start.pose.orientation =
+        orientation_from_angles((st.heading_deg + d.dheading_deg).to_radians(), 0.0, 0.0);
+    let b = &prepared.body;
+    let cog = DQuat::from_rotation_x(d.ballast_deg.to_radians()) * b.cog;
+    prepared.body = RigidBody::new(b.mass, cog, b.inertia).map_err(|e| {
+        HarnessError::Invalid(format!(
+            "{}: ballast angle {} deg: {e}",
+            prepared.scenario_path.display(),
+            d.ballast_deg
+        ))
+    })?;
+    Ok(())
+}
+
+/// The sensor's view of one run: camera frames of the marker and sensor samples
+/// (sensor mounted at the board centre with the board's axes).
+pub fn observe(
+    result: &RunResult,
+    sensor: &Sensor,
+    d: &Draw,
+    gravity: DVec3,
+    rng: &mut Rng,
+) -> (Vec<CameraFrame>, Vec<ImuSample>) {
+    let s = &result.samples;
+    let ts: Vec<f64> = s.iter().map(|s| s.t).collect();
+    let ps: Vec<DVec3> = s.iter().map(|s| s.state.origin).collect();
+    let vs: Vec<DVec3> = s.iter().map(|s| s.centre_velocity).collect();
+    let ws: Vec<DVec3> = s.iter().map(|s| s.state.angular_velocity).collect();
+    let qs: Vec<DQuat> = s.iter().map(|s| s.state.orientation).collect();
+    let t_end = result.t_end.min(ts.last().copied().unwrap_or(0.0));
+    let q_at = |t: f64| {
+        let i = ts
+            .partition_point(|&x| x <= t)
+            .clamp(1, ts.len().max(2) - 1);
+        let (t0, t1) = (ts[i - 1], ts[i]);
+        let f = if t1 > t0 {
+            ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (a, mut b) = (qs[i - 1], qs[i]);
+        if a.dot(b) < 0.0 {
+            b = -b;
+        }
+        (a * (1.0 - f) + b * f).normalize()
+    };
+    let offset = DVec3::from_array(sensor.marker_offset_m);
+    let mut camera = Vec::new();
+    if ts.len() >= 2 {
+        let dt = 1.0 / sensor.camera_rate_hz;
+        let mut k = 0u64;
+        loop {
+            let t = k as f64 * dt;
+            if t > t_end + 1e-12 {
+                break;
+            }
+            let p = crate::track::interp(&ts, &ps, t).unwrap_or(DVec3::ZERO);
+            let marker = p + q_at(t) * offset + gauss3(rng, sensor.camera_noise_m);
+            camera.push(CameraFrame { t, marker, line: 0 });
+            k += 1;
+        }
+    }
+    let mut imu = Vec::new();
+    if ts.len() >= 2 {
+        let dt = 1.0 / sensor.imu_rate_hz;
+        let bias = DQuat::from_scaled_axis(d.angle_bias_rad);
+        let mut k = 0u64;
+        loop {
+            let t = k as f64 * dt;
+            if t > t_end + 1e-12 {
+                break;
+            }
+            let q = q_at(t);
+            let noise =
+                DQuat::from_scaled_axis(gauss3(rng, sensor.imu_angle_noise_deg.to_radians()));
+            let orientation = (q * bias * noise).normalize();
+            let w = crate::track::interp(&ts, &ws, t).unwrap_or(DVec3::ZERO);
+            let gyro = q.inverse() * w + d.gyro_bias + gauss3(rng, sensor.gyro_noise_rad_s);
+            // Acceleration of the centre by a central difference of its velocity.
+            let h = 2e-3;
+            let a = match (
+                crate::track::interp(&ts, &vs, (t - h).max(0.0)),
+                crate::track::interp(&ts, &vs, (t + h).min(t_end)),
+            ) {
+                (Some(v0), Some(v1)) => {
+                    let span = (t + h).min(t_end) - (t - h).max(0.0);
+                    if span > 0.0 {
+                        (v1 - v0) / span
+                    } else {
+                        DVec3::ZERO
+                    }
+                }
+                _ => DVec3::ZERO,
+            };
+            let accel =
+                q.inverse() * (a - gravity) + d.accel_bias + gauss3(rng, sensor.accel_noise_m_s2);
+            imu.push(ImuSample {
+                t,
+                orientation,
+                gyro: Some(gyro),
+                accel: Some(accel),
+            });
+            k += 1;
+        }
+    }
+    (camera, imu)
+}
+
+/// A synthesised set, as written.
+#[derive(Debug, Clone)]
+pub struct SynthSummary {
+    /// The metadata written.
+    pub meta: Metadata,
+    /// Per trial: where its board centre was at the end, slope frame, m.
+    pub end_positions: Vec<DVec3>,
+}
+
+/// Runs the truth scenario `truth` `trials` times with its scatter, observes each run
+/// through its sensor model, and writes the set (marked synthetic) into `out`, which
+/// must exist. Deterministic from `seed`.
+pub fn synthesise(
+    truth: &Path,
+    trials: usize,
+    seed: u64,
+    out: &Path,
+) -> Result<SynthSummary, HarnessError> {
+    if trials == 0 {
+        return Err(HarnessError::Invalid("--trials must be at least 1".into()));
+    }
+    let first = carve_scenario::prepare_file(truth)?;
+    let sensor = first
+        .scenario
+        .sensor
+        .clone()
+        .ok_or_else(|| HarnessError::NotTruth(truth.to_path_buf()))?;
+    let scatter = first.scenario.scatter.clone().unwrap_or_default();
+    let gravity = first.config.gravity;
+    let slope_angle = first.scenario.slope.angle_deg;
+    let board = first.board.name.clone();
+    let model = first.snow.name().to_string();
+    drop(first);
+    let mut rng = Rng::new(seed);
+    let mut data = Vec::with_capacity(trials);
+    let mut draws = Vec::with_capacity(trials);
+    let mut entries = Vec::with_capacity(trials);
+    let mut end_positions = Vec::with_capacity(trials);
+    for k in 0..trials {
+        let d = Draw::new(&mut rng, &scatter, &sensor);
+        let mut prepared = carve_scenario::prepare_file(truth)?;
+        apply_draw(&mut prepared, &d)?;
+        let result = run_prepared(&mut prepared)?;
+        end_positions.push(
+            result
+                .samples
+                .last()
+                .map_or(DVec3::ZERO, |s| s.state.origin),
+        );
+        data.push(observe(&result, &sensor, &d, gravity, &mut rng));
+        draws.push(d.to_json());
+        entries.push(TrialEntry {
+            id: format!("{}", k + 1),
+            file: PathBuf::from(format!("trial-{}.csv", k + 1)),
+        });
+    }
+    let meta = Metadata {
+        format: FORMAT.to_string(),
+        kind: Kind::Synthetic,
+        board: board.clone(),
+        description: format!(
+            "SYNTHETIC, not measured: {trials} trials of board {board} made by `carve synth` \
+             from the truth scenario {} ({model} snow model), seed {seed}. A comparison \
+             against a set made from a model favours that model.",
+            truth.display()
+        ),
+        trials: entries,
+        marker_offset_m: sensor.marker_offset_m,
+        sensor_mounting: Mounting::default(),
+        camera_rate_hz: sensor.camera_rate_hz,
+        imu_rate_hz: sensor.imu_rate_hz,
+        max_gap_s: None,
+        slope_angle_deg: Some(slope_angle),
+        synthetic: Some(Provenance {
+            tool: format!("carve synth {}", env!("CARGO_PKG_VERSION")),
+            truth_scenario: truth.display().to_string(),
+            model,
+            seed,
+            sensor: serde_json::to_value(&sensor).unwrap_or_default(),
+            scatter: serde_json::to_value(&scatter).unwrap_or_default(),
+            draws,
+        }),
+    };
+    write_set(out, &meta, &data, true)?;
+    Ok(SynthSummary {
+        meta,
+        end_positions,
+    })
+}
