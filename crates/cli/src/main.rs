@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod board_cmd;
 mod run_cmd;
+mod synth_cmd;
 
 /// carve: a rigid miniature snowboard riding DEM snow or a linear spring snow model.
 #[derive(Debug, Parser)]
@@ -29,6 +30,9 @@ enum Command {
     /// Run a scenario (board on a snow model) and write `timeseries.csv` and
     /// `summary.json`.
     Run(run_cmd::RunArgs),
+    /// Make a synthetic recording set from a truth scenario (scenario plus sensor and
+    /// scatter sections): N trials, deterministic from the seed, marked synthetic.
+    Synth(synth_cmd::SynthArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +40,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Board(args) => finish(board_cmd::run(&args)),
         Command::Run(args) => finish(run_cmd::run(&args)),
+        Command::Synth(args) => finish(synth_cmd::run(&args)),
     }
 }
 
