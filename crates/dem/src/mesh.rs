@@ -3,11 +3,11 @@
 //! A sphere touching a mesh gets one contact per local minimum of its distance to the
 //! surface, not one per triangle: where it rests on a flat face split into several
 //! triangles, or on a shared edge or vertex, it gets exactly one contact. Each triangle
-//! within reach yields its closest point and the feature it lies on (face, edge,
-//! vertex); an edge or vertex point is kept only if no neighbouring triangle has a
-//! closer point (the Voronoi-region test), and only once (by the lowest-index triangle
-//! that owns the feature). At a convex ridge this gives the ridge contact; in a concave
-//! corner it gives one contact per face.
+//! within reach that faces the centre yields its closest point and the feature it lies
+//! on (face, edge, vertex); an edge or vertex point is kept only if no neighbouring
+//! triangle has a closer point (the Voronoi-region test), and only once (by the
+//! lowest-index facing triangle that owns the feature). At a convex ridge this gives the
+//! ridge contact; in a concave corner it gives one contact per face.
 
 use std::collections::HashMap;
 
@@ -34,8 +34,9 @@ pub struct MeshShape {
     /// `vertex_offsets[v]..[v+1]` index `vertex_links`: the vertices joined to v by an edge.
     vertex_offsets: Vec<u32>,
     vertex_links: Vec<u32>,
-    /// Lowest-index triangle using each vertex.
-    vertex_owner: Vec<u32>,
+    /// `vertex_tri_offsets[v]..[v+1]` index `vertex_tris`: the triangles using v, ascending.
+    vertex_tri_offsets: Vec<u32>,
+    vertex_tris: Vec<u32>,
 }
 
 impl std::fmt::Debug for MeshShape {
@@ -131,15 +132,13 @@ impl MeshShape {
         }
         let nv = vertices.len();
         let mut links: Vec<Vec<u32>> = vec![Vec::new(); nv];
-        let mut vertex_owner = vec![NONE; nv];
+        let mut tris_of: Vec<Vec<u32>> = vec![Vec::new(); nv];
         for (t, tri) in triangles.iter().enumerate() {
             for k in 0..3 {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
                 links[a as usize].push(b);
                 links[b as usize].push(a);
-                if vertex_owner[a as usize] == NONE {
-                    vertex_owner[a as usize] = t as u32;
-                }
+                tris_of[a as usize].push(t as u32);
             }
         }
         let mut vertex_offsets = Vec::with_capacity(nv + 1);
@@ -151,6 +150,14 @@ impl MeshShape {
             vertex_links.extend(l);
             vertex_offsets.push(vertex_links.len() as u32);
         }
+        let mut vertex_tri_offsets = Vec::with_capacity(nv + 1);
+        let mut vertex_tris = Vec::new();
+        vertex_tri_offsets.push(0);
+        for l in tris_of {
+            // Pushed in ascending triangle order already.
+            vertex_tris.extend(l);
+            vertex_tri_offsets.push(vertex_tris.len() as u32);
+        }
         let trimesh = TriMesh::new(vertices.clone(), triangles.clone())
             .map_err(|e| bad(format!("parry rejected it: {e:?}")))?;
         Ok(Self {
@@ -161,7 +168,8 @@ impl MeshShape {
             edge_neighbor,
             vertex_offsets,
             vertex_links,
-            vertex_owner,
+            vertex_tri_offsets,
+            vertex_tris,
         })
     }
 
@@ -185,6 +193,11 @@ impl MeshShape {
         for t in self.trimesh.bvh().intersect_aabb(&aabb) {
             let tri = self.triangles[t as usize];
             let [a, b, c] = tri.map(|v| self.vertices[v as usize]);
+            // A centre behind a face's plane never touches that face: its contact, if any,
+            // is an edge or vertex that a front-facing neighbour reports.
+            if (p - a).dot(self.normals[t as usize]) <= 0.0 {
+                continue;
+            }
             let (q, feature) = closest_point_on_triangle(p, a, b, c);
             let d = p - q;
             let dist2 = d.length_squared();
@@ -194,9 +207,9 @@ impl MeshShape {
             let dist = dist2.sqrt();
             let n_face = self.normals[t as usize];
             let keep = match feature {
-                Feature::Face => d.dot(n_face) > 0.0,
-                Feature::Edge(e) => self.keep_edge(t, e, d),
-                Feature::Vertex(v) => self.keep_vertex(t, tri[v as usize], q, d),
+                Feature::Face => true,
+                Feature::Edge(e) => self.keep_edge(t, e, p, d),
+                Feature::Vertex(v) => self.keep_vertex(t, tri[v as usize], p, q, d),
             };
             if !keep {
                 continue;
@@ -220,7 +233,7 @@ impl MeshShape {
 
     /// An edge point is a local minimum if the triangle across does not bring the
     /// surface closer, and is reported by the lower-index triangle of the two.
-    fn keep_edge(&self, t: u32, e: u8, d: DVec3) -> bool {
+    fn keep_edge(&self, t: u32, e: u8, p: DVec3, d: DVec3) -> bool {
         let other = self.edge_neighbor[t as usize][e as usize];
         if other == NONE {
             return d.dot(self.normals[t as usize]) > 0.0;
@@ -243,15 +256,28 @@ impl MeshShape {
         if d.dot(self.normals[t as usize] + self.normals[other as usize]) <= 0.0 {
             return false;
         }
-        // A flat edge passes only when the centre is right above it; both triangles then
-        // agree, and the lower index reports it.
-        t < other
+        // Both triangles may find this point (a flat edge right under the centre, or a
+        // convex ridge): the lower index reports it, unless it faces away and was skipped.
+        t < other || !self.faces(other, p)
+    }
+
+    /// Whether `p` lies in front of triangle `t`'s plane.
+    #[inline]
+    fn faces(&self, t: u32, p: DVec3) -> bool {
+        let v0 = self.vertices[self.triangles[t as usize][0] as usize];
+        (p - v0).dot(self.normals[t as usize]) > 0.0
     }
 
     /// A vertex is a local minimum when no edge leaving it leads closer to the centre;
     /// it is reported by its lowest-index triangle.
-    fn keep_vertex(&self, t: u32, v: u32, q: DVec3, d: DVec3) -> bool {
-        if self.vertex_owner[v as usize] != t {
+    fn keep_vertex(&self, t: u32, v: u32, p: DVec3, q: DVec3, d: DVec3) -> bool {
+        let (s, e) = (
+            self.vertex_tri_offsets[v as usize] as usize,
+            self.vertex_tri_offsets[v as usize + 1] as usize,
+        );
+        // Reported by the lowest-index triangle around v that faces the centre.
+        let owner = self.vertex_tris[s..e].iter().copied().find(|&o| self.faces(o, p));
+        if owner != Some(t) {
             return false;
         }
         let tol = 1e-12 * d.length();
