@@ -2,6 +2,7 @@
 
 mod bench;
 mod calibrate;
+mod validate;
 
 use std::process::ExitCode;
 
@@ -30,8 +31,15 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+        Some("validate") => match validate::run(&args[1..]) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("xtask validate: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Some("-h") | Some("--help") | None => {
-            println!("{USAGE}\n\n{}", calibrate::USAGE);
+            println!("{USAGE}\n\n{}\n\n{}", calibrate::USAGE, validate::USAGE);
             ExitCode::SUCCESS
         }
         Some(other) => {

@@ -79,3 +79,45 @@ fn board_mismatch_is_an_error() {
         "{msg}"
     );
 }
+
+#[test]
+fn validate_writes_report_summary_and_figures() {
+    let (set, dir) = common::r600_set();
+    let opts = carve_harness::validate::Options {
+        recordings: set.parent().unwrap().to_path_buf(),
+        scenarios: dir.clone(),
+        out: dir.join("validate"),
+        boards: vec!["r600".into()],
+        ..Default::default()
+    };
+    let v = carve_harness::validate::validate(&opts).unwrap();
+    let files = carve_harness::validate::write_outputs(&v, &opts.out).unwrap();
+    assert_eq!(files.len(), 6);
+    let report = std::fs::read_to_string(opts.out.join("report.md")).unwrap();
+    assert!(report.contains("SYNTHETIC"), "{report}");
+    assert!(report.contains("favours that model"));
+    // No DEM scenario in this folder: the DEM row says why it was not run.
+    assert!(report.contains("**not run**"), "{report}");
+    assert!(report.contains("r600-dem.ron does not exist"), "{report}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(opts.out.join("summary.json")).unwrap())
+            .unwrap();
+    let models = &summary["boards"][0]["models"];
+    assert_eq!(models[0][0], "dem");
+    assert_eq!(models[0][1]["status"], "not_run");
+    assert_eq!(models[1][0], "linear-spring");
+    assert!(models[1][1]["score"]["fraction_path"].as_f64().unwrap() >= LEVEL);
+    let png = std::fs::read(opts.out.join("trajectories.png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG");
+    let svg = std::fs::read_to_string(opts.out.join("postures.svg")).unwrap();
+    assert!(svg.contains("max |edge angle| (deg)") && svg.contains("R600"));
+    // A missing recording set is an error naming the folder.
+    let bad = carve_harness::validate::Options {
+        boards: vec!["r1000".into()],
+        ..opts.clone()
+    };
+    let e = carve_harness::validate::validate(&bad)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("r1000") && e.contains("metadata.json"), "{e}");
+}

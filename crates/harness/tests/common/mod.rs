@@ -49,7 +49,7 @@ pub fn r600_set() -> &'static (PathBuf, PathBuf) {
                 &dir,
             );
         }
-        let set = dir.join("set-r600");
+        let set = dir.join("recordings").join("r600");
         std::fs::create_dir_all(&set).unwrap();
         carve_harness::synthesise(&truth, 5, SEED, &set).unwrap();
         (set, dir)
