@@ -132,3 +132,105 @@ pub fn time(case: &str, world: &World, steps: u64, threads: usize) -> Result<Rec
         })
     })
 }
+
+/// One line of the `paper-run` case.
+#[derive(Serialize)]
+pub struct RunRecord {
+    pub case: String,
+    pub scenario: String,
+    pub particles: usize,
+    pub steps: u64,
+    pub simulated_s: f64,
+    pub threads: usize,
+    pub sleeping: bool,
+    pub wall_s: f64,
+    pub mean_awake_fraction: f64,
+    pub x_at_end_m: f64,
+    pub y_at_end_m: f64,
+}
+
+/// The `paper-run` case: one full DEM board run of a paper scenario (bed from the cache
+/// when present; building it is not timed). `duration` overrides the scenario's; with
+/// `sleeping` false every particle is integrated.
+pub fn paper_run(
+    scenario: &std::path::Path,
+    duration: Option<f64>,
+    sleeping: bool,
+    threads: usize,
+) -> Result<RunRecord, String> {
+    let text =
+        std::fs::read_to_string(scenario).map_err(|e| format!("{}: {e}", scenario.display()))?;
+    let mut sc = carve_scenario::parse(&text, scenario).map_err(|e| e.to_string())?;
+    if let carve_scenario::SnowModel::Dem { bed, .. } = &mut sc.snow {
+        bed.sleep.enabled = sleeping;
+    } else {
+        return Err(format!("{} is not a DEM scenario", scenario.display()));
+    }
+    if let Some(d) = duration {
+        sc.duration_s = d;
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    pool.install(|| {
+        let mut prepared = sc.prepare(scenario).map_err(|e| e.to_string())?;
+        let particles = prepared
+            .snow
+            .progress_note()
+            .and_then(|n| {
+                n.split(" of ")
+                    .nth(1)
+                    .and_then(|t| t.split(' ').next())
+                    .and_then(|t| t.parse().ok())
+            })
+            .unwrap_or(0);
+        let mut fractions = Vec::new();
+        let t0 = Instant::now();
+        let result = carve_ride::run(
+            &prepared.body,
+            prepared.snow.as_mut(),
+            &prepared.start,
+            &prepared.config,
+            &mut |p| {
+                if let Some(n) = &p.note {
+                    let mut it = n.split(' ');
+                    if let (Some(a), Some(_), Some(b)) = (it.next(), it.next(), it.next()) {
+                        if let (Ok(a), Ok(b)) = (a.parse::<f64>(), b.parse::<f64>()) {
+                            fractions.push(a / b);
+                        }
+                    }
+                }
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        let wall_s = t0.elapsed().as_secs_f64();
+        let last = result
+            .samples
+            .last()
+            .map(|s| s.state.origin)
+            .unwrap_or_default();
+        Ok(RunRecord {
+            case: if sleeping {
+                "paper-run"
+            } else {
+                "paper-run-awake"
+            }
+            .into(),
+            scenario: scenario.display().to_string(),
+            particles,
+            steps: result.steps,
+            simulated_s: result.t_end,
+            threads,
+            sleeping,
+            wall_s,
+            mean_awake_fraction: if fractions.is_empty() {
+                1.0
+            } else {
+                fractions.iter().sum::<f64>() / fractions.len() as f64
+            },
+            x_at_end_m: last.x,
+            y_at_end_m: last.y,
+        })
+    })
+}

@@ -5,11 +5,12 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use carve_calibrate::{calibrate, write_outputs, Calibration};
+use carve_dem::TangentialModel;
 
 /// Usage of the task.
 pub const USAGE: &str =
     "usage: cargo xtask calibrate --target-angle DEG [--config FILE.ron] [--quick]
-                        [--out DIR] [--material FILE.ron]
+                        [--out DIR] [--material FILE.ron] [--law spring-cap|total-cap]
 
   calibrate  search the free DEM contact parameters (default mu_t, then eta_n, eta_s) so
              that the simulated angle-of-repose test gives DEG degrees
@@ -17,7 +18,9 @@ pub const USAGE: &str =
              --quick     scenarios/calibration/quick.ron: a small container CI can afford
              --out       report folder (default out/calibration, out/calibration-quick)
              --material  material file written (default scenarios/calibrated/snow.ron,
-                         with --quick out/calibration-quick/snow.ron)";
+                         with --quick out/calibration-quick/snow.ron)
+             --law       the tangential cap reading, overriding the file's start.law:
+                         spring-cap (LIGGGHTS, carve-dem's default) or total-cap (LAMMPS)";
 
 /// Runs the task with its arguments (after `calibrate`).
 pub fn run(args: &[String]) -> Result<(), String> {
@@ -26,6 +29,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let mut quick = false;
     let mut out: Option<PathBuf> = None;
     let mut material: Option<PathBuf> = None;
+    let mut law: Option<TangentialModel> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut value = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
@@ -41,6 +45,17 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "--quick" => quick = true,
             "--out" => out = Some(value("--out")?.into()),
             "--material" => material = Some(value("--material")?.into()),
+            "--law" => {
+                law = Some(match value("--law")?.as_str() {
+                    "spring-cap" => TangentialModel::HistorySpringCap,
+                    "total-cap" => TangentialModel::HistoryTotalCap,
+                    other => {
+                        return Err(format!(
+                            "--law: '{other}' is not spring-cap (LIGGGHTS) or total-cap (LAMMPS)"
+                        ))
+                    }
+                })
+            }
             "-h" | "--help" => {
                 println!("{USAGE}");
                 return Ok(());
@@ -70,7 +85,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "scenarios/calibrated/snow.ron".into()
         }
     });
-    let cal = Calibration::load(&config).map_err(|e| e.to_string())?;
+    let mut cal = Calibration::load(&config).map_err(|e| e.to_string())?;
+    if let Some(law) = law {
+        cal.start.law.tangential = law;
+    }
     let names: Vec<&str> = cal.free.iter().map(|f| f.param.name()).collect();
     eprintln!(
         "calibrate: {} -> target {target:.2} deg, free {}, seeds {:?}",

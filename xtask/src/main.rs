@@ -7,11 +7,14 @@ mod validate;
 use std::process::ExitCode;
 
 const USAGE: &str =
-    "usage: cargo xtask bench [--case paper-bed|pour|all] [--steps N] [--threads 1,2] [--quick]
+    "usage: cargo xtask bench [--case paper-bed|pour|paper-run|paper-run-awake|all] [--steps N] [--threads 1,2] [--quick] [--duration S]
 
   bench   solver throughput, one JSON object per line on stdout:
           paper-bed  Table 2's 22,821 spheres settled on the 23 degree slope (DESIGN sections 3-4)
           pour       a block of spheres poured into a box (dense 3D contacts)
+          paper-run  one full DEM board run, scenarios/paper/r600-dem.ron, sleeping on (the bed is
+                     built and cached on first use, untimed); paper-run-awake: the same with every
+                     particle integrated (long: use --duration to time part of it)
           --quick    a tenth of the particles and steps (a smoke test)";
 
 fn main() -> ExitCode {
@@ -54,6 +57,7 @@ fn run_bench(args: &[String]) -> Result<(), String> {
     let mut steps: Option<u64> = None;
     let mut threads = vec![1usize, 2];
     let mut quick = false;
+    let mut duration: Option<f64> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut value = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
@@ -77,20 +81,37 @@ fn run_bench(args: &[String]) -> Result<(), String> {
                     ))?;
             }
             "--quick" => quick = true,
+            "--duration" => {
+                let v = value("--duration")?;
+                duration = Some(v.parse().ok().filter(|d: &f64| *d > 0.0).ok_or(format!(
+                    "--duration: '{v}' is not a positive number of seconds"
+                ))?);
+            }
             other => return Err(format!("unknown option '{other}'\n{USAGE}")),
         }
     }
     let scale = if quick { 10 } else { 1 };
     let cases: Vec<&str> = match case.as_str() {
-        "all" => vec!["paper-bed", "pour"],
-        "paper-bed" | "pour" => vec![case.as_str()],
+        "all" => vec!["paper-bed", "pour", "paper-run"],
+        "paper-bed" | "pour" | "paper-run" | "paper-run-awake" => vec![case.as_str()],
         other => {
             return Err(format!(
-                "unknown case '{other}' (valid: paper-bed, pour, all)"
+                "unknown case '{other}' (valid: paper-bed, pour, paper-run, paper-run-awake, all)"
             ))
         }
     };
     for c in cases {
+        if c.starts_with("paper-run") {
+            let scenario = std::path::Path::new("scenarios/paper/r600-dem.ron");
+            for &t in &threads {
+                let rec = bench::paper_run(scenario, duration, c == "paper-run", t)?;
+                println!(
+                    "{}",
+                    serde_json::to_string(&rec).map_err(|e| e.to_string())?
+                );
+            }
+            continue;
+        }
         let (mut world, settle, default_steps) = match c {
             "paper-bed" => (bench::paper_bed(22_821 / scale)?, 3_000, 2_000),
             _ => (bench::pour(if quick { 10 } else { 20 })?, 20_000, 2_000),

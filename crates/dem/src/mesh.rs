@@ -276,7 +276,10 @@ impl MeshShape {
             self.vertex_tri_offsets[v as usize + 1] as usize,
         );
         // Reported by the lowest-index triangle around v that faces the centre.
-        let owner = self.vertex_tris[s..e].iter().copied().find(|&o| self.faces(o, p));
+        let owner = self.vertex_tris[s..e]
+            .iter()
+            .copied()
+            .find(|&o| self.faces(o, p));
         if owner != Some(t) {
             return false;
         }

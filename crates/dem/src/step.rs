@@ -303,6 +303,7 @@ impl World {
         }
         let sleep_cfg = self.config.sleep;
         let (wake_now, wake_next) = (&self.wake_now, &self.wake_next);
+        let wall_near = &self.wall_near;
         let (chunk_wake_now, chunk_wake_next) = (&self.chunk_wake_now, &self.chunk_wake_next);
         let p = &mut self.particles;
         let (pos, vel, omega) = (&p.position, &p.velocity, &p.angular_velocity);
@@ -422,7 +423,12 @@ impl World {
                             st.overlap.take(delta / r.min(radius[j]), i);
                         }
                         let touch = &mut wts[l];
-                        for (wi, wall) in walls.iter().enumerate() {
+                        // Only walls within reach at the last list build (or moving).
+                        let mut near = wall_near[i] | *touch;
+                        while near != 0 {
+                            let wi = near.trailing_zeros() as usize;
+                            near &= near - 1;
+                            let wall = &walls[wi];
                             let dist = wall.distance(x);
                             let delta = r - dist;
                             let bit = 1u64 << wi;

@@ -127,6 +127,8 @@ pub struct World {
     pub(crate) wall_stride: usize,
     /// Bit w set when the particle touched wall w at the last step.
     pub(crate) wall_touch: Vec<u64>,
+    /// Bit w set when wall w was within reach of the particle at the last list build.
+    pub(crate) wall_near: Vec<u64>,
     pub(crate) body_history: Vec<BodyContactHistory>,
     /// Per-particle force and torque from bodies, written by the body pass and consumed
     /// (and zeroed) by the particle pass.
@@ -336,6 +338,7 @@ impl World {
             wall_history: vec![TangentialState::default(); n * wall_stride],
             wall_stride,
             wall_touch: vec![0; n],
+            wall_near: vec![0; n],
             body_history: Vec::new(),
             body_force: vec![DVec3::ZERO; n],
             body_torque: vec![DVec3::ZERO; n],
@@ -393,6 +396,8 @@ impl World {
 
     /// Mutable walls (e.g. to move one).
     pub fn walls_mut(&mut self) -> &mut [PlaneWall] {
+        // A wall moved by hand may come within reach of other particles.
+        self.list.stale = true;
         &mut self.walls
     }
 
@@ -451,6 +456,22 @@ impl World {
             .rebuild(&self.particles.position, &self.particles.radius, |i, j| {
                 !(mobility[i] == Mobility::Fixed && mobility[j] == Mobility::Fixed)
             });
+        // Walls a particle can reach before the next build (it moves less than half the
+        // skin meanwhile); moving walls are always checked.
+        let skin = self.config.skin;
+        let p = &self.particles;
+        let walls = &self.walls;
+        self.wall_near.resize(p.len(), 0);
+        for (i, near) in self.wall_near.iter_mut().enumerate() {
+            let mut m = 0u64;
+            for (w, wall) in walls.iter().enumerate() {
+                if wall.velocity != DVec3::ZERO || wall.distance(p.position[i]) < p.radius[i] + skin
+                {
+                    m |= 1 << w;
+                }
+            }
+            *near = m;
+        }
     }
 
     fn check_initial_overlaps(&self) -> Result<(), DemError> {
@@ -586,6 +607,7 @@ impl Clone for World {
             wall_history: self.wall_history.clone(),
             wall_stride: self.wall_stride,
             wall_touch: self.wall_touch.clone(),
+            wall_near: self.wall_near.clone(),
             body_history: self.body_history.clone(),
             body_force: self.body_force.clone(),
             body_torque: self.body_torque.clone(),
