@@ -4,7 +4,8 @@
 //! cargo run --release -p carve-calibrate --example heap -- [CONFIG.ron|-] [MU ...]
 //! ```
 //! `-` takes the default calibration's test. `LAW=total` switches the tangential cap to
-//! `HistoryTotalCap` (LAMMPS); `PROFILE=1` also prints seed 1's surface profile.
+//! `HistoryTotalCap` (LAMMPS); `PROFILE=1` also prints seed 1's surface profile;
+//! `PLOT=DIR` draws each seed's final heap to DIR/heap-mu{MU}-seed{SEED}.png.
 
 use carve_calibrate::{run_seeds, Calibration};
 
@@ -44,6 +45,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 continue;
             }
         };
+        if let Ok(dir) = std::env::var("PLOT") {
+            for run in &s.runs {
+                let path =
+                    std::path::Path::new(&dir).join(format!("heap-mu{mu}-seed{}.png", run.seed));
+                carve_calibrate::draw_heap(run, &path)?;
+            }
+        }
         println!(
             "mu {mu:.3}: angle {:.2} ± {:.2} deg (range {:.2}..{:.2}), {} particles, fits ±{:.2} deg, flow {:.2} s, {:.1} s wall",
             s.mean_deg,

@@ -19,6 +19,10 @@ pub struct AngleFit {
     pub slope: f64,
     /// Fitted height at x = 0 (m).
     pub intercept_m: f64,
+    /// Which profile was fitted: "columns" (the top of each column's highest particle,
+    /// for slopes up to 45°) or "rows" (the outer edge of each row's outermost
+    /// particle, for steeper faces).
+    pub method: &'static str,
     /// Height of the heap: the highest surface point above the floor (m).
     pub heap_height_m: f64,
     /// The fitted band of heights (m): [lo_fraction, hi_fraction] × heap height.
@@ -46,6 +50,10 @@ pub struct AngleFit {
 ///    are left out); those with surface heights in [lo, hi] × heap height are fitted.
 /// 4. Least squares z = a + b x; points with residuals beyond `outlier_sigmas` robust
 ///    standard deviations (1.4826 × median |residual|) are dropped and the line refitted.
+/// 5. A face steeper than 45° crosses fewer columns than rows of the band: each row
+///    (`bin_diameters` high) in the band gives the outer edge (x + r, z) of its
+///    outermost particle short of the toe, and when there are more rows than columns,
+///    x is fitted against z the same way instead.
 pub fn measure(
     positions: &[DVec3],
     radii: &[f64],
@@ -115,46 +123,52 @@ pub fn measure(
         });
     }
     let band = [m.lo_fraction * height, m.hi_fraction * height];
-    let mut pts = Vec::new();
+    // Columns from the highest toward +x while the surface stays at or above the band.
+    let mut cols = Vec::new();
+    let mut x_toe = top[i_max].map_or(0.0, |t| t[0]);
     for t in &top[i_max..] {
         match t {
             Some(t) if t[1] >= band[0] => {
+                x_toe = x_toe.max(t[0]);
                 if t[1] <= band[1] {
-                    pts.push(*t);
+                    cols.push(*t);
                 }
             }
             _ => break,
         }
     }
-    if pts.len() < 4 {
-        return Err(CalibrateError::Unmeasurable {
-            reason: format!(
-                "only {} surface columns between {:.3} and {:.3} m (fractions {} to {} of the heap's height {:.3} m); a heap needs at least 4: widen the band or the container, or narrow measure.bin_diameters",
-                pts.len(), band[0], band[1], m.lo_fraction, m.hi_fraction, height
-            ),
-        });
-    }
-    let first = fit(&pts);
-    let mut res: Vec<f64> = pts
-        .iter()
-        .map(|p| (p[1] - first.a - first.b * p[0]).abs())
-        .collect();
-    res.sort_by(f64::total_cmp);
-    let sigma = 1.4826 * res[res.len() / 2];
-    let (mut used, mut dropped) = (Vec::new(), Vec::new());
-    for p in pts {
-        let r = (p[1] - first.a - first.b * p[0]).abs();
-        if sigma > 0.0 && r > m.outlier_sigmas * sigma {
-            dropped.push(p);
-        } else {
-            used.push(p);
+    // Rows: the outer edge (x + r, z) of the outermost particle at each height in the
+    // band, among those not beyond the toe's column.
+    let x_limit = x_toe + width;
+    let n_rows = (((band[1] - band[0]) / width).floor() as usize + 1).min(1_000_000);
+    let mut ends: Vec<Option<[f64; 2]>> = vec![None; n_rows];
+    for i in (0..n).filter(|&i| counted[i] && positions[i].x <= x_limit) {
+        let z = positions[i].z;
+        if z < band[0] || z > band[1] {
+            continue;
+        }
+        let k = (((z - band[0]) / width).floor() as usize).min(n_rows - 1);
+        let e = [positions[i].x + radii[i], z];
+        if ends[k].is_none_or(|o| e[0] > o[0]) {
+            ends[k] = Some(e);
         }
     }
-    let f = if used.len() >= 4 && !dropped.is_empty() {
-        fit(&used)
+    let rows: Vec<[f64; 2]> = ends.into_iter().flatten().collect();
+    // A slope below 45° crosses more columns than rows of the band, a steeper face more
+    // rows: fit the profile that samples it more densely.
+    let (f, used, dropped, method) = if cols.len() >= 4 && cols.len() >= rows.len() {
+        let (f, u, d) = robust_fit(&cols, m.outlier_sigmas, false);
+        (f, u, d, "columns")
+    } else if rows.len() >= 4 {
+        let (f, u, d) = robust_fit(&rows, m.outlier_sigmas, true);
+        (f, u, d, "rows")
     } else {
-        used.append(&mut dropped);
-        first
+        return Err(CalibrateError::Unmeasurable {
+            reason: format!(
+                "only {} surface columns and {} rows between {:.3} and {:.3} m (fractions {} to {} of the heap's height {:.3} m); a heap needs at least 4: widen the band or the container, or narrow measure.bin_diameters",
+                cols.len(), rows.len(), band[0], band[1], m.lo_fraction, m.hi_fraction, height
+            ),
+        });
     };
     let angle = (-f.b).atan();
     Ok(AngleFit {
@@ -162,6 +176,7 @@ pub fn measure(
         uncertainty_deg: (f.se_b / (1.0 + f.b * f.b)).to_degrees(),
         slope: f.b,
         intercept_m: f.a,
+        method,
         heap_height_m: height,
         band_m: band,
         used,
@@ -169,6 +184,62 @@ pub fn measure(
         profile,
         strays,
     })
+}
+
+/// Least squares with one round of outlier rejection, on points (x, z). With
+/// `transposed`, x is fitted as a function of z (a steep face) and the line is returned
+/// as z = a + b x.
+fn robust_fit(pts: &[[f64; 2]], k: f64, transposed: bool) -> (Line, Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    let uv: Vec<[f64; 2]> = if transposed {
+        pts.iter().map(|p| [p[1], p[0]]).collect()
+    } else {
+        pts.to_vec()
+    };
+    let first = fit(&uv);
+    let resid = |p: &[f64; 2], l: &Line| (p[1] - l.a - l.b * p[0]).abs();
+    let mut res: Vec<f64> = uv.iter().map(|p| resid(p, &first)).collect();
+    res.sort_by(f64::total_cmp);
+    let sigma = 1.4826 * res[res.len() / 2];
+    let (mut used, mut dropped) = (Vec::new(), Vec::new());
+    for (p, q) in uv.iter().zip(pts) {
+        if sigma > 0.0 && resid(p, &first) > k * sigma {
+            dropped.push(*q);
+        } else {
+            used.push(*q);
+        }
+    }
+    let line = if used.len() >= 4 && !dropped.is_empty() {
+        let uv: Vec<[f64; 2]> = if transposed {
+            used.iter().map(|p| [p[1], p[0]]).collect()
+        } else {
+            used.clone()
+        };
+        fit(&uv)
+    } else {
+        used.append(&mut dropped);
+        first
+    };
+    if transposed {
+        // x = a' + b' z  ->  z = -a'/b' + x/b'. With se_b = se_b' / b'², the angle's
+        // error se_b / (1 + b²) equals d atan(-1/b') = se_b' / (1 + b'²).
+        let b = if line.b != 0.0 {
+            1.0 / line.b
+        } else {
+            f64::NEG_INFINITY
+        };
+        let se = line.se_b / (line.b * line.b).max(1e-300);
+        (
+            Line {
+                a: -line.a * b,
+                b,
+                se_b: se,
+            },
+            used,
+            dropped,
+        )
+    } else {
+        (line, used, dropped)
+    }
 }
 
 struct Line {

@@ -39,7 +39,7 @@ pub struct AngleTest {
     /// settled part of the heap then costs nothing.
     pub sleep: bool,
     /// Seeds of the initial packing (the lattice jitter); the angle is reported as the
-    /// mean over them with their spread. Default [1, 2, 3].
+    /// mean over them with their spread. Default [1, 2, 3, 4].
     pub seeds: Vec<u64>,
 }
 
@@ -47,11 +47,11 @@ pub struct AngleTest {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Container {
-    /// Length along x from the back wall to the end wall (m). Default 0.9 m.
+    /// Length along x from the back wall to the end wall (m). Default 1.0 m.
     pub length_m: f64,
-    /// Depth of the slot, along y (m): at least one particle diameter. Default 0.0154 m
-    /// (1.1 diameters of Table 2's 7 mm particles: one layer, the paper's pipes lying
-    /// side by side).
+    /// Depth of the slot, along y (m): at least one particle diameter. Default 0.021 m
+    /// (1.5 diameters of Table 2's 7 mm particles: one layer whose spheres zig-zag
+    /// across the slot, so the packing seen from the side is disordered).
     pub depth_m: f64,
 }
 
@@ -60,7 +60,7 @@ pub struct Container {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Fill {
-    /// Width along x from the back wall to the plate's face (m). Default 0.2 m.
+    /// Width along x from the back wall to the plate's face (m). Default 0.3 m.
     pub width_m: f64,
     /// Height of the lattice before settling (m). Default 0.3 m.
     pub height_m: f64,
@@ -157,14 +157,14 @@ impl Default for AngleTest {
             measure: Measure::default(),
             dt_s: 1e-5,
             sleep: true,
-            seeds: vec![1, 2, 3],
+            seeds: vec![1, 2, 3, 4],
         }
     }
 }
 impl Default for Container {
     fn default() -> Self {
         Self {
-            length_m: 0.9,
+            length_m: 1.0,
             depth_m: 0.021,
         }
     }
@@ -172,7 +172,7 @@ impl Default for Container {
 impl Default for Fill {
     fn default() -> Self {
         Self {
-            width_m: 0.2,
+            width_m: 0.3,
             height_m: 0.3,
             gap: 0.1,
             jitter: 0.9,

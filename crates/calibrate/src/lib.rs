@@ -28,6 +28,6 @@ pub use config::{
 };
 pub use error::CalibrateError;
 pub use material::SnowMaterial;
-pub use report::{write_outputs, Written};
+pub use report::{draw_heap, write_outputs, Written};
 pub use search::{calibrate, search, CalibrationResult, Evaluation};
 pub use sim::{build_world, fill_sites, run_seeds, run_test, HeapRun, SeedSpread};

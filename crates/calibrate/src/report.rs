@@ -9,6 +9,7 @@ use serde_json::json;
 use crate::config::{tangential_name, Calibration};
 use crate::error::CalibrateError;
 use crate::search::CalibrationResult;
+use crate::sim::HeapRun;
 
 /// Paths written by [`write_outputs`].
 #[derive(Clone, Debug)]
@@ -220,53 +221,68 @@ pub fn write_outputs(
     // Side view of the final heap of the first seed, with the fitted line and band.
     let heap_path = report_dir.join("heap.png");
     if let Some(run) = res.best_spread.as_ref().and_then(|s| s.runs.first()) {
-        let x_max = cal.test.container.length_m;
-        let z_max = run.fit.heap_height_m.max(1e-3) * 1.15;
-        let mut chart = Chart::new(format!(
-            "final heap, seed {}: {:.2}° ± {:.2}° (fit)",
-            run.seed, run.fit.angle_deg, run.fit.uncertainty_deg
-        ))
-        .x_label("x from the back wall (m)")
-        .y_label("z (m)")
-        .x_range(0.0, x_max)
-        .y_range(0.0, z_max);
-        for (p, &r) in run.positions.iter().zip(&run.radii) {
-            let poly: Vec<(f64, f64)> = (0..16)
-                .map(|i| {
-                    let a = i as f64 / 16.0 * std::f64::consts::TAU;
-                    (p.x + r * a.cos(), p.z + r * a.sin())
-                })
-                .collect();
-            chart = chart.layer(Layer::Polygon {
-                name: String::new(),
-                points: poly,
-                color: Rgb::BLUE,
-                opacity: 0.6,
-            });
-        }
-        let f = &run.fit;
-        let line: Vec<(f64, f64)> = [f.band_m[0], f.band_m[1]]
-            .iter()
-            .map(|&z| ((z - f.intercept_m) / f.slope, z))
-            .collect();
-        chart = chart
-            .scatter(
-                "surface points fitted",
-                f.used.iter().map(|p| (p[0], p[1])).collect(),
-                Rgb::ORANGE,
-                Marker::Circle,
-            )
-            .line("fitted surface", line, Rgb::RED);
-        // Equal scales: the panel's size follows the axes' aspect.
-        let w = 1000u32;
-        let h = ((w as f64 * z_max / x_max) as u32 + 120).clamp(240, 1200);
-        Figure::single(chart)
-            .panel_size(w, h)
-            .save(&heap_path)
-            .map_err(|e| plot_err(&heap_path, e))?;
+        draw_heap(run, &heap_path)?;
     }
     Ok(Written {
         material: material_path.to_path_buf(),
         report: vec![md_path, json_path, angle_path, heap_path],
     })
+}
+
+/// Draws the side view (x, z) of a final heap to a PNG or SVG (by `path`'s extension):
+/// the particles as discs, the surface points the fit used and the fitted line across
+/// the band; equal scales on both axes.
+pub fn draw_heap(run: &HeapRun, path: &Path) -> Result<(), CalibrateError> {
+    let r_max = run.radii.iter().copied().fold(0.0, f64::max);
+    let x_max = run.positions.iter().map(|p| p.x).fold(0.0, f64::max) + 3.0 * r_max;
+    let z_max = run.fit.heap_height_m.max(1e-3) * 1.15;
+    let mut chart = Chart::new(format!(
+        "final heap, seed {}: {:.2}° ± {:.2}° (fit)",
+        run.seed, run.fit.angle_deg, run.fit.uncertainty_deg
+    ))
+    .x_label("x from the back wall (m)")
+    .y_label("z (m)")
+    .x_range(0.0, x_max)
+    .y_range(0.0, z_max);
+    for (p, &r) in run.positions.iter().zip(&run.radii) {
+        let poly: Vec<(f64, f64)> = (0..16)
+            .map(|i| {
+                let a = i as f64 / 16.0 * std::f64::consts::TAU;
+                (p.x + r * a.cos(), p.z + r * a.sin())
+            })
+            .collect();
+        chart = chart.layer(Layer::Polygon {
+            name: String::new(),
+            points: poly,
+            color: Rgb::BLUE,
+            opacity: 0.6,
+        });
+    }
+    let f = &run.fit;
+    let line: Vec<(f64, f64)> = [f.band_m[0], f.band_m[1]]
+        .iter()
+        .map(|&z| ((z - f.intercept_m) / f.slope, z))
+        .collect();
+    chart = chart
+        .scatter(
+            "surface points fitted",
+            f.used.iter().map(|p| (p[0], p[1])).collect(),
+            Rgb::ORANGE,
+            Marker::Circle,
+        )
+        .scatter(
+            "dropped as outliers",
+            f.dropped.iter().map(|p| (p[0], p[1])).collect(),
+            Rgb::RED,
+            Marker::Cross,
+        )
+        .line("fitted surface", line, Rgb::RED);
+    // Roughly equal scales: the plotting area is the panel less about 90 px across and
+    // 110 px down for the labels and the title.
+    let w = 1000u32;
+    let h = (((w - 90) as f64 * z_max / x_max) as u32 + 110).clamp(240, 1400);
+    Figure::single(chart)
+        .panel_size(w, h)
+        .save(path)
+        .map_err(|e| plot_err(path, e))
 }

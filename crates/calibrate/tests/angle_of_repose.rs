@@ -60,6 +60,30 @@ fn measured_angle_of_a_heap_of_known_slope_is_its_slope() {
 }
 
 #[test]
+fn a_face_steeper_than_45_degrees_is_measured_along_its_rows() {
+    let r = 7e-3;
+    for angle in [45.0, 60.0, 75.0] {
+        let pos = inclined_heap(angle, 0.1, r, 0.01);
+        let fit = measure(&pos, &vec![r; pos.len()], &Measure::default()).unwrap();
+        println!(
+            "known slope {angle}°: {:.3}° ± {:.3}° by {} ({} points)",
+            fit.angle_deg,
+            fit.uncertainty_deg,
+            fit.method,
+            fit.used.len()
+        );
+        assert!(
+            (fit.angle_deg - angle).abs() <= INCLINED_BOUND_DEG,
+            "{angle}° measured as {:.3}°",
+            fit.angle_deg
+        );
+        if angle > 50.0 {
+            assert_eq!(fit.method, "rows");
+        }
+    }
+}
+
+#[test]
 fn strays_and_outliers_do_not_move_the_angle() {
     let r = 7e-3;
     let mut pos = geometric_heap(30.0, 0.4, r, 0.01);
