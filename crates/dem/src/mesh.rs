@@ -31,6 +31,9 @@ pub struct MeshShape {
     pub normals: Vec<DVec3>,
     /// For triangle t and edge e (from vertex e to vertex e+1), the triangle across it.
     edge_neighbor: Vec<[u32; 3]>,
+    /// For triangle t and edge e, the unit vector in the neighbour's plane, perpendicular
+    /// to the edge, pointing into the neighbour (zero where there is none).
+    into_neighbor: Vec<[DVec3; 3]>,
     /// `vertex_offsets[v]..[v+1]` index `vertex_links`: the vertices joined to v by an edge.
     vertex_offsets: Vec<u32>,
     vertex_links: Vec<u32>,
@@ -158,6 +161,22 @@ impl MeshShape {
             vertex_tris.extend(l);
             vertex_tri_offsets.push(vertex_tris.len() as u32);
         }
+        let mut into_neighbor = vec![[DVec3::ZERO; 3]; triangles.len()];
+        for (t, tri) in triangles.iter().enumerate() {
+            for e in 0..3 {
+                let other = edge_neighbor[t][e];
+                if other == NONE {
+                    continue;
+                }
+                let (a, b) = (tri[e], tri[(e + 1) % 3]);
+                let (va, vb) = (vertices[a as usize], vertices[b as usize]);
+                let o = triangles[other as usize];
+                let w = o.iter().copied().find(|&v| v != a && v != b).unwrap_or(a);
+                let edge = (vb - va).normalize();
+                let r = vertices[w as usize] - va;
+                into_neighbor[t][e] = (r - edge * edge.dot(r)).normalize();
+            }
+        }
         let trimesh = TriMesh::new(vertices.clone(), triangles.clone())
             .map_err(|e| bad(format!("parry rejected it: {e:?}")))?;
         Ok(Self {
@@ -166,6 +185,7 @@ impl MeshShape {
             triangles,
             normals,
             edge_neighbor,
+            into_neighbor,
             vertex_offsets,
             vertex_links,
             vertex_tri_offsets,
@@ -238,18 +258,9 @@ impl MeshShape {
         if other == NONE {
             return d.dot(self.normals[t as usize]) > 0.0;
         }
-        let tri = self.triangles[t as usize];
-        let (a, b) = (tri[e as usize], tri[(e as usize + 1) % 3]);
-        let (va, vb) = (self.vertices[a as usize], self.vertices[b as usize]);
-        let o = self.triangles[other as usize];
-        let w = o.iter().copied().find(|&v| v != a && v != b).unwrap_or(a);
-        let edge = (vb - va).normalize();
-        let into_other = {
-            let r = self.vertices[w as usize] - va;
-            (r - edge * edge.dot(r)).normalize()
-        };
-        let tol = 1e-12 * d.length();
-        if d.dot(into_other) > tol {
+        // Tolerance 1e-12 relative, compared squared to spare the square root.
+        let x = d.dot(self.into_neighbor[t as usize][e as usize]);
+        if x > 0.0 && x * x > 1e-24 * d.length_squared() {
             return false;
         }
         // On the outer side of both faces (a convex or flat edge).
@@ -283,14 +294,15 @@ impl MeshShape {
         if owner != Some(t) {
             return false;
         }
-        let tol = 1e-12 * d.length();
         let (s, e) = (
             self.vertex_offsets[v as usize] as usize,
             self.vertex_offsets[v as usize + 1] as usize,
         );
+        let d2 = d.length_squared();
         for &w in &self.vertex_links[s..e] {
-            let dir = (self.vertices[w as usize] - q).normalize();
-            if d.dot(dir) > tol {
+            let dir = self.vertices[w as usize] - q;
+            let x = d.dot(dir);
+            if x > 0.0 && x * x > 1e-24 * d2 * dir.length_squared() {
                 return false;
             }
         }
