@@ -124,7 +124,7 @@ pub fn materials(
     let base = t.add("base");
     let wall = t.add("wall");
     let board_id = t.add("board");
-    let p: ContactParams = spec.particle_contact.into();
+    let p = spec.particle_contact;
     let Base::FrictionPlane { mu } = spec.base;
     t.set_pair(snow, snow, p)?;
     t.set_pair(snow, base, p.with_friction(mu))?;

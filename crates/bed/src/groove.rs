@@ -1,7 +1,6 @@
 //! The groove a board leaves: particle displacements since release, the snow surface's
 //! height along a path, and a VTK file of the displacement field.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use glam::DVec3;
@@ -55,7 +54,7 @@ pub fn depth_along(
 }
 
 /// Writes the particles with their displacement since release as VTK polydata
-/// (vectors `displacement`, scalars `displacement_m`).
+/// (vectors `displacement`, scalars `displacement_m` and `radius`).
 pub fn write_displacement_vtk(
     path: &Path,
     released: &[DVec3],
@@ -63,31 +62,15 @@ pub fn write_displacement_vtk(
     radius: &[f64],
 ) -> std::io::Result<()> {
     let n = now.len().min(released.len());
-    let mut s = String::with_capacity(n * 120 + 256);
-    s.push_str("# vtk DataFile Version 3.0\ncarve bed displacement since release\nASCII\nDATASET POLYDATA\n");
-    let _ = writeln!(s, "POINTS {n} double");
-    for x in &now[..n] {
-        let _ = writeln!(s, "{:e} {:e} {:e}", x.x, x.y, x.z);
-    }
-    let _ = writeln!(s, "VERTICES {n} {}", 2 * n);
-    for i in 0..n {
-        let _ = writeln!(s, "1 {i}");
-    }
-    let _ = writeln!(s, "POINT_DATA {n}");
-    s.push_str("SCALARS radius double 1\nLOOKUP_TABLE default\n");
-    for r in &radius[..n] {
-        let _ = writeln!(s, "{r:e}");
-    }
-    s.push_str("SCALARS displacement_m double 1\nLOOKUP_TABLE default\n");
-    for i in 0..n {
-        let _ = writeln!(s, "{:e}", (now[i] - released[i]).length());
-    }
-    s.push_str("VECTORS displacement double\n");
-    for i in 0..n {
-        let d = now[i] - released[i];
-        let _ = writeln!(s, "{:e} {:e} {:e}", d.x, d.y, d.z);
-    }
-    std::fs::write(path, s)
+    let d: Vec<DVec3> = (0..n).map(|i| now[i] - released[i]).collect();
+    let mag: Vec<f64> = d.iter().map(|v| v.length()).collect();
+    carve_dem::vtk::write_points(
+        path,
+        "carve bed displacement since release",
+        &now[..n],
+        &[("radius", radius), ("displacement_m", &mag)],
+        &[("displacement", &d)],
+    )
 }
 
 /// Largest displacement per cell of a regular grid over [x0, x1] × [y0, y1] (m), row

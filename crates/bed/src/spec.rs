@@ -4,60 +4,9 @@
 use carve_dem::{ContactLaw, ContactParams, SleepConfig};
 use serde::{Deserialize, Serialize};
 
-/// Contact parameters in a scenario file (SI units), defaulting to Table 2's particles.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ContactSpec {
-    /// Normal spring k_n, N/m. Default 8910 (Table 2: 8.91 N/mm).
-    pub k_n: f64,
-    /// Tangential spring k_s, N/m. Default 3180 (Table 2: 3.18 N/mm).
-    pub k_s: f64,
-    /// Normal dashpot η_n, N·s/m. Default 1.90 (Table 2: 1.90e-3 N·s/mm).
-    pub eta_n: f64,
-    /// Tangential dashpot η_s, N·s/m. Default 1.14 (Table 2: 1.14e-3 N·s/mm).
-    pub eta_s: f64,
-    /// Static friction coefficient. Default 0.12 (Table 2, μ_t).
-    pub mu_static: f64,
-    /// Dynamic friction coefficient. Default 0.12 (Table 2, μ_t).
-    pub mu_dynamic: f64,
-    /// Rolling friction μ_r of eq. (3)-(4). Default 28.6 (Table 2; taken literally the
-    /// particles never turn: `docs/dem-contact.md`).
-    pub mu_roll: f64,
-}
-
-impl Default for ContactSpec {
-    fn default() -> Self {
-        Self::from(ContactParams::paper_particle())
-    }
-}
-
-impl From<ContactParams> for ContactSpec {
-    fn from(p: ContactParams) -> Self {
-        Self {
-            k_n: p.k_n,
-            k_s: p.k_s,
-            eta_n: p.eta_n,
-            eta_s: p.eta_s,
-            mu_static: p.mu_static,
-            mu_dynamic: p.mu_dynamic,
-            mu_roll: p.mu_roll,
-        }
-    }
-}
-
-impl From<ContactSpec> for ContactParams {
-    fn from(s: ContactSpec) -> Self {
-        ContactParams {
-            k_n: s.k_n,
-            k_s: s.k_s,
-            eta_n: s.eta_n,
-            eta_s: s.eta_s,
-            mu_static: s.mu_static,
-            mu_dynamic: s.mu_dynamic,
-            mu_roll: s.mu_roll,
-        }
-    }
-}
+/// Contact parameters in a scenario file: carve-dem's, whose omitted fields take
+/// Table 2's particle values (SI units; `ContactParams` documents each field).
+pub type ContactSpec = ContactParams;
 
 /// The slope's base under the particles.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -120,7 +69,7 @@ impl Default for BedSpec {
             particles: 22_821,
             radius_m: 0.007,
             mass_kg: 1.1e-4,
-            particle_contact: ContactSpec::default(),
+            particle_contact: ContactParams::paper_particle(),
             base: Base::default(),
             wall_mu: 0.12,
             law: ContactLaw::default(),

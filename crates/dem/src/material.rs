@@ -11,8 +11,10 @@ use crate::error::{non_negative, positive, DemError};
 pub type MaterialId = u16;
 
 /// Contact parameters between two materials (the Voigt model of the paper, Table 2).
+/// In files, omitted fields take Table 2's particle–particle values
+/// ([`ContactParams::paper_particle`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ContactParams {
     /// Normal spring stiffness k_n (N/m).
     pub k_n: f64,
@@ -29,6 +31,12 @@ pub struct ContactParams {
     pub mu_dynamic: f64,
     /// Rolling friction coefficient μ_r of eq. (3)-(4) (dimensionless).
     pub mu_roll: f64,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        Self::paper_particle()
+    }
 }
 
 impl ContactParams {

@@ -5,17 +5,29 @@ use std::fmt::Write as _;
 use std::io;
 use std::path::{Path, PathBuf};
 
+use glam::DVec3;
+
 use crate::body::RigidBody;
 use crate::particles::Particles;
 use crate::world::World;
 
-/// Writes the particles as VTK polydata (points with scalars and vectors).
-pub fn write_particles(path: &Path, p: &Particles) -> io::Result<()> {
-    let n = p.len();
-    let mut s = String::with_capacity(n * 160 + 512);
-    s.push_str("# vtk DataFile Version 3.0\ncarve-dem particles\nASCII\nDATASET POLYDATA\n");
+/// Writes points as VTK polydata with per-point scalar and vector fields (each field as
+/// long as `points`).
+pub fn write_points(
+    path: &Path,
+    title: &str,
+    points: &[DVec3],
+    scalars: &[(&str, &[f64])],
+    vectors: &[(&str, &[DVec3])],
+) -> io::Result<()> {
+    let n = points.len();
+    let mut s = String::with_capacity(n * (40 + 20 * scalars.len() + 60 * vectors.len()) + 512);
+    let _ = writeln!(
+        s,
+        "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA"
+    );
     let _ = writeln!(s, "POINTS {n} double");
-    for x in &p.position {
+    for x in points {
         let _ = writeln!(s, "{:e} {:e} {:e}", x.x, x.y, x.z);
     }
     let _ = writeln!(s, "VERTICES {n} {}", 2 * n);
@@ -23,25 +35,35 @@ pub fn write_particles(path: &Path, p: &Particles) -> io::Result<()> {
         let _ = writeln!(s, "1 {i}");
     }
     let _ = writeln!(s, "POINT_DATA {n}");
-    s.push_str("SCALARS radius double 1\nLOOKUP_TABLE default\n");
-    for r in &p.radius {
-        let _ = writeln!(s, "{r:e}");
+    for (name, v) in scalars {
+        let _ = writeln!(s, "SCALARS {name} double 1\nLOOKUP_TABLE default");
+        for x in v.iter().take(n) {
+            let _ = writeln!(s, "{x:e}");
+        }
     }
-    s.push_str("SCALARS id int 1\nLOOKUP_TABLE default\n");
-    for i in 0..n {
-        let _ = writeln!(s, "{i}");
-    }
-    for (name, v) in [
-        ("velocity", &p.velocity),
-        ("force", &p.force),
-        ("angular_velocity", &p.angular_velocity),
-    ] {
+    for (name, v) in vectors {
         let _ = writeln!(s, "VECTORS {name} double");
-        for x in v {
+        for x in v.iter().take(n) {
             let _ = writeln!(s, "{:e} {:e} {:e}", x.x, x.y, x.z);
         }
     }
     std::fs::write(path, s)
+}
+
+/// Writes the particles as VTK polydata: radius, id, velocity, force, angular velocity.
+pub fn write_particles(path: &Path, p: &Particles) -> io::Result<()> {
+    let ids: Vec<f64> = (0..p.len()).map(|i| i as f64).collect();
+    write_points(
+        path,
+        "carve-dem particles",
+        &p.position,
+        &[("radius", &p.radius), ("id", &ids)],
+        &[
+            ("velocity", &p.velocity),
+            ("force", &p.force),
+            ("angular_velocity", &p.angular_velocity),
+        ],
+    )
 }
 
 /// Writes a body's mesh, in world coordinates, as VTK polydata.

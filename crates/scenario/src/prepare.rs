@@ -168,7 +168,7 @@ impl Scenario {
                         self.time_step_s,
                         &board,
                         &contact,
-                        (*board_contact).into(),
+                        *board_contact,
                         Path::new("."),
                         &mut progress,
                     )

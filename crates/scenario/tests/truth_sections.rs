@@ -10,8 +10,8 @@ fn root() -> std::path::PathBuf {
 #[test]
 fn ordinary_scenarios_have_no_truth_sections() {
     for b in ["r600", "r1000", "rst"] {
-        let s = carve_scenario::load(&root().join(format!("scenarios/paper/{b}-spring.ron")))
-            .unwrap();
+        let s =
+            carve_scenario::load(&root().join(format!("scenarios/paper/{b}-spring.ron"))).unwrap();
         assert!(s.sensor.is_none() && s.scatter.is_none());
     }
 }
@@ -47,7 +47,10 @@ fn bad_truth_fields_name_their_line() {
     let bad = text.replace("camera_rate_hz: 100.0", "camera_rate_hz: -5.0");
     let e = carve_scenario::parse(&bad, &p).unwrap_err().to_string();
     assert!(
-        e.contains(&format!(":{}: field `sensor.camera_rate_hz`", line_of("camera_rate_hz"))),
+        e.contains(&format!(
+            ":{}: field `sensor.camera_rate_hz`",
+            line_of("camera_rate_hz")
+        )),
         "{e}"
     );
     let bad = text.replace("heading_deg: 0.2", "heading_deg: 99.0");
