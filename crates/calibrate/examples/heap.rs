@@ -4,7 +4,7 @@
 //! cargo run --release -p carve-calibrate --example heap -- [CONFIG.ron|-] [MU ...]
 //! ```
 //! `-` takes the default calibration's test. `LAW=total` switches the tangential cap to
-//! `HistoryTotalCap` (LAMMPS); `PROFILE=1` also prints seed 1's surface profile;
+//! `HistoryTotalCap` (LAMMPS); `ETA=F` scales both dashpots by F; `PROFILE=1` also prints seed 1's surface profile;
 //! `PLOT=DIR` draws each seed's final heap to DIR/heap-mu{MU}-seed{SEED}.png.
 
 use carve_calibrate::{run_seeds, Calibration};
@@ -20,6 +20,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for mu in mus {
         let mat = cal.start;
         let mut mat = carve_calibrate::Param::MuT.set(&mat, &mat, mu);
+        if let Some(f) = std::env::var("ETA")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok())
+        {
+            mat.eta_n *= f;
+            mat.eta_s *= f;
+        }
         if std::env::var("LAW").is_ok_and(|l| l == "total") {
             mat.law.tangential = carve_dem::TangentialModel::HistoryTotalCap;
         }

@@ -110,8 +110,9 @@ pub struct Boundaries {
     pub plate_mu: Option<f64>,
 }
 
-/// A phase ends when every particle is slower than `rest_speed_m_s` for `rest_time_s`
-/// (after at least `min_time_s`); it fails when that has not happened by `max_time_s`.
+/// A phase ends when all particles but `moving_fraction` of them are slower than
+/// `rest_speed_m_s`, for `rest_time_s` on end (after at least `min_time_s`); it fails
+/// when that has not happened by `max_time_s`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RestCriterion {
@@ -121,8 +122,13 @@ pub struct RestCriterion {
     pub rest_time_s: f64,
     /// Shortest phase (s). Default 0.05 s.
     pub min_time_s: f64,
-    /// Longest phase (s). Default 5 s.
+    /// Longest phase (s). Default 8 s.
     pub max_time_s: f64,
+    /// Fraction of the particles that may still move faster than `rest_speed_m_s`, for
+    /// a heap with a particle that never settles (a rattler). Default 0: every particle
+    /// (a lone mover is often the start of an avalanche: with 1% allowed, a quick-test
+    /// heap stopped early at 39° instead of 31°).
+    pub moving_fraction: f64,
 }
 
 /// The surface-profile line fit (docs/calibration.md).
@@ -203,7 +209,8 @@ impl Default for RestCriterion {
             rest_speed_m_s: 5e-3,
             rest_time_s: 0.05,
             min_time_s: 0.05,
-            max_time_s: 5.0,
+            max_time_s: 8.0,
+            moving_fraction: 0.0,
         }
     }
 }
@@ -244,6 +251,12 @@ impl RestCriterion {
             self.max_time_s,
             self.max_time_s > self.min_time_s + self.rest_time_s && self.max_time_s <= 1e3,
             "(min_time_s + rest_time_s, 1000] s",
+        )?;
+        check(
+            &format!("{p}.moving_fraction"),
+            self.moving_fraction,
+            (0.0..0.5).contains(&self.moving_fraction),
+            "[0, 0.5)",
         )
     }
 }
@@ -490,7 +503,8 @@ pub struct Calibration {
     /// Table 2.
     pub start: SnowMaterial,
     /// The free parameters, searched one after another (docs/calibration.md). Default:
-    /// μ_t in [0.02, 1.0], then η_n in [0.2, 4.0] N·s/m, then η_s in [0.1, 3.0] N·s/m;
+    /// μ_t in [0.02, 0.8], then η_n in [0.2, 4.0] N·s/m, then η_s in [0.1, 1.5] N·s/m
+    /// (1.5 keeps the stable step above 1e-5 s);
     /// stiffness fixed at Table 2.
     pub free: Vec<FreeParam>,
     /// Stop when the mean angle is within this of the target (degrees). Default 0.3°.
@@ -511,7 +525,7 @@ impl Default for Calibration {
                 FreeParam {
                     param: Param::MuT,
                     lo: 0.02,
-                    hi: 1.0,
+                    hi: 0.8,
                 },
                 FreeParam {
                     param: Param::EtaN,
@@ -521,7 +535,7 @@ impl Default for Calibration {
                 FreeParam {
                     param: Param::EtaS,
                     lo: 0.1,
-                    hi: 3.0,
+                    hi: 1.5,
                 },
             ],
             tolerance_deg: 0.3,
@@ -573,6 +587,22 @@ impl Calibration {
                     fp.lo
                 ),
             )?;
+            // Stiffer springs and heavier dashpots lower the stable step: a bound the
+            // test's time step cannot integrate is refused here, not mid-search.
+            for (end, v) in [("lo", fp.lo), ("hi", fp.hi)] {
+                let m = fp.param.set(&self.start, &self.start, v);
+                let limit = stable_step(&m);
+                if self.test.dt_s > limit {
+                    return Err((
+                        format!("free[{i}].{end}"),
+                        format!("{v}"),
+                        format!(
+                            "at {name} = {v} the stable time step is {limit:.3e} s, below test.dt_s = {:.3e} s (docs/dem-integration.md): narrow the bound or lower test.dt_s",
+                            self.test.dt_s
+                        ),
+                    ));
+                }
+            }
             if fp.param == Param::MuT && fp.hi > 10.0 {
                 return Err((
                     format!("free[{i}].hi"),
@@ -621,6 +651,15 @@ impl Calibration {
         let text = read(path)?;
         Self::parse(&text, path)
     }
+}
+
+/// The stable time step (s) of two particles of `m` in contact, as carve-dem computes
+/// it (normal: half the mass; tangential: a seventh, for the spheres' rotational
+/// inertia) with its default safety factor 0.5.
+pub fn stable_step(m: &SnowMaterial) -> f64 {
+    let normal = carve_dem::timestep::oscillator_limit(m.k_n, m.eta_n, m.mass_kg / 2.0);
+    let tangential = carve_dem::timestep::oscillator_limit(m.k_s, m.eta_s, m.mass_kg / 7.0);
+    0.5 * normal.min(tangential)
 }
 
 /// The contact law's tangential reading of `m`, for reports.

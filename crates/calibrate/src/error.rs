@@ -54,7 +54,7 @@ pub enum CalibrateError {
         source: DemError,
     },
     /// The particles did not come to rest within the time allowed.
-    #[error("{phase} did not come to rest within {max_time_s} s (seed {seed}): largest speed {max_speed:.3e} m/s, rest needs < {rest_speed:.3e} m/s for {rest_time_s} s; raise `{field}`")]
+    #[error("{phase} did not come to rest within {max_time_s} s (seed {seed}): largest speed {max_speed:.3e} m/s, rest needs all but moving_fraction of the particles < {rest_speed:.3e} m/s for {rest_time_s} s; raise `{field}`")]
     NotAtRest {
         /// "settling behind the plate" or "the flow after the plate".
         phase: &'static str,

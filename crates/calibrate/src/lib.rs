@@ -23,8 +23,8 @@ pub mod sim;
 
 pub use angle::{geometric_heap, inclined_heap, measure, AngleFit};
 pub use config::{
-    AngleTest, Boundaries, Calibration, Container, Fill, FreeParam, Measure, Param, Plate,
-    PlateRemoval, RestCriterion,
+    stable_step, AngleTest, Boundaries, Calibration, Container, Fill, FreeParam, Measure, Param,
+    Plate, PlateRemoval, RestCriterion,
 };
 pub use error::CalibrateError;
 pub use material::SnowMaterial;

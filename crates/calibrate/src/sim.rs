@@ -225,7 +225,17 @@ fn run_to_rest(
         each(world, t);
         let s = world.step().map_err(dem(&ctx))?;
         let t = world.time() - t0;
-        if s.max_speed < rest.rest_speed_m_s {
+        let quiet = s.max_speed < rest.rest_speed_m_s || {
+            let v2 = rest.rest_speed_m_s * rest.rest_speed_m_s;
+            let p = world.particles();
+            let moving = p
+                .velocity
+                .iter()
+                .filter(|v| v.length_squared() >= v2)
+                .count();
+            (moving as f64) <= rest.moving_fraction * p.len() as f64
+        };
+        if quiet {
             let since = *quiet_since.get_or_insert(t);
             if t >= rest.min_time_s && t - since >= rest.rest_time_s {
                 return Ok(t);

@@ -152,18 +152,21 @@ const RECOVERY_TOLERANCE_MU: f64 = 0.05;
 
 #[test]
 fn calibration_recovers_a_known_friction() {
+    // Both of quick.ron's seeds: a single seed's angle jumps by several degrees
+    // between close frictions (avalanches of a ~120-particle heap).
     let mut cal = quick();
-    cal.test.seeds = vec![1];
     let truth = 0.3;
     let target = run_seeds(&cal.test, &with_mu(&cal.start, truth))
         .unwrap()
         .mean_deg;
     cal.free = vec![FreeParam {
         param: Param::MuT,
-        lo: 0.1,
-        hi: 0.6,
+        // bounds whose bisection points never land on the truth
+        lo: 0.12,
+        hi: 0.5,
     }];
     cal.tolerance_deg = 0.5;
+    cal.bracket_fraction = 0.04;
     cal.max_evaluations = 10;
     let test = cal.test.clone();
     let res = search(
@@ -329,6 +332,9 @@ fn inverted_or_non_physical_bounds_name_the_field() {
         (Param::KN, 0.0, 1e4, "free[0].lo"),
         (Param::EtaScale, 0.0, 2.0, "free[0].lo"),
         (Param::MuT, 0.1, f64::INFINITY, "free[0].hi"),
+        // a dashpot the time step cannot integrate (stable step 5.2e-6 s at 3 N·s/m)
+        (Param::EtaS, 0.1, 3.0, "free[0].hi"),
+        (Param::KN, 1e3, 1e6, "free[0].hi"),
     ];
     for (param, lo, hi, field) in cases {
         let mut c = cal.clone();
