@@ -172,7 +172,7 @@ impl World {
         let dt = self.config.dt;
         let law = self.config.law;
         let nm = self.n_materials;
-        let r_max = self.particles.max_radius();
+        let r_max = self.r_max;
         let skin = self.config.skin;
         let params = &self.params;
         let mut new_history = Vec::with_capacity(self.body_history.len());

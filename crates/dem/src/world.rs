@@ -129,6 +129,8 @@ pub struct World {
     pub(crate) wall_touch: Vec<u64>,
     /// Bit w set when wall w was within reach of the particle at the last list build.
     pub(crate) wall_near: Vec<u64>,
+    /// Largest particle radius at the last list build (m).
+    pub(crate) r_max: f64,
     pub(crate) body_history: Vec<BodyContactHistory>,
     /// Per-particle force and torque from bodies, written by the body pass and consumed
     /// (and zeroed) by the particle pass.
@@ -339,6 +341,7 @@ impl World {
             wall_stride,
             wall_touch: vec![0; n],
             wall_near: vec![0; n],
+            r_max: 0.0,
             body_history: Vec::new(),
             body_force: vec![DVec3::ZERO; n],
             body_torque: vec![DVec3::ZERO; n],
@@ -456,6 +459,7 @@ impl World {
             .rebuild(&self.particles.position, &self.particles.radius, |i, j| {
                 !(mobility[i] == Mobility::Fixed && mobility[j] == Mobility::Fixed)
             });
+        self.r_max = self.particles.max_radius();
         // Walls a particle can reach before the next build (it moves less than half the
         // skin meanwhile); moving walls are always checked.
         let skin = self.config.skin;
@@ -608,6 +612,7 @@ impl Clone for World {
             wall_stride: self.wall_stride,
             wall_touch: self.wall_touch.clone(),
             wall_near: self.wall_near.clone(),
+            r_max: self.r_max,
             body_history: self.body_history.clone(),
             body_force: self.body_force.clone(),
             body_torque: self.body_torque.clone(),
