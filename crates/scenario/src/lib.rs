@@ -33,6 +33,6 @@ mod spec;
 mod truth;
 
 pub use error::ScenarioError;
-pub use prepare::{prepare_file, Prepared, REPORT_TIME_S};
+pub use prepare::{apply_material, prepare_file, Prepared, REPORT_TIME_S};
 pub use spec::{load, parse, Scenario, Slope, SnowModel, Start};
 pub use truth::{Scatter, Sensor};

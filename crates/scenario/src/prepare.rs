@@ -126,7 +126,21 @@ impl Scenario {
                 bed,
                 board_contact,
                 contact_mesh_m,
+                material,
             } => {
+                let mut bed = bed.clone();
+                if let Some(m) = material {
+                    let m = if m.is_absolute() {
+                        m.clone()
+                    } else {
+                        path.parent().unwrap_or(Path::new(".")).join(m)
+                    };
+                    apply_material(&mut bed, &m).map_err(|message| ScenarioError::Snow {
+                        path: path.to_path_buf(),
+                        message,
+                    })?;
+                }
+                let bed = &*bed;
                 let s = &self.slope;
                 let geom = carve_bed::SlopeGeometry {
                     angle_deg: s.angle_deg,
@@ -232,4 +246,15 @@ impl Scenario {
             start,
         })
     }
+}
+
+/// Replaces a bed's particle radius, mass, contact parameters and law with those of a
+/// snow material file (`carve_calibrate::SnowMaterial`); the error names the file.
+pub fn apply_material(bed: &mut carve_bed::BedSpec, path: &Path) -> Result<(), String> {
+    let m = carve_calibrate::SnowMaterial::load(path).map_err(|e| e.to_string())?;
+    bed.radius_m = m.radius_m;
+    bed.mass_kg = m.mass_kg;
+    bed.particle_contact = m.contact();
+    bed.law = m.law;
+    Ok(())
 }

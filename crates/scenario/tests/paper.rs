@@ -70,3 +70,22 @@ fn paper_step_halving() {
     );
     assert!(d < 5e-4, "{d}");
 }
+
+/// A DEM scenario can name the calibrated snow material: its parameters replace the bed's.
+#[test]
+fn calibrated_material_replaces_the_bed_parameters() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut bed = carve_bed::BedSpec::default();
+    carve_scenario::apply_material(&mut bed, &root.join("scenarios/calibrated/snow.ron")).unwrap();
+    let m =
+        carve_calibrate::SnowMaterial::load(&root.join("scenarios/calibrated/snow.ron")).unwrap();
+    assert_eq!(bed.particle_contact, m.contact());
+    assert!(
+        bed.particle_contact.mu_static != 0.12,
+        "the calibrated friction differs from Table 2's"
+    );
+    let err =
+        carve_scenario::apply_material(&mut bed, &root.join("scenarios/calibrated/missing.ron"))
+            .unwrap_err();
+    assert!(err.contains("missing.ron"), "{err}");
+}
