@@ -23,15 +23,9 @@ pub enum BoardCmdError {
     /// The board file is unreadable or invalid.
     #[error(transparent)]
     Board(#[from] BoardError),
-    /// The output directory exists and is not empty.
-    #[error(
-        "{}: output directory exists and is not empty; choose another or pass --force",
-        .0.display()
-    )]
-    NotEmpty(PathBuf),
-    /// The output path exists and is not a directory.
-    #[error("{}: output path exists and is not a directory", .0.display())]
-    NotADirectory(PathBuf),
+    /// The output directory cannot be used.
+    #[error(transparent)]
+    OutDir(#[from] crate::out_dir::OutDirError),
     /// Writing an output file failed.
     #[error("{}: {source}", path.display())]
     Io {
@@ -52,27 +46,11 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BoardCmdError + '_ {
     }
 }
 
-/// Checks the output directory may be written, creating it if it does not exist.
-fn prepare_out(out: &Path, force: bool) -> Result<(), BoardCmdError> {
-    if out.exists() {
-        if !out.is_dir() {
-            return Err(BoardCmdError::NotADirectory(out.to_path_buf()));
-        }
-        let mut entries = std::fs::read_dir(out).map_err(io_err(out))?;
-        if entries.next().is_some() && !force {
-            return Err(BoardCmdError::NotEmpty(out.to_path_buf()));
-        }
-        Ok(())
-    } else {
-        std::fs::create_dir_all(out).map_err(io_err(out))
-    }
-}
-
 /// Runs `carve board`.
 pub fn run(args: &BoardArgs) -> Result<(), BoardCmdError> {
     // Build first: a bad board file must not leave an empty output directory behind.
     let board = Board::from_file(&args.board)?;
-    prepare_out(&args.out, args.force)?;
+    crate::out_dir::prepare(&args.out, args.force)?;
 
     let stl = args.out.join("board.stl");
     let file = std::fs::File::create(&stl).map_err(io_err(&stl))?;

@@ -37,15 +37,9 @@ pub enum RunCmdError {
         /// What the run loop reported.
         source: RideError,
     },
-    /// The output directory exists and is not empty.
-    #[error(
-        "{}: output directory exists and is not empty; choose another or pass --force",
-        .0.display()
-    )]
-    NotEmpty(PathBuf),
-    /// The output path exists and is not a directory.
-    #[error("{}: output path exists and is not a directory", .0.display())]
-    NotADirectory(PathBuf),
+    /// The output directory cannot be used.
+    #[error(transparent)]
+    OutDir(#[from] crate::out_dir::OutDirError),
     /// Writing an output file failed.
     #[error("{}: {source}", path.display())]
     Io {
@@ -66,30 +60,12 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunCmdError + '_ {
     }
 }
 
-/// Checks the output directory may be written, creating it if it does not exist.
-fn prepare_out(out: &Path, force: bool) -> Result<(), RunCmdError> {
-    if out.exists() {
-        if !out.is_dir() {
-            return Err(RunCmdError::NotADirectory(out.to_path_buf()));
-        }
-        let mut entries = std::fs::read_dir(out).map_err(io_err(out))?;
-        if entries.next().is_some() && !force {
-            return Err(RunCmdError::NotEmpty(out.to_path_buf()));
-        }
-        Ok(())
-    } else {
-        std::fs::create_dir_all(out).map_err(io_err(out))
-    }
-}
-
 /// Runs `carve run`.
 pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
     // Refuse a non-empty output directory before the (possibly long) run.
-    if args.out.exists() && !args.force {
-        prepare_out(&args.out, false)?;
-    }
+    crate::out_dir::check(&args.out, args.force)?;
     let mut prepared = carve_scenario::prepare_file(&args.scenario)?;
-    prepare_out(&args.out, args.force)?;
+    crate::out_dir::prepare(&args.out, args.force)?;
 
     let total = ((prepared.config.duration / prepared.config.dt) - 1e-9).ceil() as u64;
     let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());

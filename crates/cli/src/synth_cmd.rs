@@ -34,35 +34,12 @@ pub enum SynthCmdError {
     #[error(transparent)]
     Harness(#[from] HarnessError),
     /// The output folder is not usable.
-    #[error("{}: {message}", path.display())]
-    Out {
-        /// The folder.
-        path: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
+    #[error(transparent)]
+    Out(#[from] crate::out_dir::OutDirError),
 }
 
 fn check_out(args: &SynthArgs) -> Result<(), SynthCmdError> {
-    let out = &args.out;
-    let err = |message: String| SynthCmdError::Out {
-        path: out.clone(),
-        message,
-    };
-    if out.exists() {
-        if !out.is_dir() {
-            return Err(err("output path exists and is not a directory".into()));
-        }
-        let mut entries = std::fs::read_dir(out).map_err(|e| err(e.to_string()))?;
-        if entries.next().is_some() && !args.force {
-            return Err(err(
-                "output directory exists and is not empty; choose another or pass --force".into(),
-            ));
-        }
-        Ok(())
-    } else {
-        std::fs::create_dir_all(out).map_err(|e| err(e.to_string()))
-    }
+    Ok(crate::out_dir::prepare(&args.out, args.force)?)
 }
 
 /// Runs `carve synth`.
