@@ -51,6 +51,17 @@ fn resting_on_a_fixed_sphere() {
     );
 }
 
+/// Two spheres 0.2 mm apart closing head-on at `v0` each.
+fn head_on(v0: f64) -> carve_dem::Particles {
+    let mut ps = carve_dem::Particles::new();
+    for (x, v) in [(-R - 1e-4, v0), (R + 1e-4, -v0)] {
+        let mut s = carve_dem::ParticleSpec::at_rest(DVec3::new(x, 0.0, 0.0), R, M, 0);
+        s.velocity = DVec3::new(v, 0.0, 0.0);
+        ps.push(s).unwrap();
+    }
+    ps
+}
+
 /// Head-on impact of two spheres without gravity: restitution equals the damped
 /// oscillator's exp(−ζ π / √(1−ζ²)) when under-damped.
 #[test]
@@ -61,12 +72,7 @@ fn restitution_matches_damped_oscillator() {
     let zeta = p.eta_n / (2.0 * (p.k_n * m_eff).sqrt());
     let expected = (-zeta * std::f64::consts::PI / (1.0 - zeta * zeta).sqrt()).exp();
     let v0 = 0.5;
-    let mut ps = carve_dem::Particles::new();
-    for (x, v) in [(-R - 1e-4, v0), (R + 1e-4, -v0)] {
-        let mut s = carve_dem::ParticleSpec::at_rest(DVec3::new(x, 0.0, 0.0), R, M, 0);
-        s.velocity = DVec3::new(v, 0.0, 0.0);
-        ps.push(s).unwrap();
-    }
+    let ps = head_on(v0);
     let cfg = WorldConfig {
         gravity: DVec3::ZERO,
         dt: 1e-7,
@@ -86,12 +92,7 @@ fn restitution_matches_damped_oscillator() {
 fn over_damped_impact_does_not_bounce() {
     let p = ContactParams::paper_particle();
     let v0 = 0.5;
-    let mut ps = carve_dem::Particles::new();
-    for (x, v) in [(-R - 1e-4, v0), (R + 1e-4, -v0)] {
-        let mut s = carve_dem::ParticleSpec::at_rest(DVec3::new(x, 0.0, 0.0), R, M, 0);
-        s.velocity = DVec3::new(v, 0.0, 0.0);
-        ps.push(s).unwrap();
-    }
+    let ps = head_on(v0);
     let cfg = WorldConfig {
         gravity: DVec3::ZERO,
         dt: 1e-6,
@@ -113,12 +114,7 @@ fn over_damped_impact_does_not_bounce() {
         },
         ..cfg
     };
-    let mut ps2 = carve_dem::Particles::new();
-    for (x, v) in [(-R - 1e-4, v0), (R + 1e-4, -v0)] {
-        let mut s = carve_dem::ParticleSpec::at_rest(DVec3::new(x, 0.0, 0.0), R, M, 0);
-        s.velocity = DVec3::new(v, 0.0, 0.0);
-        ps2.push(s).unwrap();
-    }
+    let ps2 = head_on(v0);
     let mut w2 = world(cfg2, p, ps2, vec![]);
     w2.run(20_000).unwrap();
     let rel2 = w2.particles().velocity[1].x - w2.particles().velocity[0].x;
