@@ -250,3 +250,42 @@ fn board_sinks_slides_and_cuts_a_groove_and_sleeping_does_not_change_it() {
         (a - last).length()
     );
 }
+
+/// What cannot be built is refused up front, with the numbers.
+#[test]
+fn impossible_beds_are_refused_before_any_work() {
+    let (spec, geom) = small();
+    let g = geom.gravity();
+    let dir = temp_dir("refuse");
+    let huge = BedSpec {
+        particles: 20_000_000_000,
+        ..spec.clone()
+    };
+    let e = settled_state(&huge, &geom, g, &dir, &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("particles") && e.contains("needs about"), "{e}");
+    let crowded = BedSpec {
+        particles: 5_000,
+        ..spec.clone()
+    };
+    let e = settled_state(&crowded, &geom, g, &dir, &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("do not fit in one layer") && e.contains("at most"),
+        "{e}"
+    );
+    let bad_base = BedSpec {
+        base: carve_bed::Base::FrictionPlane { mu: f64::NAN },
+        ..spec
+    };
+    let e = settled_state(&bad_base, &geom, g, &dir, &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("base.mu"), "{e}");
+    assert!(
+        std::fs::read_dir(&dir).unwrap().next().is_none(),
+        "nothing written"
+    );
+}
