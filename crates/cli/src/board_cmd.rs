@@ -1,6 +1,8 @@
 //! `carve board BOARD.ron --out DIR`: writes `board.stl`, `outline.svg` and `mass.json`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
+
+use crate::output::io_err;
 
 use carve_board::{Board, BoardError};
 
@@ -23,34 +25,19 @@ pub enum BoardCmdError {
     /// The board file is unreadable or invalid.
     #[error(transparent)]
     Board(#[from] BoardError),
-    /// The output directory cannot be used.
+    /// The output directory cannot be used, or an output file cannot be written.
     #[error(transparent)]
-    OutDir(#[from] crate::out_dir::OutDirError),
-    /// Writing an output file failed.
-    #[error("{}: {source}", path.display())]
-    Io {
-        /// The file or directory.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
+    Output(#[from] crate::output::OutputError),
     /// Serialising the mass report failed.
     #[error("mass.json: {0}")]
     Json(#[from] serde_json::Error),
-}
-
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BoardCmdError + '_ {
-    move |source| BoardCmdError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
 }
 
 /// Runs `carve board`.
 pub fn run(args: &BoardArgs) -> Result<(), BoardCmdError> {
     // Build first: a bad board file must not leave an empty output directory behind.
     let board = Board::from_file(&args.board)?;
-    crate::out_dir::prepare(&args.out, args.force)?;
+    crate::output::prepare(&args.out, args.force)?;
 
     let stl = args.out.join("board.stl");
     let file = std::fs::File::create(&stl).map_err(io_err(&stl))?;

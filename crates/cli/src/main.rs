@@ -9,7 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod board_cmd;
-mod out_dir;
+mod output;
 mod run_cmd;
 mod synth_cmd;
 

@@ -2,7 +2,9 @@
 //! `summary.json` (`docs/outputs.md`), with a progress bar on stderr.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
+
+use crate::output::io_err;
 use std::time::Instant;
 
 use carve_ride::RideError;
@@ -37,35 +39,20 @@ pub enum RunCmdError {
         /// What the run loop reported.
         source: RideError,
     },
-    /// The output directory cannot be used.
+    /// The output directory cannot be used, or an output file cannot be written.
     #[error(transparent)]
-    OutDir(#[from] crate::out_dir::OutDirError),
-    /// Writing an output file failed.
-    #[error("{}: {source}", path.display())]
-    Io {
-        /// The file or directory.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
+    Output(#[from] crate::output::OutputError),
     /// Serialising the summary failed.
     #[error("summary.json: {0}")]
     Json(#[from] serde_json::Error),
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunCmdError + '_ {
-    move |source| RunCmdError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
 /// Runs `carve run`.
 pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
     // Refuse a non-empty output directory before the (possibly long) run.
-    crate::out_dir::check(&args.out, args.force)?;
+    crate::output::check(&args.out, args.force)?;
     let mut prepared = carve_scenario::prepare_file(&args.scenario)?;
-    crate::out_dir::prepare(&args.out, args.force)?;
+    crate::output::prepare(&args.out, args.force)?;
 
     let total = ((prepared.config.duration / prepared.config.dt) - 1e-9).ceil() as u64;
     let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());

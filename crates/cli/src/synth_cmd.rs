@@ -35,11 +35,11 @@ pub enum SynthCmdError {
     Harness(#[from] HarnessError),
     /// The output folder is not usable.
     #[error(transparent)]
-    Out(#[from] crate::out_dir::OutDirError),
+    Out(#[from] crate::output::OutputError),
 }
 
 fn check_out(args: &SynthArgs) -> Result<(), SynthCmdError> {
-    Ok(crate::out_dir::prepare(&args.out, args.force)?)
+    Ok(crate::output::prepare(&args.out, args.force)?)
 }
 
 /// Runs `carve synth`.

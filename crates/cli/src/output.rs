@@ -1,0 +1,54 @@
+//! A command's outputs: the directory, refused when it exists and is not empty (unless
+//! forced) and created when it does not exist, and the errors of writing files into it.
+
+use std::path::{Path, PathBuf};
+
+/// Why an output directory or file cannot be used or written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The output directory exists and is not empty.
+    #[error(
+        "{}: output directory exists and is not empty; choose another or pass --force",
+        .0.display()
+    )]
+    NotEmpty(PathBuf),
+    /// The output path exists and is not a directory.
+    #[error("{}: output path exists and is not a directory", .0.display())]
+    NotADirectory(PathBuf),
+    /// A directory cannot be read or created, or a file cannot be written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The directory or file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+/// Refuses a non-empty `out` unless `force`, without touching anything.
+pub fn check(out: &Path, force: bool) -> Result<(), OutputError> {
+    if out.exists() {
+        if !out.is_dir() {
+            return Err(OutputError::NotADirectory(out.to_path_buf()));
+        }
+        let mut entries = std::fs::read_dir(out).map_err(io_err(out))?;
+        if entries.next().is_some() && !force {
+            return Err(OutputError::NotEmpty(out.to_path_buf()));
+        }
+    }
+    Ok(())
+}
+
+/// [`check`], then creates `out` if it does not exist.
+pub fn prepare(out: &Path, force: bool) -> Result<(), OutputError> {
+    check(out, force)?;
+    std::fs::create_dir_all(out).map_err(io_err(out))
+}
+
+/// Maps an I/O error on `path` to [`OutputError::Io`].
+pub fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
