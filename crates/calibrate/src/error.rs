@@ -131,41 +131,6 @@ impl CalibrateError {
     }
 }
 
-/// Line (1-based) of the dotted `field` in RON `text`, following each segment's key in
-/// turn (`test.container.depth_m` finds `test:`, then `container:` after it, ...).
-pub(crate) fn locate_field(text: &str, field: &str) -> Option<usize> {
-    let mut from = 0usize;
-    let mut found = None;
-    for seg in field.split('.') {
-        let seg = seg.split('[').next().unwrap_or(seg);
-        let pos = find_key(text, seg, from)?;
-        found = Some(pos);
-        from = pos + seg.len();
-    }
-    found.map(|p| text[..p].matches('\n').count() + 1)
-}
-
-fn find_key(text: &str, key: &str, from: usize) -> Option<usize> {
-    let bytes = text.as_bytes();
-    let mut start = from;
-    while let Some(rel) = text.get(start..)?.find(key) {
-        let p = start + rel;
-        let end = p + key.len();
-        let before_ok = p == 0
-            || !bytes
-                .get(p - 1)
-                .is_some_and(|c| c.is_ascii_alphanumeric() || *c == b'_');
-        let after = text.get(end..).unwrap_or("").trim_start();
-        let line_start = text[..p].rfind('\n').map_or(0, |i| i + 1);
-        let in_comment = text[line_start..p].contains("//");
-        if before_ok && after.starts_with(':') && !in_comment {
-            return Some(p);
-        }
-        start = end;
-    }
-    None
-}
-
 /// Parses RON text into `T`; `path` names the file in errors.
 pub(crate) fn parse_ron<T: serde::de::DeserializeOwned>(
     text: &str,
@@ -193,7 +158,7 @@ pub(crate) fn locate(v: Violation, text: &str, path: &std::path::Path) -> Calibr
     let (field, value, reason) = v;
     CalibrateError::Invalid {
         path: Some(path.to_path_buf()),
-        line: locate_field(text, &field),
+        line: carve_board::locate_field(text, &field),
         field,
         value,
         reason,
