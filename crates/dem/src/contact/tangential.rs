@@ -82,56 +82,38 @@ impl TangentialModel {
         let cap_normal = f_n.max(0.0);
         let spring = -p.k_s * state.xi;
         let damper = -p.eta_s * v_t;
-        let limit_for = |sliding: bool| {
-            if sliding {
-                p.mu_dynamic * cap_normal
-            } else {
-                p.mu_static * cap_normal
-            }
+        let mu = if state.sliding {
+            p.mu_dynamic
+        } else {
+            p.mu_static
         };
-        match self {
-            TangentialModel::HistorySpringCap => {
-                let mag2 = spring.length_squared();
-                let limit = limit_for(state.sliding);
-                if mag2 > limit * limit {
-                    // Slips: the spring is shortened to the dynamic limit, no dashpot.
-                    state.sliding = true;
-                    let mag = mag2.sqrt();
-                    let slide = p.mu_dynamic * cap_normal;
-                    let f = if mag > 0.0 {
-                        spring * (slide / mag)
-                    } else {
-                        DVec3::ZERO
-                    };
-                    state.xi = -f / p.k_s;
-                    f
-                } else {
-                    state.sliding = false;
-                    spring + damper
-                }
-            }
-            TangentialModel::HistoryTotalCap => {
-                let trial = spring + damper;
-                let mag2 = trial.length_squared();
-                let limit = limit_for(state.sliding);
-                if mag2 > limit * limit {
-                    state.sliding = true;
-                    let mag = mag2.sqrt();
-                    let slide = p.mu_dynamic * cap_normal;
-                    let f = if mag > 0.0 {
-                        trial * (slide / mag)
-                    } else {
-                        DVec3::ZERO
-                    };
-                    // The spring takes what the dashpot leaves of the capped force.
-                    state.xi = -(f - damper) / p.k_s;
-                    f
-                } else {
-                    state.sliding = false;
-                    trial
-                }
-            }
-            TangentialModel::None => DVec3::ZERO,
+        let limit = mu * cap_normal;
+        // The two readings differ only in what the cap applies to, and so in what the
+        // spring keeps when the contact slips.
+        let dashpot_in_cap = self == TangentialModel::HistoryTotalCap;
+        let capped = if dashpot_in_cap {
+            spring + damper
+        } else {
+            spring
+        };
+        let mag2 = capped.length_squared();
+        if mag2 > limit * limit {
+            // Slips at the dynamic limit (the spring-only reading drops the dashpot).
+            state.sliding = true;
+            let mag = mag2.sqrt();
+            let slide = p.mu_dynamic * cap_normal;
+            let f = if mag > 0.0 {
+                capped * (slide / mag)
+            } else {
+                DVec3::ZERO
+            };
+            // The spring holds the capped force, less what the dashpot supplies in it.
+            let held = if dashpot_in_cap { f - damper } else { f };
+            state.xi = -held / p.k_s;
+            f
+        } else {
+            state.sliding = false;
+            spring + damper
         }
     }
 }
