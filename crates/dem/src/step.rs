@@ -50,7 +50,7 @@ pub struct StepStats {
     pub rebuilt: bool,
 }
 
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Copy, Debug, Default)]
 struct Worst {
     ratio: f64,
     particle: usize,
@@ -175,7 +175,10 @@ impl World {
         let r_max = self.r_max;
         let skin = self.config.skin;
         let params = &self.params;
-        let mut new_history = Vec::with_capacity(self.body_history.len());
+        // Scratch kept across steps, so the body pass allocates nothing in steady state.
+        let scratch = &mut self.body_scratch;
+        let mut new_history = std::mem::take(&mut scratch.history);
+        new_history.clear();
         let mut count = 0;
         let mut worst = Worst::default();
         for (b_idx, body) in self.bodies.iter_mut().enumerate() {
@@ -189,7 +192,8 @@ impl World {
                 r_max
             };
             let reach = DVec3::splat(margin + skin);
-            let mut cands: Vec<u32> = Vec::new();
+            let cands = &mut scratch.candidates;
+            cands.clear();
             self.list
                 .grid
                 .for_each_in_box(lo - reach, hi + reach, |i| cands.push(i));
@@ -197,7 +201,7 @@ impl World {
             if sleep.enabled {
                 // Particles near a body are kept awake.
                 let m = DVec3::splat(margin);
-                for &i in &cands {
+                for &i in cands.iter() {
                     let x = p.position[i as usize];
                     if x.cmpge(lo - m).all() && x.cmple(hi + m).all() {
                         self.wake_now[i as usize].store(true, Relaxed);
@@ -214,9 +218,14 @@ impl World {
             let old = &self.body_history;
             let body_ref = &*body;
             let com = body_ref.com();
-            let results: Vec<(u32, DVec3, DVec3, DVec3, Vec<BodyContactHistory>, Worst)> = cands
+            if scratch.slots.len() < cands.len() {
+                scratch.slots.resize_with(cands.len(), Default::default);
+            }
+            cands
                 .par_iter()
-                .map_init(Vec::new, |buf, &i| {
+                .zip(scratch.slots.par_iter_mut())
+                .map(|(&i, slot)| {
+                    let (buf, hist) = (&mut slot.mesh, &mut slot.history);
                     let iu = i as usize;
                     let x = p.position[iu];
                     let r = p.radius[iu];
@@ -226,7 +235,7 @@ impl World {
                     let mut f_p = DVec3::ZERO;
                     let mut t_p = DVec3::ZERO;
                     let mut t_b = DVec3::ZERO;
-                    let mut hist = Vec::with_capacity(buf.len());
+                    hist.clear();
                     let mut w = Worst::default();
                     for mc in buf.iter() {
                         let n = body_ref.orientation * mc.normal;
@@ -249,10 +258,11 @@ impl World {
                         });
                         w.take(delta / r, iu);
                     }
-                    (i, f_p, t_p, t_b, hist, w)
+                    (i, f_p, t_p, t_b, w)
                 })
-                .collect();
-            for (i, f_p, t_p, t_b, hist, w) in results {
+                .collect_into_vec(&mut scratch.results);
+            for (&(i, f_p, t_p, t_b, w), slot) in scratch.results.iter().zip(&scratch.slots) {
+                let hist = &slot.history;
                 if hist.is_empty() {
                     continue;
                 }
@@ -263,10 +273,10 @@ impl World {
                 body.contact_torque += t_b;
                 count += hist.len();
                 worst = worst.merge(w);
-                new_history.extend(hist);
+                new_history.extend_from_slice(hist);
             }
         }
-        self.body_history = new_history;
+        scratch.history = std::mem::replace(&mut self.body_history, new_history);
         (count, worst)
     }
 
@@ -507,6 +517,23 @@ impl World {
             )
             .collect()
     }
+}
+
+/// Buffers of the body pass, reused from step to step.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct BodyScratch {
+    candidates: Vec<u32>,
+    slots: Vec<CandidateSlot>,
+    results: Vec<(u32, DVec3, DVec3, DVec3, Worst)>,
+    /// The history vector of two steps ago, recycled as the next one.
+    history: Vec<BodyContactHistory>,
+}
+
+/// Per candidate particle: its mesh contacts and their new history.
+#[derive(Clone, Debug, Default)]
+struct CandidateSlot {
+    mesh: Vec<crate::mesh::MeshContact>,
+    history: Vec<BodyContactHistory>,
 }
 
 /// The previous step's contacts of `particle` with `body` (history is sorted by body,

@@ -132,6 +132,7 @@ pub struct World {
     /// Largest particle radius at the last list build (m).
     pub(crate) r_max: f64,
     pub(crate) body_history: Vec<BodyContactHistory>,
+    pub(crate) body_scratch: crate::step::BodyScratch,
     /// Per-particle force and torque from bodies, written by the body pass and consumed
     /// (and zeroed) by the particle pass.
     pub(crate) body_force: Vec<DVec3>,
@@ -343,6 +344,7 @@ impl World {
             wall_near: vec![0; n],
             r_max: 0.0,
             body_history: Vec::new(),
+            body_scratch: Default::default(),
             body_force: vec![DVec3::ZERO; n],
             body_torque: vec![DVec3::ZERO; n],
             body_chunks: vec![false; n.div_ceil(crate::step::CHUNK)],
@@ -614,6 +616,7 @@ impl Clone for World {
             wall_near: self.wall_near.clone(),
             r_max: self.r_max,
             body_history: self.body_history.clone(),
+            body_scratch: Default::default(),
             body_force: self.body_force.clone(),
             body_torque: self.body_torque.clone(),
             body_chunks: self.body_chunks.clone(),
