@@ -161,11 +161,12 @@ pub fn paper_run(
     let text =
         std::fs::read_to_string(scenario).map_err(|e| format!("{}: {e}", scenario.display()))?;
     let mut sc = carve_scenario::parse(&text, scenario).map_err(|e| e.to_string())?;
-    if let carve_scenario::SnowModel::Dem { bed, .. } = &mut sc.snow {
+    let particles = if let carve_scenario::SnowModel::Dem { bed, .. } = &mut sc.snow {
         bed.sleep.enabled = sleeping;
+        bed.particles
     } else {
         return Err(format!("{} is not a DEM scenario", scenario.display()));
-    }
+    };
     if let Some(d) = duration {
         sc.duration_s = d;
     }
@@ -175,16 +176,7 @@ pub fn paper_run(
         .map_err(|e| e.to_string())?;
     pool.install(|| {
         let mut prepared = sc.prepare(scenario).map_err(|e| e.to_string())?;
-        let particles = prepared
-            .snow
-            .progress_note()
-            .and_then(|n| {
-                n.split(" of ")
-                    .nth(1)
-                    .and_then(|t| t.split(' ').next())
-                    .and_then(|t| t.parse().ok())
-            })
-            .unwrap_or(0);
+        // The awake fraction is read from the DEM bed's progress note, "A of N particles awake".
         let mut fractions = Vec::new();
         let t0 = Instant::now();
         let result = carve_ride::run(
