@@ -30,11 +30,26 @@ pub fn depth_along(
 ) -> Vec<f64> {
     // Only the particles near the path matter: gather them once.
     let reach = radius.iter().copied().fold(0.0, f64::max) * 2.0;
+    // The path's bounds reject most of the bed before the point-by-point test.
+    let (mut lo, mut hi) = (
+        (f64::INFINITY, f64::INFINITY),
+        (f64::NEG_INFINITY, f64::NEG_INFINITY),
+    );
+    for &(x, y) in path {
+        lo = (lo.0.min(x), lo.1.min(y));
+        hi = (hi.0.max(x), hi.1.max(y));
+    }
     let near = |set: &[DVec3]| -> Vec<usize> {
         (0..set.len())
             .filter(|&i| {
-                path.iter()
-                    .any(|&(x, y)| (set[i].x - x).abs() < reach && (set[i].y - y).abs() < reach)
+                let p = set[i];
+                p.x > lo.0 - reach
+                    && p.x < hi.0 + reach
+                    && p.y > lo.1 - reach
+                    && p.y < hi.1 + reach
+                    && path
+                        .iter()
+                        .any(|&(x, y)| (p.x - x).abs() < reach && (p.y - y).abs() < reach)
             })
             .collect()
     };
