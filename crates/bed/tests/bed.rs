@@ -180,6 +180,7 @@ fn ride(sleep: bool, name: &str) -> (DemSnow, carve_ride::RunResult, Pose) {
         report_time: 0.1,
         attack_min_speed: 0.01,
         progress_every: 1_000,
+        effects: Default::default(),
     };
     let result = run(&body, &mut snow, &start, &cfg, &mut |_| {}).unwrap();
     (snow, result, placed)

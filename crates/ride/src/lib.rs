@@ -6,18 +6,22 @@
 //! hands the snow model the board's current [`BoardState`] and the step `dt`, and the
 //! snow model returns the contact [`Wrench`] on the board (force, and moment about the
 //! board's centre of mass, both in the slope frame) and advances its own state by `dt`.
+//! [`BodyEffects`] (aerodynamic drag, speed-dependent friction; off by default, see
+//! `docs/effects.md`) add a force at the centre of mass to the snow's each step.
 //!
 //! Frames (DESIGN.md section 5, `docs/frames.md`): the slope frame has X down the fall
 //! line, Y across the slope, Z out of the snow surface; the board frame has its origin at
 //! the centre of the flat base, X toward the nose, Y across, Z up from the base.
 
 mod body;
+mod effects;
 mod error;
 mod posture;
 mod run;
 mod snow;
 
 pub use body::{BoardState, Pose, RigidBody, Wrench};
+pub use effects::{BodyEffects, SPEED_FRICTION_SLIP_SPEED_M_S};
 pub use error::RideError;
 pub use posture::{orientation_from_angles, wrap_angle, Posture};
 pub use run::{run, EndReason, Progress, RunConfig, RunResult, Sample, SlopeBounds, StartState};

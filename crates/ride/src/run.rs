@@ -17,6 +17,7 @@
 use glam::DVec3;
 
 use crate::body::{BoardState, Pose, RigidBody, Wrench};
+use crate::effects::BodyEffects;
 use crate::error::RideError;
 use crate::posture::Posture;
 use crate::snow::Snow;
@@ -63,6 +64,9 @@ pub struct RunConfig {
     pub attack_min_speed: f64,
     /// Call the progress callback every this many steps (at least 1).
     pub progress_every: u64,
+    /// Forces on the body that the snow model does not give (drag, speed-dependent
+    /// friction), added to the snow's force each step. Default: all off.
+    pub effects: BodyEffects,
 }
 
 /// How the board starts.
@@ -109,7 +113,10 @@ pub struct Sample {
     pub centre_velocity: DVec3,
     /// Posture angles at `t`.
     pub posture: Posture,
-    /// Snow wrench on the board at `t` (moment about the centre of mass), slope frame.
+    /// Total non-gravity wrench on the board at `t` (moment about the centre of mass),
+    /// slope frame: the snow's wrench plus the [`RunConfig::effects`] force (which has no
+    /// moment). With the effects off it is the snow's wrench alone. The board's
+    /// acceleration is `wrench.force / m + gravity`.
     pub wrench: Wrench,
 }
 
@@ -190,6 +197,7 @@ pub fn run(
             ),
         });
     }
+    cfg.effects.validate()?;
     let stable = snow.max_stable_step(body, cfg.gravity);
     if cfg.dt > stable.dt_max {
         return Err(RideError::UnstableStep {
@@ -237,6 +245,7 @@ pub fn run(
         None
     };
     let progress_every = cfg.progress_every.max(1);
+    let effects_off = cfg.effects.is_off();
     let m = body.mass;
     let i_body = body.inertia;
     let i_inv = body.inertia_inv();
@@ -249,7 +258,10 @@ pub fn run(
     let end_reason;
     loop {
         let t = k as f64 * dt;
-        let wrench = snow.step(&state, dt).map_err(snow_err)?;
+        let mut wrench = snow.step(&state, dt).map_err(snow_err)?;
+        if !effects_off {
+            wrench.force += cfg.effects.force(&state, wrench.force);
+        }
         if !(wrench.force.is_finite() && wrench.moment.is_finite()) {
             return Err(RideError::Diverged { t_s: t, step: k });
         }

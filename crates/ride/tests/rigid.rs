@@ -71,6 +71,7 @@ fn config(dt: f64, duration: f64, g: DVec3) -> RunConfig {
         report_time: 0.8,
         attack_min_speed: 0.01,
         progress_every: 100,
+        effects: Default::default(),
     }
 }
 

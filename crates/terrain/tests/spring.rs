@@ -72,6 +72,7 @@ fn config(dt: f64, duration: f64, gravity: DVec3) -> RunConfig {
         report_time: 0.8,
         attack_min_speed: 1e-2,
         progress_every: 1000,
+        effects: Default::default(),
     }
 }
 
