@@ -26,12 +26,14 @@
 //! )
 //! ```
 
+mod effects;
 mod error;
 pub mod output;
 mod prepare;
 mod spec;
 mod truth;
 
+pub use effects::{Drag, Effects, SpeedFriction};
 pub use error::ScenarioError;
 pub use prepare::{apply_material, prepare_file, Prepared, REPORT_TIME_S};
 pub use spec::{load, parse, Scenario, Slope, SnowModel, Start};

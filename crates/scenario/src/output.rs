@@ -12,7 +12,9 @@ use crate::prepare::{Prepared, REPORT_TIME_S};
 /// `n` for newtons, `n_m` for newton metres, `1` for the unitless quaternion). Position
 /// and velocity are those of the board centre (board-frame origin), slope frame; the
 /// quaternion (w, x, y, z) rotates board-frame vectors into the slope frame; force and
-/// moment are the snow's on the board, the moment about the centre of mass, slope frame.
+/// moment are the total non-gravity wrench on the board (the snow's, plus the scenario's
+/// body effects' force when `effects` is set, `docs/effects.md`), the moment about the
+/// centre of mass, slope frame.
 /// The attack angle is empty while the centre moves slower than `attack_min_speed_m_s`.
 pub const CSV_HEADER: &str = "t_s,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,qw_1,qx_1,qy_1,qz_1,\
 edge_deg,attack_deg,heading_deg,pitch_deg,fx_n,fy_n,fz_n,mx_n_m,my_n_m,mz_n_m";
@@ -82,6 +84,13 @@ pub fn summary(prepared: &Prepared, result: &RunResult, wall_s: f64) -> Value {
         crate::SnowModel::LinearSpring { reaction, .. } => Some(reaction.as_str()),
         crate::SnowModel::Dem { .. } => None,
     };
+    let fx = prepared.config.effects;
+    let effects = json!({
+        "section": serde_json::to_value(&prepared.scenario.effects).unwrap_or(Value::Null),
+        "drag_kg_per_m": fx.drag_kg_per_m,
+        "speed_friction_s_per_m": fx.speed_friction_s_per_m,
+        "cog_shift_m": prepared.scenario.effects.cog_shift_m,
+    });
     json!({
         "scenario": name,
         "scenario_file": prepared.scenario_path.display().to_string(),
@@ -91,6 +100,7 @@ pub fn summary(prepared: &Prepared, result: &RunResult, wall_s: f64) -> Value {
         "board_file": prepared.board_path.display().to_string(),
         "mass_kg": prepared.body.mass,
         "cog_m": prepared.body.cog.to_array(),
+        "effects": effects,
         "t_end_s": result.t_end,
         "end_reason": result.end_reason.as_str(),
         "steps": result.steps,

@@ -85,13 +85,15 @@ impl Scenario {
             line: locate("board"),
             source,
         })?;
-        let body =
-            RigidBody::new(board.mass.mass, board.mass.cog, board.mass.inertia).map_err(|e| {
-                ScenarioError::Snow {
-                    path: path.to_path_buf(),
-                    message: format!("board {}: {e}", board_path.display()),
-                }
-            })?;
+        // A cog shift (effects.cog_shift_m) moves the centre of mass; the inertia tensor
+        // stays the board file's, taken about the shifted centre (docs/effects.md).
+        let cog = board.mass.cog + DVec3::from_array(self.effects.cog_shift_m);
+        let body = RigidBody::new(board.mass.mass, cog, board.mass.inertia).map_err(|e| {
+            ScenarioError::Snow {
+                path: path.to_path_buf(),
+                message: format!("board {}: {e}", board_path.display()),
+            }
+        })?;
         let gravity = self.gravity();
         let snow: Box<dyn Snow> = match &self.snow {
             SnowModel::LinearSpring {
@@ -173,6 +175,10 @@ impl Scenario {
                     line: locate("contact_mesh_m"),
                     source,
                 })?;
+                // The DEM bed takes the mass properties from the board: give it the
+                // shifted centre of mass, about which it reports the contact moment.
+                let mut massive = board.clone();
+                massive.mass.cog = body.cog;
                 let mut progress = |line: &str| eprintln!("{line}");
                 Box::new(
                     carve_bed::DemSnow::new(
@@ -180,7 +186,7 @@ impl Scenario {
                         &geom,
                         gravity,
                         self.time_step_s,
-                        &board,
+                        &massive,
                         &contact,
                         *board_contact,
                         Path::new("."),
@@ -223,6 +229,7 @@ impl Scenario {
             report_time: REPORT_TIME_S,
             attack_min_speed: self.attack_min_speed_m_s,
             progress_every: ((0.01 / self.time_step_s).round() as u64).max(1),
+            effects: self.effects.body_effects(),
         };
         let st = &self.start;
         let orientation: DQuat = orientation_from_angles(st.heading_deg.to_radians(), 0.0, 0.0);

@@ -54,6 +54,12 @@ pub struct Scenario {
     /// left out of its maximum, m/s. Default 0.01. Range [0, 10].
     #[serde(default = "default_attack_min_speed")]
     pub attack_min_speed_m_s: f64,
+    /// Candidate effects no paper model has (drag, speed-dependent friction, a shift of
+    /// the centre of gravity; `docs/effects.md`), for both snow models:
+    /// `effects: (drag: Some((cd_area_m2: 0.01)), cog_shift_m: (0.0, 0.003, 0.0))`.
+    /// Default: all off.
+    #[serde(default, skip_serializing_if = "crate::effects::Effects::is_default")]
+    pub effects: crate::effects::Effects,
     /// Sensor model of a truth scenario (`carve synth`, `docs/recordings.md`):
     /// `Some((camera_rate_hz: 100.0, ..))`. Default `None`; ignored by `carve run`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -435,6 +441,7 @@ impl Scenario {
             (0.0..=10.0).contains(&self.attack_min_speed_m_s),
             "[0, 10] m/s",
         )?;
+        self.effects.validate()?;
         if let Some(sensor) = &self.sensor {
             sensor.validate()?;
         }

@@ -1,0 +1,160 @@
+//! The optional `effects` section of a scenario: candidate model terms that no paper
+//! model has, off by default (`docs/effects.md`). They work with both snow models.
+
+use serde::{Deserialize, Serialize};
+
+use carve_ride::BodyEffects;
+
+/// Candidate effects on the board's body. Default: all off, which leaves a run exactly
+/// as without the section.
+///
+/// ```ron
+/// effects: (
+///     drag: Some((cd_area_m2: 0.01)),
+///     speed_friction: Some((mu_per_m_s: 0.02)),
+///     cog_shift_m: (0.0, 0.003, 0.0),
+/// )
+/// ```
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Effects {
+    /// Aerodynamic drag on board and rider weight in still air: −½ ρ C_d A |v| v at the
+    /// centre of mass. Default None.
+    #[serde(default)]
+    pub drag: Option<Drag>,
+    /// Speed-dependent board–snow friction: an extra friction coefficient
+    /// Δμ = k_v |v_t| on the snow's normal force, at the centre of mass. Default None.
+    #[serde(default)]
+    pub speed_friction: Option<SpeedFriction>,
+    /// Shift of the board's centre of gravity from the board file's value, board frame,
+    /// m (ballast misplaced). The inertia tensor stays the board file's, taken about the
+    /// shifted centre (an approximation, `docs/effects.md`). Default (0, 0, 0). Each
+    /// component in [−0.05, 0.05].
+    #[serde(default)]
+    pub cog_shift_m: [f64; 3],
+}
+
+/// Aerodynamic drag −½ ρ C_d A |v| v, v the centre-of-mass velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Drag {
+    /// Air density ρ, kg/m³. Default 1.2 (air near 20 °C at sea level; colder, higher
+    /// air differs by about ±15 %). Range (0, 2].
+    #[serde(default = "default_air_density")]
+    pub air_density_kg_m3: f64,
+    /// Drag area C_d A of board and ballast, m². Required. Range [0, 1].
+    pub cd_area_m2: f64,
+}
+
+impl Default for Drag {
+    /// ρ = 1.2 kg/m³, C_d A = 0 (no drag).
+    fn default() -> Self {
+        Self {
+            air_density_kg_m3: default_air_density(),
+            cd_area_m2: 0.0,
+        }
+    }
+}
+
+/// Speed-dependent board–snow friction: Δμ = k_v |v_t|.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpeedFriction {
+    /// k_v, s/m: the extra friction coefficient per unit in-plane speed of the centre of
+    /// mass. Required. Range [0, 1].
+    pub mu_per_m_s: f64,
+}
+
+fn default_air_density() -> f64 {
+    1.2
+}
+
+type Violation = (String, String, String);
+
+fn range(
+    field: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    lo_open: bool,
+    unit: &str,
+) -> Result<(), Violation> {
+    let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
+    if ok {
+        Ok(())
+    } else {
+        let open = if lo_open { "(" } else { "[" };
+        Err((
+            field.to_string(),
+            format!("{v}"),
+            format!("valid range: {open}{lo}, {hi}] {unit}"),
+        ))
+    }
+}
+
+impl Effects {
+    /// Checks every field's range; on failure returns (field, value, reason).
+    pub fn validate(&self) -> Result<(), Violation> {
+        if let Some(d) = &self.drag {
+            range(
+                "effects.drag.air_density_kg_m3",
+                d.air_density_kg_m3,
+                0.0,
+                2.0,
+                true,
+                "kg/m³",
+            )?;
+            range(
+                "effects.drag.cd_area_m2",
+                d.cd_area_m2,
+                0.0,
+                1.0,
+                false,
+                "m²",
+            )?;
+        }
+        if let Some(s) = &self.speed_friction {
+            range(
+                "effects.speed_friction.mu_per_m_s",
+                s.mu_per_m_s,
+                0.0,
+                1.0,
+                false,
+                "s/m",
+            )?;
+        }
+        for c in self.cog_shift_m {
+            range(
+                "effects.cog_shift_m",
+                c,
+                -0.05,
+                0.05,
+                false,
+                "m per component",
+            )?;
+        }
+        Ok(())
+    }
+
+    /// True when no effect is on (no drag or zero drag, no speed friction or zero, no
+    /// shift).
+    pub fn is_off(&self) -> bool {
+        self.body_effects().is_off() && self.cog_shift_m == [0.0; 3]
+    }
+
+    /// True when the section equals its default (left out when a scenario is written).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The run loop's body effects: drag_kg_per_m = ½ ρ C_d A, speed_friction_s_per_m =
+    /// k_v (zero where a section is absent).
+    pub fn body_effects(&self) -> BodyEffects {
+        BodyEffects {
+            drag_kg_per_m: self
+                .drag
+                .map_or(0.0, |d| 0.5 * d.air_density_kg_m3 * d.cd_area_m2),
+            speed_friction_s_per_m: self.speed_friction.map_or(0.0, |s| s.mu_per_m_s),
+        }
+    }
+}
