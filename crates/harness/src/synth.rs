@@ -100,7 +100,9 @@ pub fn apply_draw(prepared: &mut Prepared, d: &Draw) -> Result<(), HarnessError>
 }
 
 /// The sensor's view of one run: camera frames of the marker and sensor samples
-/// (sensor mounted at the board centre with the board's axes).
+/// (sensor mounted at the board centre with the board's axes). The camera frame stamped
+/// t shows the board at t − `sensor.camera_time_offset_s`, clamped to the run's start
+/// and end; the motion sensor's samples are at their own stamps.
 pub fn observe(
     result: &RunResult,
     sensor: &Sensor,
@@ -141,8 +143,10 @@ pub fn observe(
             if t > t_end + 1e-12 {
                 break;
             }
-            let p = crate::track::interp(&ts, &ps, t).unwrap_or(DVec3::ZERO);
-            let marker = p + q_at(t) * offset + gauss3(rng, sensor.camera_noise_m);
+            // The camera's clock runs ahead of the board's by the offset.
+            let seen = (t - sensor.camera_time_offset_s).clamp(0.0, t_end);
+            let p = crate::track::interp(&ts, &ps, seen).unwrap_or(DVec3::ZERO);
+            let marker = p + q_at(seen) * offset + gauss3(rng, sensor.camera_noise_m);
             camera.push(CameraFrame { t, marker, line: 0 });
             k += 1;
         }

@@ -48,6 +48,16 @@ pub struct Sensor {
     /// Range [0, 100].
     #[serde(default = "default_accel_bias")]
     pub accel_bias_m_s2: f64,
+    /// Offset of the camera's clock from the board's (motion sensor's), s: the camera's
+    /// clock runs ahead by this much, so the frame stamped t shows the marker where the
+    /// board was at t − offset (clamped to the run's start and end). The motion sensor
+    /// is unaffected. Default 0 (left out when written). Range [−0.1, 0.1].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub camera_time_offset_s: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for Sensor {
@@ -63,6 +73,7 @@ impl Default for Sensor {
             gyro_bias_rad_s: default_gyro_bias(),
             accel_noise_m_s2: default_accel_noise(),
             accel_bias_m_s2: default_accel_bias(),
+            camera_time_offset_s: 0.0,
         }
     }
 }
@@ -209,6 +220,13 @@ impl Sensor {
             self.accel_bias_m_s2,
             0.0,
             100.0,
+            false,
+        )?;
+        range(
+            "sensor.camera_time_offset_s",
+            self.camera_time_offset_s,
+            -0.1,
+            0.1,
             false,
         )?;
         Ok(())

@@ -112,9 +112,14 @@ fn round_trip_with_every_new_field() {
         "(drag: Some((air_density_kg_m3: 1.1, cd_area_m2: 0.012)), \
          speed_friction: Some((mu_per_m_s: 0.03)), cog_shift_m: (0.001, -0.002, 0.0005))",
     );
-    let s = parse(&text, &paper_path()).unwrap();
+    let mut s = parse(&text, &paper_path()).unwrap();
     assert!(!s.effects.is_off());
+    s.sensor = Some(carve_scenario::Sensor {
+        camera_time_offset_s: -0.015,
+        ..Default::default()
+    });
     let out = ron::ser::to_string(&s).unwrap();
+    assert!(out.contains("camera_time_offset_s"), "{out}");
     let back = parse(&out, Path::new("roundtrip.ron")).unwrap();
     assert_eq!(back, s, "{out}");
     // The default section is left out when written, and still round-trips.
