@@ -6,6 +6,10 @@
 //! moment about the board's centre of mass. See `docs/spring-model.md` for the reaction
 //! direction, the friction regularisation and the stable-step bound.
 //!
+//! Two optional terms (off by default, `docs/effects.md`): Voigt damping of the normal
+//! springs (`SpringParams::damping_n_s_per_m3`) and plastic sinkage with a penetration
+//! hardness (`SpringParams::hardness_pa`), which leaves a groove in the snow.
+//!
 //! The surface is a [`Surface`]: a [`PlaneSurface`] now (the slope plane z = 0 of the
 //! slope frame), a height field later.
 
@@ -13,6 +17,7 @@ mod spring;
 mod surface;
 
 pub use spring::{
-    LinearSpring, ReactionDirection, SpringElement, SpringParams, TerrainError, LOAD_FACTOR,
+    LinearSpring, ReactionDirection, SpringElement, SpringParams, TerrainError,
+    DEFAULT_GROOVE_CELL_M, LOAD_FACTOR,
 };
 pub use surface::{PlaneSurface, Surface};

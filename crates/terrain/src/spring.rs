@@ -1,5 +1,7 @@
 //! The linear spring model: per-element reaction and friction, settling, stable step.
 
+use std::collections::HashMap;
+
 use glam::{DMat3, DVec3};
 
 use carve_ride::{
@@ -49,16 +51,48 @@ pub struct SpringParams {
     pub slip_speed: f64,
     /// Direction of the reaction.
     pub reaction: ReactionDirection,
+    /// Voigt damping per unit area C, N s/m³ (= (N/m)/m² per m/s): an element's normal
+    /// force is max(0, ΔA (p + C δ̇)) with δ̇ its penetration rate, only while δ > 0 (no
+    /// tension). Default 0: eq. (5), which has no damping.
+    pub damping_n_s_per_m3: f64,
+    /// Penetration hardness H, Pa (Mössner et al.): `None` (default) keeps the snow
+    /// purely elastic; `Some(H)` makes it plastic: virgin snow follows
+    /// p_v(δ) = K δ / (1 + K δ / H) and keeps a groove (`docs/spring-model.md`).
+    pub hardness_pa: Option<f64>,
+    /// Side of the square cells of the groove's height field, m (used only with a
+    /// hardness). Default 0.005.
+    pub groove_cell_m: f64,
 }
 
+/// Default side of the groove's cells, m.
+pub const DEFAULT_GROOVE_CELL_M: f64 = 0.005;
+
 impl Default for SpringParams {
-    /// Table 3 with v_s = 1 mm/s and the reaction along the element normal.
+    /// Table 3 with v_s = 1 mm/s, the reaction along the element normal, no damping and
+    /// no hardness (eq. (5) as written).
     fn default() -> Self {
         Self {
             k: 1.67e5,
             mu: 0.122,
             slip_speed: 1e-3,
             reaction: ReactionDirection::ElementNormal,
+            damping_n_s_per_m3: 0.0,
+            hardness_pa: None,
+            groove_cell_m: DEFAULT_GROOVE_CELL_M,
+        }
+    }
+}
+
+impl SpringParams {
+    /// The virgin loading curve p_v(δ) = K δ / (1 + K δ / H), Pa, for a penetration
+    /// δ ≥ 0 (m); K δ without a hardness.
+    pub fn virgin_pressure(&self, depth: f64) -> f64 {
+        match self.hardness_pa {
+            None => self.k * depth,
+            Some(h) => {
+                let kd = self.k * depth;
+                kd / (1.0 + kd / h)
+            }
         }
     }
 }
@@ -95,6 +129,9 @@ pub enum TerrainError {
     },
 }
 
+/// A groove cell index (column along X, row along Y of the slope frame).
+type Cell = (i64, i64);
+
 /// The linear spring snow model over a surface `S` (the slope plane by default).
 pub struct LinearSpring<S: Surface = PlaneSurface> {
     params: SpringParams,
@@ -103,6 +140,11 @@ pub struct LinearSpring<S: Surface = PlaneSurface> {
     total_area: f64,
     /// Elements in contact at the last evaluation.
     last_contacts: usize,
+    /// The groove (with a hardness): plastic depth d_p ≥ 0 below the undisturbed surface
+    /// of every touched cell, m. Lookups only; never iterated in an order that matters.
+    groove: HashMap<Cell, f64>,
+    /// Scratch: the yields found by the last evaluation, (cell, new d_p).
+    yields: Vec<(Cell, f64)>,
 }
 
 impl<S: Surface> std::fmt::Debug for LinearSpring<S> {
@@ -151,6 +193,29 @@ impl<S: Surface> LinearSpring<S> {
                 format!("must be positive and finite, got {}", params.slip_speed),
             );
         }
+        if !(params.damping_n_s_per_m3.is_finite() && params.damping_n_s_per_m3 >= 0.0) {
+            return bad(
+                "damping_n_s_per_m3",
+                format!(
+                    "must be finite and not negative, got {}",
+                    params.damping_n_s_per_m3
+                ),
+            );
+        }
+        if let Some(h) = params.hardness_pa {
+            if !(h.is_finite() && h > 0.0) {
+                return bad(
+                    "hardness_pa",
+                    format!("must be positive and finite, got {h}"),
+                );
+            }
+        }
+        if !(params.groove_cell_m.is_finite() && params.groove_cell_m > 0.0) {
+            return bad(
+                "groove_cell_m",
+                format!("must be positive and finite, got {}", params.groove_cell_m),
+            );
+        }
         if elements.is_empty() {
             return Err(TerrainError::InvalidElement {
                 index: 0,
@@ -185,6 +250,8 @@ impl<S: Surface> LinearSpring<S> {
             elements: out,
             total_area,
             last_contacts: 0,
+            groove: HashMap::new(),
+            yields: Vec::new(),
         })
     }
 
@@ -208,12 +275,52 @@ impl<S: Surface> LinearSpring<S> {
         self.last_contacts
     }
 
+    /// The groove cell holding the slope-frame point (x, y).
+    fn cell_of(&self, x: f64, y: f64) -> Cell {
+        let c = self.params.groove_cell_m;
+        ((x / c).floor() as i64, (y / c).floor() as i64)
+    }
+
+    /// Plastic depth of the groove at the slope-frame point (x, y), m (0 where the snow
+    /// is untouched or without a hardness).
+    pub fn groove_depth(&self, x: f64, y: f64) -> f64 {
+        self.groove.get(&self.cell_of(x, y)).copied().unwrap_or(0.0)
+    }
+
+    /// Deepest plastic depth of the groove, m (0 without a hardness).
+    pub fn groove_depth_max(&self) -> f64 {
+        self.groove.values().fold(0.0, |m, &d| m.max(d))
+    }
+
+    /// Number of groove cells touched so far.
+    pub fn groove_cells(&self) -> usize {
+        self.groove.len()
+    }
+
+    /// Forgets the groove: the snow is virgin again.
+    pub fn clear_groove(&mut self) {
+        self.groove.clear();
+    }
+
     /// Contact wrench on the board at `state` (force, moment about the centre of mass,
-    /// slope frame) and the number of elements in contact. Pure: the spring model has no
-    /// state of its own.
+    /// slope frame) and the number of elements in contact, on the snow as it is now (with
+    /// a hardness: the current groove). Pure: the groove is not changed (see
+    /// [`Snow::step`]).
     #[inline]
     pub fn wrench(&self, state: &BoardState) -> (Wrench, usize) {
+        self.evaluate(state, None)
+    }
+
+    /// The wrench of [`Self::wrench`]; with `yields`, each yielding element's (cell, new
+    /// plastic depth) is pushed onto it.
+    fn evaluate(
+        &self,
+        state: &BoardState,
+        mut yields: Option<&mut Vec<(Cell, f64)>>,
+    ) -> (Wrench, usize) {
         let p = &self.params;
+        // Eq. (5) exactly as before when neither optional term is on.
+        let plain = p.damping_n_s_per_m3 == 0.0 && p.hardness_pa.is_none();
         let cog = state.cog();
         let rot = DMat3::from_quat(state.orientation);
         let row_z = rot.row(2);
@@ -243,9 +350,36 @@ impl<S: Surface> LinearSpring<S> {
                 ReactionDirection::ElementNormal => -n,
                 ReactionDirection::SurfaceNormal => ns,
             };
-            let f_r = p.k * e.area * depth;
             let arm = pos - cog;
             let v = v0 + w.cross(arm);
+            let f_r = if plain {
+                p.k * e.area * depth
+            } else {
+                let pressure = match p.hardness_pa {
+                    None => p.k * depth,
+                    Some(_) => {
+                        let cell = self.cell_of(pos.x, pos.y);
+                        let d_p = self.groove.get(&cell).copied().unwrap_or(0.0);
+                        let p_e = p.k * (depth - d_p);
+                        let p_v = p.virgin_pressure(depth);
+                        if p_e > p_v {
+                            if let Some(y) = yields.as_deref_mut() {
+                                y.push((cell, depth - p_v / p.k));
+                            }
+                            p_v
+                        } else {
+                            p_e.max(0.0)
+                        }
+                    }
+                };
+                // Penetration rate of the element centre: d/dt (h(x, y) − z) =
+                // −(n_s · v) / n_s.z for the surface normal n_s = (−h_x, −h_y, 1)/|…|.
+                let rate = -v.dot(ns) / ns.z;
+                (e.area * (pressure + p.damping_n_s_per_m3 * rate)).max(0.0)
+            };
+            if f_r <= 0.0 {
+                continue;
+            }
             let v_t = v - dir * v.dot(dir);
             let f_f = v_t * (-p.mu * f_r / (v_t.length_squared() + vs2).sqrt());
             let f = dir * f_r + f_f;
@@ -254,6 +388,22 @@ impl<S: Surface> LinearSpring<S> {
             contacts += 1;
         }
         (Wrench { force, moment }, contacts)
+    }
+
+    /// The wrench at `state` on the current groove, then the groove deepened where the
+    /// elements yielded (with a hardness; without one, the wrench only).
+    pub fn press(&mut self, state: &BoardState) -> (Wrench, usize) {
+        let mut yields = std::mem::take(&mut self.yields);
+        yields.clear();
+        let out = self.evaluate(state, Some(&mut yields));
+        for &(cell, d) in &yields {
+            let slot = self.groove.entry(cell).or_insert(0.0);
+            if d > *slot {
+                *slot = d;
+            }
+        }
+        self.yields = yields;
+        out
     }
 
     /// The pose in which the board rests on the snow at zero velocity: the board centre
@@ -275,6 +425,17 @@ impl<S: Surface> LinearSpring<S> {
         let heading = Posture::new(requested.orientation, DVec3::ZERO, f64::INFINITY).heading;
         let (x0, y0) = (requested.origin.x, requested.origin.y);
         let weight = body.mass * g_n;
+        if let Some(h) = self.params.hardness_pa {
+            if weight >= h * self.total_area {
+                return Err(SnowError(format!(
+                    "cannot settle: the snow's hardness {h} Pa carries at most H A = {:.4} N \
+                     on the base area {:.4e} m², less than the board's weight normal to the \
+                     slope, {weight:.4} N (the board would sink without end)",
+                    h * self.total_area,
+                    self.total_area
+                )));
+            }
+        }
         let pose_of = |u: [f64; 3]| Pose {
             origin: DVec3::new(x0, y0, u[0]),
             orientation: orientation_from_angles(heading, u[1], u[2]),
@@ -286,7 +447,11 @@ impl<S: Surface> LinearSpring<S> {
         };
         // Start: uniform sinkage of the whole base, level board, surface height at the
         // centre.
-        let sink = weight / (self.params.k * self.total_area);
+        let mut sink = weight / (self.params.k * self.total_area);
+        if let Some(h) = self.params.hardness_pa {
+            // The level plate's sinkage on the virgin curve p_v(δ) = W/A.
+            sink /= 1.0 - weight / (self.total_area * h);
+        }
         let h0 = self.surface.height(x0, y0);
         let mut u = [h0 - sink, 0.0, 0.0];
         let length_scale = self
@@ -357,16 +522,32 @@ impl<S: Surface> LinearSpring<S> {
         }
         // The friction's dependence on depth adds up to μ_b times the spring stiffness.
         omega2 *= 1.0 + p.mu;
-        let dt_max = stable_step_limit(omega2, gamma);
-        StableStep {
-            dt_max,
-            reason: format!(
-                "semi-implicit Euler needs ω² dt² + 2 γ dt < 4; bounds for K = {:e} (N/m)/m², \
-                 base area {:.4e} m², mass {} kg: ω² ≤ {:.3e} rad²/s², friction damping \
-                 γ ≤ {:.3e} 1/s (μ_b = {}, slip speed {} m/s, {}× static load)",
-                p.k, self.total_area, m, omega2, gamma, p.mu, p.slip_speed, LOAD_FACTOR
-            ),
+        // Voigt damping: the normal dashpots' rate, bounded like the springs' stiffness
+        // (and, through the friction's dependence on the normal force, 1 + μ_b of it).
+        let gamma_f = gamma;
+        let mut gamma_c = 0.0;
+        if p.damping_n_s_per_m3 > 0.0 {
+            for e in &self.elements {
+                let r = e.centre - body.cog;
+                gamma_c += p.damping_n_s_per_m3 * e.area * mobility(r, e.normal);
+            }
+            gamma_c *= 1.0 + p.mu;
+            gamma += gamma_c;
         }
+        let dt_max = stable_step_limit(omega2, gamma);
+        let mut reason = format!(
+            "semi-implicit Euler needs ω² dt² + 2 γ dt < 4; bounds for K = {:e} (N/m)/m², \
+             base area {:.4e} m², mass {} kg: ω² ≤ {:.3e} rad²/s², friction damping \
+             γ ≤ {:.3e} 1/s (μ_b = {}, slip speed {} m/s, {}× static load)",
+            p.k, self.total_area, m, omega2, gamma_f, p.mu, p.slip_speed, LOAD_FACTOR
+        );
+        if gamma_c > 0.0 {
+            reason.push_str(&format!(
+                ", plus Voigt damping γ ≤ {gamma_c:.3e} 1/s (C = {:e} N s/m³)",
+                p.damping_n_s_per_m3
+            ));
+        }
+        StableStep { dt_max, reason }
     }
 }
 
@@ -381,15 +562,28 @@ impl<S: Surface> Snow for LinearSpring<S> {
         gravity: DVec3,
         requested: Pose,
     ) -> Result<Pose, SnowError> {
-        self.equilibrium(body, gravity, requested)
+        let pose = self.equilibrium(body, gravity, requested)?;
+        if self.params.hardness_pa.is_some() {
+            // The board was pressed into virgin snow: the cells under it keep the
+            // plastic depth of their loading to the equilibrium on the virgin curve.
+            self.press(&BoardState::at_rest(pose, body.cog));
+        }
+        Ok(pose)
     }
 
     fn max_stable_step(&self, body: &RigidBody, gravity: DVec3) -> StableStep {
         self.stable_step(body, gravity)
     }
 
+    /// The wrench at `state` on the groove as it is; then (with a hardness) every cell
+    /// an element yielded keeps its new plastic depth for the next step (the largest of
+    /// the elements' when several read one cell).
     fn step(&mut self, state: &BoardState, _dt: f64) -> Result<Wrench, SnowError> {
-        let (w, n) = self.wrench(state);
+        let (w, n) = if self.params.hardness_pa.is_some() {
+            self.press(state)
+        } else {
+            self.wrench(state)
+        };
         self.last_contacts = n;
         Ok(w)
     }
