@@ -85,11 +85,25 @@ pub fn summary(prepared: &Prepared, result: &RunResult, wall_s: f64) -> Value {
         crate::SnowModel::Dem { .. } => None,
     };
     let fx = prepared.config.effects;
+    let spring = match &prepared.scenario.snow {
+        crate::SnowModel::LinearSpring {
+            damping_n_s_per_m3,
+            hardness_pa,
+            groove_cell_m,
+            ..
+        } => json!({
+            "damping_n_s_per_m3": damping_n_s_per_m3,
+            "hardness_pa": hardness_pa,
+            "groove_cell_m": groove_cell_m,
+        }),
+        crate::SnowModel::Dem { .. } => Value::Null,
+    };
     let effects = json!({
         "section": serde_json::to_value(&prepared.scenario.effects).unwrap_or(Value::Null),
         "drag_kg_per_m": fx.drag_kg_per_m,
         "speed_friction_s_per_m": fx.speed_friction_s_per_m,
         "cog_shift_m": prepared.scenario.effects.cog_shift_m,
+        "spring": spring,
     });
     json!({
         "scenario": name,

@@ -101,12 +101,18 @@ impl Scenario {
                 mu_b,
                 slip_speed_m_s,
                 reaction,
+                damping_n_s_per_m3,
+                hardness_pa,
+                groove_cell_m,
             } => {
                 let params = SpringParams {
                     k: *k_n_per_m3,
                     mu: *mu_b,
                     slip_speed: *slip_speed_m_s,
                     reaction: *reaction,
+                    damping_n_s_per_m3: *damping_n_s_per_m3,
+                    hardness_pa: *hardness_pa,
+                    groove_cell_m: *groove_cell_m,
                 };
                 let elements = board
                     .base

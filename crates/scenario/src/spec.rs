@@ -128,6 +128,22 @@ pub enum SnowModel {
         /// (`docs/spring-model.md`).
         #[serde(default)]
         reaction: ReactionDirection,
+        /// Voigt damping per unit area C, N s/m³: an element's normal force is
+        /// max(0, ΔA (p + C δ̇)) with δ̇ its penetration rate, while it penetrates (no
+        /// tension). Default 0 (eq. (5) has no damping). Range [0, 1e5] (the paper
+        /// boards' critical damping is about 2,400).
+        #[serde(default)]
+        damping_n_s_per_m3: f64,
+        /// Penetration hardness H, Pa (Mössner et al.): `Some(H)` makes the snow plastic,
+        /// virgin snow following p_v(δ) = K δ / (1 + K δ / H) and keeping a groove that
+        /// unloads and reloads elastically (`docs/spring-model.md`). Default `None`:
+        /// purely elastic. Range (0, ∞), finite (a very large H is elastic).
+        #[serde(default)]
+        hardness_pa: Option<f64>,
+        /// Side of the groove's square cells, m (used only with `hardness_pa`). Default
+        /// 0.005. Range [0.001, 0.05].
+        #[serde(default = "default_groove_cell")]
+        groove_cell_m: f64,
     },
     /// The DEM particle bed of the paper (section 3.1, Table 2): a settled monolayer of
     /// particles the board's mesh rides on (`docs/dem-bed.md`).
@@ -260,6 +276,9 @@ fn default_mu() -> f64 {
 fn default_slip_speed() -> f64 {
     1e-3
 }
+fn default_groove_cell() -> f64 {
+    carve_terrain::DEFAULT_GROOVE_CELL_M
+}
 fn default_true() -> bool {
     true
 }
@@ -330,6 +349,9 @@ impl Scenario {
                 k_n_per_m3,
                 mu_b,
                 slip_speed_m_s,
+                damping_n_s_per_m3,
+                hardness_pa,
+                groove_cell_m,
                 ..
             } => {
                 check(
@@ -344,6 +366,21 @@ impl Scenario {
                     *slip_speed_m_s,
                     *slip_speed_m_s > 0.0 && *slip_speed_m_s <= 1.0,
                     "(0, 1] m/s",
+                )?;
+                check(
+                    "snow.damping_n_s_per_m3",
+                    *damping_n_s_per_m3,
+                    (0.0..=1e5).contains(damping_n_s_per_m3),
+                    "[0, 1e5] N s/m³",
+                )?;
+                if let Some(h) = hardness_pa {
+                    check("snow.hardness_pa", *h, *h > 0.0, "(0, ∞) Pa, finite")?;
+                }
+                check(
+                    "snow.groove_cell_m",
+                    *groove_cell_m,
+                    (0.001..=0.05).contains(groove_cell_m),
+                    "[0.001, 0.05] m",
                 )?;
             }
             SnowModel::Dem {

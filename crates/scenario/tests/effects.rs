@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use carve_scenario::{parse, Drag, Effects, ScenarioError, SpeedFriction};
+use carve_scenario::{parse, Drag, Effects, ScenarioError, SnowModel, SpeedFriction};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -105,15 +105,40 @@ fn bad_effects_name_field_and_line() {
     }
 }
 
+/// The paper scenario's spring section with the new terms added.
+fn with_spring_terms(text: &str, terms: &str) -> String {
+    assert!(text.contains("reaction: ElementNormal,"));
+    text.replacen(
+        "reaction: ElementNormal,",
+        &format!("reaction: ElementNormal,\n        {terms}"),
+        1,
+    )
+}
+
 /// A scenario with every new field set serialises with `ron::ser` and parses back equal.
 #[test]
 fn round_trip_with_every_new_field() {
-    let text = with_effects(
-        "(drag: Some((air_density_kg_m3: 1.1, cd_area_m2: 0.012)), \
-         speed_friction: Some((mu_per_m_s: 0.03)), cog_shift_m: (0.001, -0.002, 0.0005))",
+    let text = with_spring_terms(
+        &with_effects(
+            "(drag: Some((air_density_kg_m3: 1.1, cd_area_m2: 0.012)), \
+             speed_friction: Some((mu_per_m_s: 0.03)), cog_shift_m: (0.001, -0.002, 0.0005))",
+        ),
+        "damping_n_s_per_m3: 150.0, hardness_pa: Some(2500.0), groove_cell_m: 0.004,",
     );
     let mut s = parse(&text, &paper_path()).unwrap();
     assert!(!s.effects.is_off());
+    match &s.snow {
+        SnowModel::LinearSpring {
+            damping_n_s_per_m3,
+            hardness_pa,
+            groove_cell_m,
+            ..
+        } => assert_eq!(
+            (*damping_n_s_per_m3, *hardness_pa, *groove_cell_m),
+            (150.0, Some(2500.0), 0.004)
+        ),
+        other => panic!("{other:?}"),
+    }
     s.sensor = Some(carve_scenario::Sensor {
         camera_time_offset_s: -0.015,
         ..Default::default()
@@ -170,5 +195,79 @@ fn prepare_applies_effects_and_summary_records_them() {
     assert_eq!(sum["effects"]["speed_friction_s_per_m"], 0.05);
     assert_eq!(sum["effects"]["cog_shift_m"][1], 0.003);
     assert_eq!(sum["effects"]["section"]["drag"]["cd_area_m2"], 0.02);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The spring terms: defaults (eq. (5) as written), located range errors, and `prepare`
+/// hands them to the snow model (a hardness sinks the settled board deeper); the summary
+/// records them.
+#[test]
+fn spring_terms_default_validate_and_apply() {
+    let s = parse(&paper_text(), &paper_path()).unwrap();
+    match s.snow {
+        SnowModel::LinearSpring {
+            damping_n_s_per_m3,
+            hardness_pa,
+            groove_cell_m,
+            ..
+        } => assert_eq!(
+            (damping_n_s_per_m3, hardness_pa, groove_cell_m),
+            (0.0, None, 0.005)
+        ),
+        other => panic!("{other:?}"),
+    }
+    for (terms, field) in [
+        ("damping_n_s_per_m3: -1.0,", "snow.damping_n_s_per_m3"),
+        ("hardness_pa: Some(0.0),", "snow.hardness_pa"),
+        ("groove_cell_m: 0.1,", "snow.groove_cell_m"),
+    ] {
+        let text = with_spring_terms(&paper_text(), terms);
+        let line = text
+            .lines()
+            .position(|l| l.contains(terms))
+            .map(|i| i + 1)
+            .unwrap();
+        let e = parse(&text, Path::new("bad.ron")).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("bad.ron:{line}: field `{field}`")),
+            "{e}"
+        );
+    }
+    let dir = std::env::temp_dir().join(format!(
+        "carve-scenario-spring-terms-{}",
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = with_spring_terms(
+        &paper_text(),
+        "damping_n_s_per_m3: 100.0, hardness_pa: Some(300.0),",
+    )
+    .replace(
+        "\"../boards/",
+        &format!("\"{}/", root().join("scenarios/boards").display()),
+    );
+    let p = dir.join("terms.ron");
+    std::fs::write(&p, &text).unwrap();
+    let sink = |path: &Path| {
+        let mut prep = carve_scenario::prepare_file(path).unwrap();
+        prep.config.duration = 0.01;
+        let res = carve_ride::run(
+            &prep.body,
+            prep.snow.as_mut(),
+            &prep.start,
+            &prep.config,
+            &mut |_| {},
+        )
+        .unwrap();
+        let sum = carve_scenario::output::summary(&prep, &res, 0.0);
+        (-res.start_pose.origin.z, sum)
+    };
+    let (plain, _) = sink(&paper_path());
+    let (soft, sum) = sink(&p);
+    eprintln!("R600 settled sinkage: {plain:.4e} m elastic, {soft:.4e} m with H = 300 Pa");
+    assert!(soft > 1.5 * plain, "{soft} vs {plain}");
+    assert_eq!(sum["effects"]["spring"]["hardness_pa"], 300.0);
+    assert_eq!(sum["effects"]["spring"]["damping_n_s_per_m3"], 100.0);
+    assert_eq!(sum["effects"]["spring"]["groove_cell_m"], 0.005);
     let _ = std::fs::remove_dir_all(&dir);
 }
