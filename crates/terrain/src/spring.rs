@@ -132,6 +132,30 @@ pub enum TerrainError {
 /// A groove cell index (column along X, row along Y of the slope frame).
 type Cell = (i64, i64);
 
+/// FxHash-style hasher for cell indices: cheap, and deterministic (no random seed; the
+/// map is only looked up, never iterated in an order that matters).
+#[derive(Default, Clone, Copy)]
+struct CellHasher(u64);
+
+impl std::hash::Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_i64(&mut self, x: i64) {
+        self.write_u64(x as u64);
+    }
+}
+
+type CellMap = HashMap<Cell, f64, std::hash::BuildHasherDefault<CellHasher>>;
+
 /// The linear spring snow model over a surface `S` (the slope plane by default).
 pub struct LinearSpring<S: Surface = PlaneSurface> {
     params: SpringParams,
@@ -142,7 +166,7 @@ pub struct LinearSpring<S: Surface = PlaneSurface> {
     last_contacts: usize,
     /// The groove (with a hardness): plastic depth d_p ≥ 0 below the undisturbed surface
     /// of every touched cell, m. Lookups only; never iterated in an order that matters.
-    groove: HashMap<Cell, f64>,
+    groove: CellMap,
     /// Scratch: the yields found by the last evaluation, (cell, new d_p).
     yields: Vec<(Cell, f64)>,
 }
@@ -250,7 +274,7 @@ impl<S: Surface> LinearSpring<S> {
             elements: out,
             total_area,
             last_contacts: 0,
-            groove: HashMap::new(),
+            groove: CellMap::default(),
             yields: Vec::new(),
         })
     }
