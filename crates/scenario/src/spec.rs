@@ -130,8 +130,8 @@ pub enum SnowModel {
         reaction: ReactionDirection,
         /// Voigt damping per unit area C, N s/m³: an element's normal force is
         /// max(0, ΔA (p + C δ̇)) with δ̇ its penetration rate, while it penetrates (no
-        /// tension). Default 0 (eq. (5) has no damping). Range [0, 1e5] (the paper
-        /// boards' critical damping is about 2,400).
+        /// tension). Default 0 (eq. (5) has no damping). Range [0, 1e5] (R600's heave
+        /// is critically damped at about 3,300).
         #[serde(default)]
         damping_n_s_per_m3: f64,
         /// Penetration hardness H, Pa (Mössner et al.): `Some(H)` makes the snow plastic,
