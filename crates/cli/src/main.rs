@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod board_cmd;
+mod diagnose_cmd;
 mod output;
 mod run_cmd;
 mod synth_cmd;
@@ -34,6 +35,10 @@ enum Command {
     /// Make a synthetic recording set from a truth scenario (scenario plus sensor and
     /// scatter sections): N trials, deterministic from the seed, marked synthetic.
     Synth(synth_cmd::SynthArgs),
+    /// Compare a scenario with recordings: locate where they part, attribute the gap to
+    /// a catalogue of missing physics, refit, and write the report and the refitted
+    /// scenario.
+    Diagnose(diagnose_cmd::DiagnoseArgs),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +47,7 @@ fn main() -> ExitCode {
         Command::Board(args) => finish(board_cmd::run(&args)),
         Command::Run(args) => finish(run_cmd::run(&args)),
         Command::Synth(args) => finish(synth_cmd::run(&args)),
+        Command::Diagnose(args) => finish(diagnose_cmd::run(&args)),
     }
 }
 

@@ -78,7 +78,7 @@ pub fn interp(ts: &[f64], vs: &[DVec3], t: f64) -> Option<DVec3> {
 
 /// Orientation at `t` between the bracketing samples (normalised linear interpolation,
 /// shortest arc); the nearest sample outside their span.
-fn orientation_at(ts: &[f64], qs: &[DQuat], t: f64) -> DQuat {
+pub fn orientation_at(ts: &[f64], qs: &[DQuat], t: f64) -> DQuat {
     let n = ts.len().min(qs.len());
     if n == 0 {
         return DQuat::IDENTITY;
@@ -103,7 +103,7 @@ fn orientation_at(ts: &[f64], qs: &[DQuat], t: f64) -> DQuat {
 /// `half_window` s on both sides (exact for motion of constant acceleration); `None`
 /// within `half_window` of either end, where the window would be one-sided (a short or
 /// lopsided fit there is noisy or biased).
-fn fitted_velocity(ts: &[f64], ps: &[DVec3], half_window: f64) -> Vec<Option<DVec3>> {
+pub fn fitted_velocity(ts: &[f64], ps: &[DVec3], half_window: f64) -> Vec<Option<DVec3>> {
     let n = ts.len().min(ps.len());
     let mut out = Vec::with_capacity(n);
     for i in 0..n {

@@ -1,0 +1,499 @@
+//! Attribution and refits: sensitivities by finite differences, sparse regression of the
+//! residual on them (SINDy's sequentially thresholded least squares), Gauss–Newton
+//! refinement by forward simulation, and leave-one-trial-out scores
+//! (`docs/diagnosis.md`, "Attribute").
+
+use std::sync::Arc;
+
+use serde::Serialize;
+
+use carve_harness::stats::t_cdf;
+
+use crate::catalogue::{Effect, ModelKind, Param};
+use crate::channels::Series;
+use crate::data::{dist2, Data};
+use crate::error::DiagnoseError;
+use crate::sim::{Setting, Simulator};
+
+/// Solves the regularised normal equations (JᵀJ + ridge·diag(JᵀJ) + tiny) x = Jᵀ r for
+/// the columns `cols`; `None` when singular.
+pub fn lstsq(cols: &[&[f64]], r: &[f64], ridge: f64) -> Option<Vec<f64>> {
+    let k = cols.len();
+    let mut a = vec![vec![0.0; k + 1]; k];
+    for i in 0..k {
+        for j in 0..k {
+            a[i][j] = cols[i].iter().zip(cols[j]).map(|(x, y)| x * y).sum();
+        }
+        a[i][k] = cols[i].iter().zip(r).map(|(x, y)| x * y).sum();
+    }
+    for (i, row) in a.iter_mut().enumerate() {
+        row[i] *= 1.0 + ridge;
+        row[i] += 1e-12;
+    }
+    solve(a)
+}
+
+/// Gaussian elimination with partial pivoting on an augmented k × (k+1) matrix.
+fn solve(mut a: Vec<Vec<f64>>) -> Option<Vec<f64>> {
+    let k = a.len();
+    for col in 0..k {
+        let piv = (col..k).max_by(|&i, &j| {
+            a[i][col]
+                .abs()
+                .partial_cmp(&a[j][col].abs())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })?;
+        if a[piv][col].abs() < 1e-300 || !a[piv][col].is_finite() {
+            return None;
+        }
+        a.swap(col, piv);
+        let pivot = a[col].clone();
+        for row in a.iter_mut().skip(col + 1) {
+            let f = row[col] / pivot[col];
+            for (x, p) in row.iter_mut().zip(&pivot).skip(col) {
+                *x -= f * p;
+            }
+        }
+    }
+    let mut x = vec![0.0; k];
+    for i in (0..k).rev() {
+        let s: f64 = (i + 1..k).map(|j| a[i][j] * x[j]).sum();
+        x[i] = (a[i][k] - s) / a[i][i];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// The residual problem: the recordings, the simulator and the baseline.
+pub struct Problem<'a> {
+    /// The recordings.
+    pub data: &'a Data,
+    /// The simulator of the base scenario.
+    pub sim: &'a Simulator,
+    /// The base scenario's run.
+    pub baseline: Arc<Series>,
+    /// The model kind (for parameter ranges).
+    pub model: ModelKind,
+    /// The trials' mean, flattened.
+    pub f_mean: Vec<f64>,
+    /// Each trial, flattened.
+    pub f_trials: Vec<Vec<f64>>,
+    /// The mean without each trial, flattened.
+    pub f_mean_without: Vec<Vec<f64>>,
+    /// Maximum Gauss–Newton iterations.
+    pub max_iterations: usize,
+}
+
+impl<'a> Problem<'a> {
+    /// Sets up the flattened recordings.
+    pub fn new(
+        data: &'a Data,
+        sim: &'a Simulator,
+        baseline: Arc<Series>,
+        model: ModelKind,
+        max_iterations: usize,
+    ) -> Self {
+        let f_mean = data.flat(&data.mean, &baseline);
+        let f_trials = data
+            .trials
+            .iter()
+            .map(|t| data.flat(t, &baseline))
+            .collect();
+        let f_mean_without = (0..data.n())
+            .map(|j| data.flat(&data.mean_without(j), &baseline))
+            .collect();
+        Self {
+            data,
+            sim,
+            baseline,
+            model,
+            f_mean,
+            f_trials,
+            f_mean_without,
+            max_iterations,
+        }
+    }
+
+    /// A run, flattened.
+    pub fn flat(&self, s: &Series) -> Vec<f64> {
+        self.data.flat(s, &self.baseline)
+    }
+
+    fn param(&self, e: Effect) -> Param {
+        e.param(self.model)
+    }
+
+    /// Sensitivity columns of `effects` at `theta` (flattened run at θ given as `f0`):
+    /// forward differences with a quarter of each parameter's scale, stepping inward at
+    /// the upper bound.
+    pub fn jacobian(
+        &self,
+        effects: &[Effect],
+        theta: &[f64],
+        f0: &[f64],
+    ) -> Result<Vec<Vec<f64>>, DiagnoseError> {
+        let step = |i: usize, sign: f64| -> (Setting, f64) {
+            let p = self.param(effects[i]);
+            let mut h = sign * 0.25 * p.scale;
+            if theta[i] + h > p.hi || theta[i] + h < p.lo {
+                h = -h;
+            }
+            let mut s: Setting = effects.iter().copied().zip(theta.iter().copied()).collect();
+            s[i].1 += h;
+            (s, h)
+        };
+        let (settings, steps): (Vec<Setting>, Vec<f64>) =
+            (0..effects.len()).map(|i| step(i, 1.0)).unzip();
+        let runs = self.sim.eval_many(&settings)?;
+        let mut cols = Vec::with_capacity(effects.len());
+        for (i, (run, h)) in runs.into_iter().zip(steps).enumerate() {
+            // A failed step is tried the other way; failing both, the effect has no
+            // usable sensitivity here.
+            let (run, h) = match run {
+                Some(r) => (Some(r), h),
+                None => {
+                    let (s, h2) = step(i, -h.signum());
+                    (self.sim.try_eval(&s)?, h2)
+                }
+            };
+            cols.push(match run {
+                Some(r) => self
+                    .flat(&r)
+                    .iter()
+                    .zip(f0)
+                    .map(|(a, b)| (a - b) / h)
+                    .collect(),
+                None => vec![0.0; f0.len()],
+            });
+        }
+        Ok(cols)
+    }
+
+    fn clamp(&self, effects: &[Effect], theta: &mut [f64]) {
+        for (t, e) in theta.iter_mut().zip(effects) {
+            let p = self.param(*e);
+            *t = t.clamp(p.lo, p.hi);
+        }
+    }
+
+    fn setting(effects: &[Effect], theta: &[f64]) -> Setting {
+        effects.iter().copied().zip(theta.iter().copied()).collect()
+    }
+
+    /// Gauss–Newton (Levenberg–Marquardt damped) refinement of the parameters of
+    /// `effects` against the trials' mean by forward simulation, from `theta0`;
+    /// `j0` are the sensitivities at θ = 0 when known (they serve the first step when
+    /// `theta0` is 0).
+    pub fn refine(
+        &self,
+        effects: &[Effect],
+        theta0: &[f64],
+        j0: Option<&[Vec<f64>]>,
+    ) -> Result<Refined, DiagnoseError> {
+        let mut theta = theta0.to_vec();
+        self.clamp(effects, &mut theta);
+        let mut run = match self.sim.try_eval(&Self::setting(effects, &theta))? {
+            Some(r) => r,
+            None => {
+                // The linear estimate is infeasible: start from the base scenario.
+                theta.iter_mut().for_each(|t| *t = 0.0);
+                self.baseline.clone()
+            }
+        };
+        let mut f = self.flat(&run);
+        let mut cost = dist2(&self.f_mean, &f);
+        let mut jac: Option<(Vec<f64>, Vec<Vec<f64>>)> = None;
+        let mut lambda = 1e-3;
+        let mut iterations = 0;
+        let mut converged = false;
+        for _ in 0..self.max_iterations {
+            iterations += 1;
+            let j = match (&jac, j0) {
+                (Some((at, j)), _) if *at == theta => j.clone(),
+                (_, Some(j0)) if theta.iter().all(|t| *t == 0.0) => j0.to_vec(),
+                _ => self.jacobian(effects, &theta, &f)?,
+            };
+            jac = Some((theta.clone(), j.clone()));
+            let r: Vec<f64> = self.f_mean.iter().zip(&f).map(|(a, b)| a - b).collect();
+            let cols: Vec<&[f64]> = j.iter().map(|c| c.as_slice()).collect();
+            let mut accepted = false;
+            let mut small = false;
+            for _ in 0..4 {
+                let Some(delta) = lstsq(&cols, &r, lambda) else {
+                    break;
+                };
+                let mut next: Vec<f64> = theta.iter().zip(&delta).map(|(a, b)| a + b).collect();
+                self.clamp(effects, &mut next);
+                small = next
+                    .iter()
+                    .zip(&theta)
+                    .zip(effects)
+                    .all(|((a, b), e)| (a - b).abs() < 0.01 * self.param(*e).scale);
+                if next == theta {
+                    break;
+                }
+                let Some(nrun) = self.sim.try_eval(&Self::setting(effects, &next))? else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let nf = self.flat(&nrun);
+                let ncost = dist2(&self.f_mean, &nf);
+                if ncost < cost {
+                    theta = next;
+                    run = nrun;
+                    f = nf;
+                    cost = ncost;
+                    lambda = (lambda / 4.0).max(1e-6);
+                    accepted = true;
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            if !accepted || small {
+                converged = true;
+                break;
+            }
+        }
+        // Sensitivities at the optimum for the held-out scores: reuse the last ones when
+        // the final step was small against the scales, else recompute.
+        let j = match jac {
+            Some((at, j))
+                if at
+                    .iter()
+                    .zip(&theta)
+                    .zip(effects)
+                    .all(|((a, b), e)| (a - b).abs() <= 0.1 * self.param(*e).scale) =>
+            {
+                j
+            }
+            _ => self.jacobian(effects, &theta, &f)?,
+        };
+        Ok(Refined {
+            effects: effects.to_vec(),
+            theta,
+            run,
+            flat: f,
+            jac: j,
+            cost,
+            iterations,
+            converged,
+        })
+    }
+
+    /// Leave-one-trial-out scores of a refined candidate: for each trial j, the
+    /// parameters are refitted (linearised about the optimum) to the mean of the other
+    /// trials, and the prediction is scored against trial j.
+    pub fn held_out(&self, r: &Refined) -> HeldOut {
+        let cols: Vec<&[f64]> = r.jac.iter().map(|c| c.as_slice()).collect();
+        let n = self.data.n();
+        let nch = self.data.n_channels().max(1) as f64;
+        let mut thetas = Vec::with_capacity(n);
+        let mut losses = Vec::with_capacity(n);
+        for j in 0..n {
+            let res: Vec<f64> = self.f_mean_without[j]
+                .iter()
+                .zip(&r.flat)
+                .map(|(a, b)| a - b)
+                .collect();
+            let delta = lstsq(&cols, &res, 1e-9).unwrap_or_else(|| vec![0.0; cols.len()]);
+            let mut th: Vec<f64> = r.theta.iter().zip(&delta).map(|(a, b)| a + b).collect();
+            self.clamp(&r.effects, &mut th);
+            let mut pred = r.flat.clone();
+            for (i, c) in cols.iter().enumerate() {
+                let d = th[i] - r.theta[i];
+                for (p, x) in pred.iter_mut().zip(c.iter()) {
+                    *p += d * x;
+                }
+            }
+            losses.push(dist2(&self.f_trials[j], &pred) / nch);
+            thetas.push(th);
+        }
+        HeldOut { thetas, losses }
+    }
+
+    /// Held-out losses of the baseline (nothing fitted).
+    pub fn baseline_losses(&self) -> Vec<f64> {
+        let f0 = self.flat(&self.baseline);
+        let nch = self.data.n_channels().max(1) as f64;
+        self.f_trials.iter().map(|t| dist2(t, &f0) / nch).collect()
+    }
+}
+
+/// A candidate refined by forward simulation.
+#[derive(Debug, Clone)]
+pub struct Refined {
+    /// Its effects.
+    pub effects: Vec<Effect>,
+    /// Fitted changes θ.
+    pub theta: Vec<f64>,
+    /// The run at θ.
+    pub run: Arc<Series>,
+    /// The run at θ, flattened.
+    pub flat: Vec<f64>,
+    /// Sensitivities at (or near) θ.
+    pub jac: Vec<Vec<f64>>,
+    /// Squared weighted residual against the trials' mean.
+    pub cost: f64,
+    /// Gauss–Newton iterations used.
+    pub iterations: usize,
+    /// True when the refinement stopped because no step improved or steps became small.
+    pub converged: bool,
+}
+
+/// Leave-one-trial-out results.
+#[derive(Debug, Clone)]
+pub struct HeldOut {
+    /// Parameters fitted without trial j.
+    pub thetas: Vec<Vec<f64>>,
+    /// Loss of the prediction on trial j.
+    pub losses: Vec<f64>,
+}
+
+impl HeldOut {
+    /// Jackknife standard error of each parameter.
+    pub fn jackknife_se(&self) -> Vec<f64> {
+        let n = self.thetas.len();
+        if n < 2 {
+            return vec![f64::NAN; self.thetas.first().map(|t| t.len()).unwrap_or(0)];
+        }
+        let k = self.thetas[0].len();
+        (0..k)
+            .map(|i| {
+                let m = self.thetas.iter().map(|t| t[i]).sum::<f64>() / n as f64;
+                let ss: f64 = self.thetas.iter().map(|t| (t[i] - m).powi(2)).sum();
+                ((n - 1) as f64 / n as f64 * ss).sqrt()
+            })
+            .collect()
+    }
+}
+
+/// Paired one-sided t test that `better` losses are lower than `base` losses: the
+/// p-value of the mean improvement being zero or negative.
+pub fn paired_p(base: &[f64], better: &[f64]) -> f64 {
+    let d: Vec<f64> = base.iter().zip(better).map(|(a, b)| a - b).collect();
+    let n = d.len();
+    if n < 2 {
+        return f64::NAN;
+    }
+    let m = d.iter().sum::<f64>() / n as f64;
+    let sd = (d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    if sd == 0.0 {
+        return if m > 0.0 { 0.0 } else { 1.0 };
+    }
+    let t = m / (sd / (n as f64).sqrt());
+    1.0 - t_cdf(t, (n - 1) as f64)
+}
+
+/// One effect's coefficient in the sparse regression.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Term {
+    /// The effect.
+    pub effect: Effect,
+    /// Its linearised parameter change θ.
+    pub coefficient: f64,
+    /// Share of the residual's norm it explains on its own column (unit-normalised).
+    pub share: f64,
+    /// True when it survived the thresholding.
+    pub kept: bool,
+}
+
+/// Sequentially thresholded least squares (Brunton et al.'s SINDy) of the residual `r`
+/// on the sensitivity columns: solve with every column, drop the terms whose
+/// unit-column coefficient is below `threshold` × |r|, solve again, until nothing
+/// changes.
+pub fn stlsq(effects: &[Effect], cols: &[Vec<f64>], r: &[f64], threshold: f64) -> Vec<Term> {
+    let rn = dist2(r, &vec![0.0; r.len()]).sqrt().max(1e-300);
+    let norms: Vec<f64> = cols
+        .iter()
+        .map(|c| dist2(c, &vec![0.0; c.len()]).sqrt())
+        .collect();
+    let unit: Vec<Vec<f64>> = cols
+        .iter()
+        .zip(&norms)
+        .map(|(c, n)| c.iter().map(|x| x / n.max(1e-300)).collect())
+        .collect();
+    let mut active: Vec<usize> = (0..cols.len()).filter(|&i| norms[i] > 0.0).collect();
+    let mut xi = vec![0.0; cols.len()];
+    for _ in 0..10 {
+        let c: Vec<&[f64]> = active.iter().map(|&i| unit[i].as_slice()).collect();
+        let sol = lstsq(&c, r, 1e-6).unwrap_or_else(|| vec![0.0; c.len()]);
+        xi = vec![0.0; cols.len()];
+        for (a, v) in active.iter().zip(&sol) {
+            xi[*a] = *v;
+        }
+        let next: Vec<usize> = active
+            .iter()
+            .copied()
+            .filter(|&i| xi[i].abs() >= threshold * rn)
+            .collect();
+        if next == active {
+            break;
+        }
+        active = next;
+    }
+    effects
+        .iter()
+        .enumerate()
+        .map(|(i, &e)| Term {
+            effect: e,
+            coefficient: if norms[i] > 0.0 {
+                xi[i] / norms[i]
+            } else {
+                0.0
+            },
+            share: xi[i].abs() / rn,
+            kept: active.contains(&i),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lstsq_recovers_a_linear_combination() {
+        let a: Vec<f64> = (0..20).map(|i| i as f64).collect();
+        let b: Vec<f64> = (0..20).map(|i| ((i * i) % 7) as f64).collect();
+        let r: Vec<f64> = a.iter().zip(&b).map(|(x, y)| 2.0 * x - 0.5 * y).collect();
+        let x = lstsq(&[&a, &b], &r, 0.0).unwrap();
+        assert!(
+            (x[0] - 2.0).abs() < 1e-9 && (x[1] + 0.5).abs() < 1e-9,
+            "{x:?}"
+        );
+        // Two equal columns: the regularisation splits the coefficient between them.
+        let x = lstsq(&[&a, &a], &a, 1e-9).unwrap();
+        assert!(
+            (x[0] + x[1] - 1.0).abs() < 1e-6 && (x[0] - x[1]).abs() < 1e-6,
+            "{x:?}"
+        );
+    }
+
+    #[test]
+    fn stlsq_drops_the_terms_that_are_not_there() {
+        let n = 200;
+        let c1: Vec<f64> = (0..n).map(|i| (i as f64 * 0.1).sin()).collect();
+        let c2: Vec<f64> = (0..n).map(|i| (i as f64 * 0.01).powi(2)).collect();
+        let c3: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).cos()).collect();
+        let noise: Vec<f64> = (0..n).map(|i| 1e-3 * ((i * 7919) % 13) as f64).collect();
+        let r: Vec<f64> = (0..n).map(|i| 3.0 * c2[i] + noise[i]).collect();
+        let terms = stlsq(
+            &[Effect::Drag, Effect::Friction, Effect::CogY],
+            &[c1, c2, c3],
+            &r,
+            0.1,
+        );
+        assert!(
+            !terms[0].kept && terms[1].kept && !terms[2].kept,
+            "{terms:?}"
+        );
+        assert!((terms[1].coefficient - 3.0).abs() < 0.05);
+    }
+
+    #[test]
+    fn paired_test_sees_consistent_improvement_only() {
+        let base = [5.0, 6.0, 5.5, 7.0, 6.5];
+        assert!(paired_p(&base, &[1.0, 1.2, 0.9, 1.1, 1.0]) < 1e-4);
+        assert!(paired_p(&base, &[5.2, 5.8, 5.6, 7.1, 6.3]) > 0.2);
+        assert!(paired_p(&base, &[6.0, 7.0, 6.5, 8.0, 7.5]) > 0.99);
+    }
+}

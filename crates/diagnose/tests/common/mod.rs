@@ -1,0 +1,145 @@
+//! Proof cases: a truth scenario with a concealed effect switched on is synthesised into
+//! recordings by `carve synth`'s library function; diagnose gets the base scenario
+//! (the same without the effect, and without the rig's sensor and scatter sections) and
+//! the recordings only.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use carve_diagnose::{Diagnosis, Effect, Options};
+use carve_scenario::Scenario;
+
+/// The workspace root.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A fresh folder for one case.
+pub fn temp(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("diagnose-{name}"));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The R600 board at 10 mm mesh resolution (the spring model then has about 700
+/// elements instead of 5,900: the proof runs take 0.1 s each), written into `dir`.
+pub fn coarse_board(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("scenarios/boards/r600.ron"))
+        .unwrap()
+        .replace("resolution_m: 0.0035", "resolution_m: 0.01");
+    assert!(text.contains("resolution_m: 0.01"));
+    let p = dir.join("board.ron");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The shipped R600 linear spring truth scenario (Table 3, the rig and scatter of
+/// `scenarios/truth/`) on the coarse board, `duration` s long.
+pub fn truth_template(dir: &Path, duration: f64) -> Scenario {
+    let mut s = carve_scenario::load(&root().join("scenarios/truth/r600-spring-truth.ron"))
+        .expect("shipped truth scenario");
+    s.board = coarse_board(dir);
+    s.duration_s = duration;
+    s
+}
+
+/// Writes a scenario as RON.
+pub fn write(s: &Scenario, path: &Path) {
+    let text = ron::ser::to_string_pretty(s, ron::ser::PrettyConfig::default()).unwrap();
+    std::fs::write(path, text).unwrap();
+}
+
+/// A proof case: synthesises `trials` trials of `truth` (seed `seed`) and writes the
+/// base scenario `base` (its sensor and scatter removed); returns (base path, set dir).
+pub fn case(
+    name: &str,
+    dir: &Path,
+    truth: &Scenario,
+    base: &Scenario,
+    trials: usize,
+    seed: u64,
+) -> (PathBuf, PathBuf) {
+    let truth_path = dir.join(format!("{name}-truth.ron"));
+    write(truth, &truth_path);
+    let mut b = base.clone();
+    b.sensor = None;
+    b.scatter = None;
+    let base_path = dir.join(format!("{name}-base.ron"));
+    write(&b, &base_path);
+    let set = dir.join(format!("{name}-recordings"));
+    std::fs::create_dir_all(&set).unwrap();
+    carve_harness::synthesise(&truth_path, trials, seed, &set).expect("synthesise");
+    (base_path, set)
+}
+
+/// Runs diagnose with default options (or the given effects).
+pub fn diagnose(base: &Path, set: &Path, effects: Option<&[Effect]>) -> Diagnosis {
+    let mut opts = Options::new(base, set);
+    if let Some(e) = effects {
+        opts.effects = e.to_vec();
+    }
+    carve_diagnose::diagnose(&opts, &mut |l| eprintln!("{l}")).expect("diagnose")
+}
+
+/// Prints the ranking (visible with --nocapture, and in a failing test's output).
+pub fn show(d: &Diagnosis) {
+    eprintln!("verdict {:?}: {}", d.verdict, d.verdict_text);
+    eprintln!("located: {}", d.located_summary);
+    if let Some(b) = &d.baseline {
+        eprintln!("baseline score {:.1} loss {:.3}", b.score, b.heldout_loss);
+    }
+    for c in &d.candidates {
+        let p: Vec<String> = c
+            .params
+            .iter()
+            .map(|p| format!("{} {:+.5} ± {:.5}", p.name, p.change, p.change_se))
+            .collect();
+        eprintln!(
+            "  {:<28} score {:>10.1} loss {:>8.3} p {:.1e} sig {} rmse {:.2} -> {:.2} mm [{}]",
+            c.name(),
+            c.score,
+            c.heldout_loss,
+            c.p_value,
+            c.significant,
+            c.rmse_before * 1e3,
+            c.rmse_after * 1e3,
+            p.join(", ")
+        );
+    }
+    for n in &d.not_judged {
+        eprintln!("  not judged {:?}: {}", n.effect, n.reason);
+    }
+}
+
+/// The concealed effect is ranked first and significant, its parameter change is
+/// recovered within `rel_tol` of `truth_change`, and the trajectory RMSE drops by at
+/// least `rmse_factor`.
+pub fn assert_found(
+    d: &Diagnosis,
+    effect: Effect,
+    truth_change: f64,
+    rel_tol: f64,
+    rmse_factor: f64,
+) {
+    show(d);
+    let best = d
+        .found()
+        .unwrap_or_else(|| panic!("no missing physics found: {}", d.verdict_text));
+    assert_eq!(best.effects, vec![effect], "ranked first: {}", best.name());
+    let got = best.params[0].change;
+    assert!(
+        (got - truth_change).abs() <= rel_tol * truth_change.abs(),
+        "{}: recovered {got}, truth {truth_change} (tolerance {:.0}%)",
+        effect.key(),
+        rel_tol * 100.0
+    );
+    assert!(
+        best.rmse_after * rmse_factor <= best.rmse_before,
+        "RMSE {} -> {} m: not a {rmse_factor}x drop",
+        best.rmse_before,
+        best.rmse_after
+    );
+    assert!(d.refitted.is_some());
+}
