@@ -120,25 +120,46 @@ impl CellGrid {
     }
 }
 
-/// Full Verlet list in CSR form: every pair appears twice, once under each particle, so
-/// each particle computes its own contact forces from a read-only snapshot of the state
-/// and no force is ever scattered to another particle. The two copies of a pair are
-/// computed with operations that are exactly antisymmetric under swapping the particles
-/// (negation is exact in IEEE arithmetic), so Newton's third law still holds to the bit.
+/// One owner's entries while a list is built: partners, history, touching, smallest gap.
+type OwnerList = (Vec<u32>, Vec<TangentialState>, Vec<bool>, f64);
+
+/// Half Verlet list in CSR form: each pair appears once, under its lower-indexed particle
+/// (the *owner*), partners ascending, with a transposed index (`rev_*`) that gives every
+/// particle the entries in which it is the partner, owners ascending. A step computes
+/// each touching pair once, from the owner's side, and each particle then sums the
+/// forces of its pairs in ascending partner order (transposed entries first, since their
+/// owners are lower, then its own), which is the order a full list would give. The force
+/// on the partner is the exact negation of the owner's (negation is exact in IEEE
+/// arithmetic), so Newton's third law holds to the bit.
 #[derive(Clone, Debug, Default)]
 pub struct NeighborList {
     /// Skin distance (m): pairs closer than r_i + r_j + skin are listed.
     pub skin: f64,
-    /// `offsets[i]..offsets[i+1]` are the entries of particle i.
+    /// `offsets[i]..offsets[i+1]` are the entries owned by particle i.
     pub offsets: Vec<u32>,
-    /// Partner of each entry, ascending within a particle.
+    /// Partner of each entry (always above its owner), ascending within an owner.
     pub partner: Vec<u32>,
-    /// Tangential history of each entry (as seen from its particle).
+    /// Tangential history of each entry, as seen from its owner (the partner's is its
+    /// negation).
     pub history: Vec<TangentialState>,
     /// Whether each entry was in contact at the last step (its history is live).
     pub touching: Vec<bool>,
+    /// `rev_offsets[i]..rev_offsets[i+1]` index `rev_entry`/`rev_owner` for the entries
+    /// whose partner is particle i, owners ascending.
+    pub rev_offsets: Vec<u32>,
+    /// The entry (index into `partner`) of each transposed item.
+    pub rev_entry: Vec<u32>,
+    /// The owner of each transposed item.
+    pub rev_owner: Vec<u32>,
     /// Positions at the last build (m).
     pub reference: Vec<DVec3>,
+    /// Per owner, the smallest gap |x_i − x_j| − r_i − r_j over its entries at the last
+    /// build (m; +∞ without entries, −∞ when an entry carries live history): while the
+    /// particles have moved less than half of it since, none of its pairs can touch and
+    /// the owner's scan is skipped.
+    pub min_gap: Vec<f64>,
+    /// Allowance for round-off in that test (m), from the size of the coordinates.
+    pub gap_margin: f64,
     /// The grid of the last build, reused to find particles near bodies.
     pub grid: CellGrid,
     /// Number of builds so far.
@@ -157,7 +178,7 @@ impl NeighborList {
         }
     }
 
-    /// Number of entries (twice the number of listed pairs).
+    /// Number of entries (listed pairs, each once).
     pub fn len(&self) -> usize {
         self.partner.len()
     }
@@ -167,10 +188,29 @@ impl NeighborList {
         self.partner.is_empty()
     }
 
-    /// The entries of particle `i`.
+    /// The entries owned by particle `i` (partners above `i`).
     #[inline]
     pub fn range(&self, i: usize) -> std::ops::Range<usize> {
         self.offsets[i] as usize..self.offsets[i + 1] as usize
+    }
+
+    /// The transposed items of particle `i` (entries whose partner is `i`).
+    #[inline]
+    pub fn rev_range(&self, i: usize) -> std::ops::Range<usize> {
+        self.rev_offsets[i] as usize..self.rev_offsets[i + 1] as usize
+    }
+
+    /// The entry of the pair (i, j) in either order, if listed.
+    pub fn entry(&self, i: usize, j: usize) -> Option<usize> {
+        let (a, b) = if i < j { (i, j) } else { (j, i) };
+        if a == b || b >= self.offsets.len().saturating_sub(1) {
+            return None;
+        }
+        let r = self.range(a);
+        self.partner[r.clone()]
+            .binary_search(&(b as u32))
+            .ok()
+            .map(|p| r.start + p)
     }
 
     /// Rebuilds the list for `pos`/`radius`, keeping the history of pairs listed before.
@@ -191,13 +231,14 @@ impl NeighborList {
         let old_history = &self.history;
         let old_touching = &self.touching;
         let have_old = old_offsets.len() == n + 1;
-        let lists: Vec<(Vec<u32>, Vec<TangentialState>, Vec<bool>)> = (0..n)
+        let lists: Vec<OwnerList> = (0..n)
             .into_par_iter()
             .with_min_len(256)
             .map(|i| {
                 let xi = pos[i];
                 let ri = radius[i];
                 let mut js: Vec<u32> = Vec::new();
+                let mut gap = f64::INFINITY;
                 let c = grid.coords(xi);
                 let lo = [
                     c[0].saturating_sub(1),
@@ -216,14 +257,14 @@ impl NeighborList {
                         let e = grid.start[row + hi[0] + 1] as usize;
                         for &j in &grid.sorted[s..e] {
                             let j_us = j as usize;
-                            if j_us == i {
+                            if j_us <= i {
                                 continue;
                             }
                             let reach = ri + radius[j_us] + skin;
-                            if (pos[j_us] - xi).length_squared() < reach * reach
-                                && pair_allowed(i, j_us)
-                            {
+                            let d2 = (pos[j_us] - xi).length_squared();
+                            if d2 < reach * reach && pair_allowed(i, j_us) {
                                 js.push(j);
+                                gap = gap.min(d2.sqrt() - (ri + radius[j_us]));
                             }
                         }
                     }
@@ -243,10 +284,15 @@ impl NeighborList {
                         if a < old.len() && old[a] == j {
                             hist[b] = old_history[s + a];
                             touch[b] = old_touching[s + a];
+                            if touch[b] {
+                                // Its history must be dropped at the first step it is
+                                // found apart: the scan may not be skipped.
+                                gap = f64::NEG_INFINITY;
+                            }
                         }
                     }
                 }
-                (js, hist, touch)
+                (js, hist, touch, gap)
             })
             .collect();
         let total: usize = lists.iter().map(|l| l.0.len()).sum();
@@ -254,20 +300,66 @@ impl NeighborList {
         let mut partner = Vec::with_capacity(total);
         let mut history = Vec::with_capacity(total);
         let mut touching = Vec::with_capacity(total);
+        let mut min_gap = Vec::with_capacity(n);
         offsets.push(0u32);
-        for (js, hist, touch) in lists {
+        for (js, hist, touch, gap) in lists {
+            min_gap.push(gap);
             partner.extend_from_slice(&js);
             history.extend_from_slice(&hist);
             touching.extend_from_slice(&touch);
             offsets.push(partner.len() as u32);
         }
+        // The transposed index: counting sort by partner, filled in owner order.
+        let mut rev_offsets = vec![0u32; n + 1];
+        for &j in &partner {
+            rev_offsets[j as usize + 1] += 1;
+        }
+        for i in 0..n {
+            rev_offsets[i + 1] += rev_offsets[i];
+        }
+        let mut fill = rev_offsets.clone();
+        let mut rev_entry = vec![0u32; total];
+        let mut rev_owner = vec![0u32; total];
+        for i in 0..n {
+            let (k0, k1) = (offsets[i] as usize, offsets[i + 1] as usize);
+            for (k, &j) in (k0..k1).zip(&partner[k0..k1]) {
+                let j = j as usize;
+                let slot = fill[j] as usize;
+                rev_entry[slot] = k as u32;
+                rev_owner[slot] = i as u32;
+                fill[j] += 1;
+            }
+        }
         self.offsets = offsets;
         self.partner = partner;
         self.history = history;
         self.touching = touching;
+        self.rev_offsets = rev_offsets;
+        self.rev_entry = rev_entry;
+        self.rev_owner = rev_owner;
         self.reference = pos.to_vec();
+        self.min_gap = min_gap;
+        // Coordinates carry a relative round-off of ~1e-16 and so do the distances made
+        // from them: 1e-12 of the largest coordinate (plus 1e-9 of the radius) is far
+        // above it and far below any gap that matters.
+        let scale = pos.iter().fold(0.0f64, |m, x| m.max(x.abs().max_element()));
+        self.gap_margin = 1e-12 * scale + 1e-9 * r_max + 1e-15;
         self.grid = grid;
         self.builds += 1;
         self.stale = false;
+    }
+
+    /// For each chunk of `chunk` owners, the last chunk that holds one of their partners
+    /// (at least the chunk itself).
+    pub fn partner_chunk_reach(&self, chunk: usize) -> Vec<u32> {
+        let n = self.offsets.len().saturating_sub(1);
+        (0..n.div_ceil(chunk))
+            .map(|c| {
+                let (lo, hi) = (c * chunk, ((c + 1) * chunk).min(n));
+                let (s, e) = (self.offsets[lo] as usize, self.offsets[hi] as usize);
+                let top = self.partner[s..e].iter().copied().max().unwrap_or(0) as usize;
+                (top / chunk).max(c) as u32
+            })
+            .collect()
     }
 }

@@ -33,11 +33,22 @@ impl World {
     /// The current dynamic state.
     pub fn export_state(&self) -> WorldState {
         let n = self.particles.len();
+        // Each direction, by particle then partner: the partner's history is the
+        // negation of the owner's.
+        let l = &self.list;
         let mut pair_history = Vec::new();
         for i in 0..n {
-            for k in self.list.range(i) {
-                if self.list.touching[k] {
-                    pair_history.push((i as u32, self.list.partner[k], self.list.history[k]));
+            for r in l.rev_range(i) {
+                let k = l.rev_entry[r] as usize;
+                if l.touching[k] {
+                    let h = l.history[k];
+                    let mirrored = TangentialState { xi: -h.xi, ..h };
+                    pair_history.push((i as u32, l.rev_owner[r], mirrored));
+                }
+            }
+            for k in l.range(i) {
+                if l.touching[k] {
+                    pair_history.push((i as u32, l.partner[k], l.history[k]));
                 }
             }
         }
@@ -48,7 +59,7 @@ impl World {
                     wall_history.push((
                         i as u32,
                         w as u16,
-                        self.wall_history[i * self.wall_stride + w],
+                        self.wall_history[self.wall_slot(i, w)],
                     ));
                 }
             }
@@ -109,12 +120,24 @@ impl World {
             .iter_mut()
             .for_each(|h| *h = TangentialState::default());
         self.list.touching.iter_mut().for_each(|t| *t = false);
-        for &(i, j, h) in &s.pair_history {
-            let r = self.list.range(i as usize);
-            let partners = &self.list.partner[r.clone()];
-            if let Ok(pos) = partners.binary_search(&j) {
-                self.list.history[r.start + pos] = h;
-                self.list.touching[r.start + pos] = true;
+        // The owner's direction first; the other one only where the owner's is missing.
+        for owner_side in [true, false] {
+            for &(i, j, h) in &s.pair_history {
+                if (i < j) != owner_side {
+                    continue;
+                }
+                if let Some(k) = self.list.entry(i as usize, j as usize) {
+                    if owner_side {
+                        self.list.history[k] = h;
+                    } else if !self.list.touching[k] {
+                        self.list.history[k] = TangentialState { xi: -h.xi, ..h };
+                    } else {
+                        continue;
+                    }
+                    self.list.touching[k] = true;
+                    // Live history: the owner's scan may not be skipped.
+                    self.list.min_gap[i.min(j) as usize] = f64::NEG_INFINITY;
+                }
             }
         }
         self.wall_touch.iter_mut().for_each(|t| *t = 0);
@@ -123,13 +146,12 @@ impl World {
             .for_each(|h| *h = TangentialState::default());
         for &(i, w, h) in &s.wall_history {
             self.wall_touch[i as usize] |= 1u64 << w;
-            self.wall_history[i as usize * self.wall_stride + w as usize] = h;
+            let slot = self.wall_slot(i as usize, w as usize);
+            self.wall_history[slot] = h;
         }
         for (st, &a) in self.sleep.iter_mut().zip(&s.asleep) {
             st.asleep = a;
             st.quiet = 0;
-            // Both halves of the double buffer must hold the restored state.
-            st.copies_owed = u8::from(a);
         }
         self.chunk_dormant.iter_mut().for_each(|d| *d = false);
         Ok(())

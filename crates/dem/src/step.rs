@@ -12,13 +12,16 @@
 //! No force is scattered and every sum is taken in an order fixed by indices and chunk
 //! boundaries, never by threads, so results are bit-identical whatever the thread count.
 
+use std::sync::atomic::AtomicBool;
 use std::sync::atomic::Ordering::Relaxed;
 
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::contact::TangentialState;
+use crate::contact::{
+    ContactLaw, DampingModel, NormalModel, RollingModel, TangentialModel, TangentialState,
+};
 use crate::error::DemError;
 use crate::particles::Mobility;
 use crate::world::{BodyContactHistory, World};
@@ -92,10 +95,6 @@ impl World {
         std::mem::swap(&mut self.chunk_wake_now, &mut self.chunk_wake_next);
         let (body_contacts, body_worst) = self.pass_bodies();
         let chunks = self.pass_particles();
-        let p = &mut self.particles;
-        std::mem::swap(&mut p.position, &mut self.next_position);
-        std::mem::swap(&mut p.velocity, &mut self.next_velocity);
-        std::mem::swap(&mut p.angular_velocity, &mut self.next_angular_velocity);
         let dt = self.config.dt;
         let g = self.config.gravity;
         for b in &mut self.bodies {
@@ -139,6 +138,9 @@ impl World {
                 ),
             });
         }
+        // A sleeping particle does not move, so its displacement is the one measured when
+        // it last moved: the running maximum bounds every particle's.
+        self.disp_bound2 = self.disp_bound2.max(s.max_disp2);
         let half_skin = 0.5 * self.config.skin;
         if s.max_disp2 > half_skin * half_skin {
             self.list.stale = true;
@@ -280,49 +282,180 @@ impl World {
         (count, worst)
     }
 
-    fn pass_particles(&mut self) -> Vec<ChunkStats> {
+    /// Whether chunk `c` is asleep and nobody woke it (nor touches a body): it then
+    /// costs nothing.
+    #[inline]
+    fn chunk_idle(&self, c: usize) -> bool {
+        self.chunk_dormant[c] && !self.chunk_wake_now[c].load(Relaxed) && !self.body_chunks[c]
+    }
+
+    /// Pass 2: every touching pair once, from its owner's side (the lower index), with
+    /// the history of the pair. A pair is skipped only when both its particles sleep.
+    fn pass_pairs(&mut self) -> Vec<PairStats> {
+        match LawSel::of(self.config.law) {
+            LawSel::Default => self.pass_pairs_with(DefaultLaw),
+            LawSel::TotalCap => self.pass_pairs_with(TotalCapLaw),
+            LawSel::Any => self.pass_pairs_with(AnyLaw(self.config.law)),
+        }
+    }
+
+    fn pass_pairs_with<L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
         let n = self.particles.len();
+        let n_chunks = n.div_ceil(CHUNK);
+        let sleep_on = self.config.sleep.enabled;
+        // A chunk of owners is skipped when it and every chunk holding a partner of it idle.
+        let skip: Vec<bool> = (0..n_chunks)
+            .map(|c| sleep_on && (c..=self.chunk_reach[c] as usize).all(|d| self.chunk_idle(d)))
+            .collect();
         let dt = self.config.dt;
-        let g = self.config.gravity;
-        let law = self.config.law;
         let nm = self.n_materials;
         let params = &self.params;
-        let walls = &self.walls;
-        let stride = self.wall_stride;
-        self.next_position.resize(n, DVec3::ZERO);
-        self.next_velocity.resize(n, DVec3::ZERO);
-        self.next_angular_velocity.resize(n, DVec3::ZERO);
         let list = &mut self.list;
-        let (offsets, partner, reference) = (&list.offsets, &list.partner, &list.reference);
-        // Each chunk of particles owns the contiguous run of list entries of its particles.
-        let mut hist_chunks = Vec::with_capacity(n.div_ceil(CHUNK));
-        let mut touch_chunks = Vec::with_capacity(n.div_ceil(CHUNK));
+        // Two particles have closed their gap by at most twice the largest displacement
+        // since the build: an owner whose smallest gap is wider has nothing touching.
+        let closing = 2.0 * self.disp_bound2.sqrt() * (1.0 + 1e-9) + list.gap_margin;
+        let min_gap = &list.min_gap[..];
+        self.pair_out
+            .resize(list.partner.len(), PairForce::default());
+        let (offsets, partner) = (&list.offsets, &list.partner);
+        // Each chunk of owners owns the contiguous run of list entries of its particles.
+        let mut parts = Vec::with_capacity(n_chunks);
         {
             let mut hist: &mut [TangentialState] = &mut list.history;
             let mut touch: &mut [bool] = &mut list.touching;
-            for c in 0..n.div_ceil(CHUNK) {
+            let mut out: &mut [PairForce] = &mut self.pair_out;
+            for c in 0..n_chunks {
                 let lo = offsets[c * CHUNK] as usize;
                 let hi = offsets[((c + 1) * CHUNK).min(n)] as usize;
                 let (h, rest_h) = std::mem::take(&mut hist).split_at_mut(hi - lo);
                 let (t, rest_t) = std::mem::take(&mut touch).split_at_mut(hi - lo);
-                hist_chunks.push(h);
-                touch_chunks.push(t);
+                let (o, rest_o) = std::mem::take(&mut out).split_at_mut(hi - lo);
+                parts.push((h, t, o));
                 hist = rest_h;
                 touch = rest_t;
+                out = rest_o;
             }
         }
-        let sleep_cfg = self.config.sleep;
-        let (wake_now, wake_next) = (&self.wake_now, &self.wake_next);
-        let wall_near = &self.wall_near;
-        let (chunk_wake_now, chunk_wake_next) = (&self.chunk_wake_now, &self.chunk_wake_next);
+        let p = &self.particles;
+        let (pos, vel, omega, radius, mat) = (
+            &p.position[..],
+            &p.velocity[..],
+            &p.angular_velocity[..],
+            &p.radius[..],
+            &p.material[..],
+        );
+        let (sleep, wake_now, pair_flag) = (&self.sleep, &self.wake_now, &self.pair_flag);
+        let awake = |i: usize| !sleep[i].asleep || wake_now[i].load(Relaxed);
+        parts
+            .into_par_iter()
+            .enumerate()
+            .map(|(c, (hs, tch, outs))| {
+                let law = lw.law();
+                let mut st = PairStats::default();
+                if skip[c] {
+                    return st;
+                }
+                let entry0 = offsets[c * CHUNK] as usize;
+                let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let offs = &offsets[first..=last];
+                for ((i, o), &gap) in (first..last)
+                    .zip(offs.windows(2))
+                    .zip(&min_gap[first..last])
+                {
+                    let (k0, k1) = (o[0] as usize, o[1] as usize);
+                    if gap > closing {
+                        continue; // nothing can touch yet (and nothing touched: gap < 0)
+                    }
+                    let x = pos[i];
+                    let r = radius[i];
+                    let awake_i = !sleep_on || awake(i);
+                    for (k, &j) in (k0..k1).zip(&partner[k0..k1]) {
+                        let kl = k - entry0;
+                        let j = j as usize;
+                        if !awake_i && !awake(j) {
+                            continue; // both asleep: the pair is frozen
+                        }
+                        let d = x - pos[j];
+                        let rsum = r + radius[j];
+                        let d2 = d.length_squared();
+                        if d2 >= rsum * rsum {
+                            if tch[kl] {
+                                tch[kl] = false;
+                                hs[kl] = TangentialState::default();
+                            }
+                            continue;
+                        }
+                        tch[kl] = true;
+                        let dist = d2.sqrt();
+                        let nrm = d / dist;
+                        let delta = rsum - dist;
+                        // Lever arms to the middle of the overlap: they add up to the
+                        // distance, so contact torques conserve angular momentum. The sums
+                        // are written symmetrically in i and j: computed from j's side, every
+                        // vector would come out exactly negated, so the partner's force is the
+                        // negation of the owner's and its torque uses the same n × F_t.
+                        let li = r - 0.5 * delta;
+                        let lj = radius[j] - 0.5 * delta;
+                        let v_rel = (vel[i] - vel[j]) - (li * omega[i] + lj * omega[j]).cross(nrm);
+                        let cp = &params[mat[i] as usize * nm + mat[j] as usize];
+                        let cf = law.force(cp, &mut hs[kl], nrm, delta, v_rel, dt);
+                        outs[kl] = PairForce {
+                            force: cf.force,
+                            torque_owner: law.torque(&cf, nrm, li, cp.mu_roll),
+                            torque_partner: law.torque(&cf, nrm, lj, cp.mu_roll),
+                        };
+                        pair_flag[i].store(true, Relaxed);
+                        pair_flag[j].store(true, Relaxed);
+                        st.pair_contacts += 1;
+                        st.overlap.take(delta / r.min(radius[j]), i);
+                    }
+                }
+                st
+            })
+            .collect()
+    }
+
+    /// Pass 3: each particle sums its pair forces (in ascending partner order), adds its
+    /// walls, the body forces and gravity, and integrates in place.
+    fn pass_particles(&mut self) -> Vec<ChunkStats> {
+        let pairs = self.pass_pairs();
+        match LawSel::of(self.config.law) {
+            LawSel::Default => self.pass_particles_with(DefaultLaw, pairs),
+            LawSel::TotalCap => self.pass_particles_with(TotalCapLaw, pairs),
+            LawSel::Any => self.pass_particles_with(AnyLaw(self.config.law), pairs),
+        }
+    }
+
+    fn pass_particles_with<L: LawOf>(&mut self, lw: L, pairs: Vec<PairStats>) -> Vec<ChunkStats> {
+        let n = self.particles.len();
+        let stride = self.wall_stride;
         let p = &mut self.particles;
-        let (pos, vel, omega) = (&p.position, &p.velocity, &p.angular_velocity);
-        let (radius, mass, inertia, mat, mobility) =
-            (&p.radius, &p.mass, &p.inertia, &p.material, &p.mobility);
-        self.next_position
+        let ctx = ParticleCtx {
+            dt: self.config.dt,
+            g: self.config.gravity,
+            nm: self.n_materials,
+            params: &self.params,
+            walls: &self.walls,
+            list: &self.list,
+            pair_out: &self.pair_out,
+            pair_flag: &self.pair_flag,
+            sleep_cfg: self.config.sleep,
+            wake_now: &self.wake_now,
+            wake_next: &self.wake_next,
+            chunk_wake_now: &self.chunk_wake_now,
+            chunk_wake_next: &self.chunk_wake_next,
+            wall_near: &self.wall_near,
+            radius: &p.radius,
+            mass: &p.mass,
+            inertia: &p.inertia,
+            material: &p.material,
+            mobility: &p.mobility,
+            n,
+        };
+        p.position
             .par_chunks_mut(CHUNK)
-            .zip(self.next_velocity.par_chunks_mut(CHUNK))
-            .zip(self.next_angular_velocity.par_chunks_mut(CHUNK))
+            .zip(p.velocity.par_chunks_mut(CHUNK))
+            .zip(p.angular_velocity.par_chunks_mut(CHUNK))
             .zip(p.force.par_chunks_mut(CHUNK))
             .zip(p.torque.par_chunks_mut(CHUNK))
             .zip(self.wall_history.par_chunks_mut(CHUNK * stride))
@@ -335,11 +468,7 @@ impl World {
                     .par_chunks_mut(CHUNK)
                     .zip(self.chunk_dormant.par_iter_mut()),
             )
-            .zip(
-                hist_chunks
-                    .into_par_iter()
-                    .zip(touch_chunks.into_par_iter()),
-            )
+            .zip(pairs.into_par_iter())
             .enumerate()
             .map(
                 |(
@@ -349,174 +478,333 @@ impl World {
                             (((((((((xs, vs), ws), fs), ts), whs), wts), bfs), bts), has_body),
                             (sls, dormant),
                         ),
-                        (hs, tch),
+                        ps,
                     ),
                 )| {
-                    let mut st = ChunkStats::default();
-                    // Only chunks with a particle touching a body read the body forces.
-                    let with_body = std::mem::take(has_body);
-                    // A chunk whose particles all sleep, that nobody woke, costs nothing.
-                    if sleep_cfg.enabled {
-                        let woken = chunk_wake_now[c].load(Relaxed);
-                        if woken {
-                            chunk_wake_now[c].store(false, Relaxed);
-                        }
-                        if *dormant && !woken && !with_body {
-                            return st;
-                        }
-                    }
-                    let entry0 = offsets[c * CHUNK] as usize;
-                    for l in 0..xs.len() {
-                        let i = c * CHUNK + l;
-                        let x = pos[i];
-                        let v = vel[i];
-                        let w = omega[i];
-                        let r = radius[i];
-                        if sleep_cfg.enabled {
-                            let sl = &mut sls[l];
-                            let woken = wake_now[i].load(Relaxed);
-                            if woken {
-                                wake_now[i].store(false, Relaxed);
-                            }
-                            if sl.asleep && !woken {
-                                if sl.copies_owed > 0 {
-                                    // The other half of the double buffer still holds an
-                                    // older state: give it this one, once.
-                                    sl.copies_owed -= 1;
-                                    xs[l] = x;
-                                    vs[l] = v;
-                                    ws[l] = w;
-                                }
-                                continue;
-                            }
-                            if sl.asleep {
-                                sl.asleep = false;
-                                sl.quiet = 0;
-                            }
-                        }
-                        let (mut f, mut t) = if with_body {
-                            (std::mem::take(&mut bfs[l]), std::mem::take(&mut bts[l]))
-                        } else {
-                            (DVec3::ZERO, DVec3::ZERO)
-                        };
-                        let (k0, k1) = (offsets[i] as usize, offsets[i + 1] as usize);
-                        for (kl, &j) in (k0 - entry0..k1 - entry0).zip(&partner[k0..k1]) {
-                            let j = j as usize;
-                            let d = x - pos[j];
-                            let rsum = r + radius[j];
-                            let d2 = d.length_squared();
-                            if d2 >= rsum * rsum {
-                                if tch[kl] {
-                                    tch[kl] = false;
-                                    hs[kl] = TangentialState::default();
-                                }
-                                continue;
-                            }
-                            tch[kl] = true;
-                            let dist = d2.sqrt();
-                            let nrm = d / dist;
-                            let delta = rsum - dist;
-                            // Lever arms to the middle of the overlap: they add up to the
-                            // distance, so contact torques conserve angular momentum. The
-                            // sums below are written symmetrically in i and j, so the copy
-                            // of this pair under j computes exactly the opposite force.
-                            let li = r - 0.5 * delta;
-                            let lj = radius[j] - 0.5 * delta;
-                            let v_rel = (v - vel[j]) - (li * w + lj * omega[j]).cross(nrm);
-                            let cp = &params[mat[i] as usize * nm + mat[j] as usize];
-                            let cf = law.force(cp, &mut hs[kl], nrm, delta, v_rel, dt);
-                            f += cf.force;
-                            t += law.torque(&cf, nrm, li, cp.mu_roll);
-                            if i < j {
-                                st.pair_contacts += 1;
-                            }
-                            st.overlap.take(delta / r.min(radius[j]), i);
-                        }
-                        let touch = &mut wts[l];
-                        // Only walls within reach at the last list build (or moving).
-                        let mut near = wall_near[i] | *touch;
-                        while near != 0 {
-                            let wi = near.trailing_zeros() as usize;
-                            near &= near - 1;
-                            let wall = &walls[wi];
-                            let dist = wall.distance(x);
-                            let delta = r - dist;
-                            let bit = 1u64 << wi;
-                            if delta <= 0.0 {
-                                if *touch & bit != 0 {
-                                    *touch &= !bit;
-                                    whs[l * stride + wi] = TangentialState::default();
-                                }
-                                continue;
-                            }
-                            *touch |= bit;
-                            let h = &mut whs[l * stride + wi];
-                            let nrm = wall.normal;
-                            let v_rel = v - dist * w.cross(nrm) - wall.velocity;
-                            let cp = &params[mat[i] as usize * nm + wall.material as usize];
-                            let cf = law.force(cp, h, nrm, delta, v_rel, dt);
-                            f += cf.force;
-                            t += law.torque(&cf, nrm, dist, cp.mu_roll);
-                            st.wall_contacts += 1;
-                            st.overlap.take(delta / r, i);
-                        }
-                        fs[l] = f;
-                        ts[l] = t;
-                        if mobility[i] == Mobility::Fixed {
-                            xs[l] = x;
-                            vs[l] = v;
-                            ws[l] = w;
-                            continue;
-                        }
-                        let mut v_new = v + (f / mass[i] + g) * dt;
-                        let x_new = x + v_new * dt;
-                        let mut w_new = w + t / inertia[i] * dt;
-                        if sleep_cfg.enabled {
-                            let sl = &mut sls[l];
-                            let quiet = v_new.length_squared() < sleep_cfg.speed * sleep_cfg.speed
-                                && w_new.length_squared()
-                                    < sleep_cfg.angular_speed * sleep_cfg.angular_speed;
-                            if quiet {
-                                sl.quiet = sl.quiet.saturating_add(1);
-                                if sl.quiet >= sleep_cfg.quiet_steps {
-                                    sl.asleep = true;
-                                    sl.copies_owed = 1;
-                                    v_new = DVec3::ZERO;
-                                    w_new = DVec3::ZERO;
-                                }
-                            } else {
-                                sl.quiet = 0;
-                                // A moving particle wakes its listed neighbours next step.
-                                for &j in &partner[k0..k1] {
-                                    wake_next[j as usize].store(true, Relaxed);
-                                    chunk_wake_next[j as usize / CHUNK].store(true, Relaxed);
-                                }
-                            }
-                        }
-                        vs[l] = v_new;
-                        xs[l] = x_new;
-                        ws[l] = w_new;
-                        if !(x_new.is_finite() && v_new.is_finite() && w_new.is_finite())
-                            && st.non_finite.is_none()
-                        {
-                            st.non_finite = Some(i);
-                        }
-                        st.kinetic += 0.5 * mass[i] * v_new.length_squared()
-                            + 0.5 * inertia[i] * w_new.length_squared();
-                        st.max_speed2 = st.max_speed2.max(v_new.length_squared());
-                        st.max_disp2 = st.max_disp2.max((x_new - reference[i]).length_squared());
-                    }
-                    if sleep_cfg.enabled {
-                        *dormant = sls.iter().enumerate().all(|(l, sl)| {
-                            (sl.asleep && sl.copies_owed == 0)
-                                || mobility[c * CHUNK + l] == Mobility::Fixed
-                        });
-                    }
-                    st
+                    let chunk = ChunkMut {
+                        xs,
+                        vs,
+                        ws,
+                        fs,
+                        ts,
+                        whs,
+                        wts,
+                        bfs,
+                        bts,
+                        has_body,
+                        sls,
+                        dormant,
+                    };
+                    ctx.chunk(lw, c, chunk, ps)
                 },
             )
             .collect()
     }
+}
+
+/// What every chunk of the particle pass reads.
+struct ParticleCtx<'a> {
+    dt: f64,
+    g: DVec3,
+    nm: usize,
+    params: &'a [crate::material::ContactParams],
+    walls: &'a [crate::wall::PlaneWall],
+    list: &'a crate::neighbor::NeighborList,
+    pair_out: &'a [PairForce],
+    pair_flag: &'a [AtomicBool],
+    sleep_cfg: crate::world::SleepConfig,
+    wake_now: &'a [AtomicBool],
+    wake_next: &'a [AtomicBool],
+    chunk_wake_now: &'a [AtomicBool],
+    chunk_wake_next: &'a [AtomicBool],
+    wall_near: &'a [u64],
+    radius: &'a [f64],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    material: &'a [crate::material::MaterialId],
+    mobility: &'a [Mobility],
+    n: usize,
+}
+
+/// What one chunk of the particle pass writes.
+struct ChunkMut<'a> {
+    xs: &'a mut [DVec3],
+    vs: &'a mut [DVec3],
+    ws: &'a mut [DVec3],
+    fs: &'a mut [DVec3],
+    ts: &'a mut [DVec3],
+    whs: &'a mut [TangentialState],
+    wts: &'a mut [u64],
+    bfs: &'a mut [DVec3],
+    bts: &'a mut [DVec3],
+    has_body: &'a mut bool,
+    sls: &'a mut [crate::world::SleepState],
+    dormant: &'a mut bool,
+}
+
+impl ParticleCtx<'_> {
+    /// Chunk `c` of the particle pass.
+    #[inline(always)]
+    fn chunk<L: LawOf>(&self, lw: L, c: usize, m: ChunkMut<'_>, ps: PairStats) -> ChunkStats {
+        let law = lw.law();
+        let sleep_cfg = self.sleep_cfg;
+        let (dt, g, nm) = (self.dt, self.g, self.nm);
+        let mut st = ChunkStats {
+            pair_contacts: ps.pair_contacts,
+            overlap: ps.overlap,
+            ..ChunkStats::default()
+        };
+        // Only chunks with a particle touching a body read the body forces.
+        let with_body = std::mem::take(m.has_body);
+        // A chunk whose particles all sleep, that nobody woke, costs nothing.
+        if sleep_cfg.enabled {
+            let woken = self.chunk_wake_now[c].load(Relaxed);
+            if woken {
+                self.chunk_wake_now[c].store(false, Relaxed);
+            }
+            if *m.dormant && !woken && !with_body {
+                return st;
+            }
+        }
+        // This chunk's slices of every per-particle array, all of length `len`.
+        let first = c * CHUNK;
+        let len = m.xs.len();
+        let range = first..first + len;
+        let (xs, vs, ws, fs, ts, wts) = (
+            &mut m.xs[..len],
+            &mut m.vs[..len],
+            &mut m.ws[..len],
+            &mut m.fs[..len],
+            &mut m.ts[..len],
+            &mut m.wts[..len],
+        );
+        let radius = &self.radius[range.clone()];
+        let mass = &self.mass[range.clone()];
+        let inertia = &self.inertia[range.clone()];
+        let material = &self.material[range.clone()];
+        let mobility = &self.mobility[range.clone()];
+        let wall_near = &self.wall_near[range.clone()];
+        let pair_flag = &self.pair_flag[range.clone()];
+        let reference = &self.list.reference[range.clone()];
+        let offsets = &self.list.offsets[first..=first + len];
+        let list = self.list;
+        let whs = &mut *m.whs;
+        for l in 0..len {
+            let i = first + l;
+            if sleep_cfg.enabled {
+                let sl = &mut m.sls[l];
+                let woken = self.wake_now[i].load(Relaxed);
+                if woken {
+                    self.wake_now[i].store(false, Relaxed);
+                }
+                if sl.asleep && !woken {
+                    continue;
+                }
+                if sl.asleep {
+                    sl.asleep = false;
+                    sl.quiet = 0;
+                }
+            }
+            let x = xs[l];
+            let v = vs[l];
+            let w = ws[l];
+            let r = radius[l];
+            let (mut f, mut t) = if with_body {
+                (std::mem::take(&mut m.bfs[l]), std::mem::take(&mut m.bts[l]))
+            } else {
+                (DVec3::ZERO, DVec3::ZERO)
+            };
+            let (k0, k1) = (offsets[l] as usize, offsets[l + 1] as usize);
+            if pair_flag[l].load(Relaxed) {
+                pair_flag[l].store(false, Relaxed);
+                // Ascending partner order: lower partners (the transposed items, owners
+                // ascending), then the own entries.
+                for q in list.rev_range(i) {
+                    let k = list.rev_entry[q] as usize;
+                    if list.touching[k] {
+                        f -= self.pair_out[k].force;
+                        t += self.pair_out[k].torque_partner;
+                    }
+                }
+                for k in k0..k1 {
+                    if list.touching[k] {
+                        f += self.pair_out[k].force;
+                        t += self.pair_out[k].torque_owner;
+                    }
+                }
+            }
+            let touch = &mut wts[l];
+            // Only walls within reach at the last list build (or moving).
+            let mut near = wall_near[l] | *touch;
+            while near != 0 {
+                let wi = near.trailing_zeros() as usize;
+                near &= near - 1;
+                let wall = &self.walls[wi];
+                let dist = wall.distance(x);
+                let delta = r - dist;
+                let bit = 1u64 << wi;
+                let h = &mut whs[wi * CHUNK + l];
+                if delta <= 0.0 {
+                    if *touch & bit != 0 {
+                        *touch &= !bit;
+                        *h = TangentialState::default();
+                    }
+                    continue;
+                }
+                *touch |= bit;
+                let nrm = wall.normal;
+                let v_rel = v - dist * w.cross(nrm) - wall.velocity;
+                let cp = &self.params[material[l] as usize * nm + wall.material as usize];
+                let cf = law.force(cp, h, nrm, delta, v_rel, dt);
+                f += cf.force;
+                t += law.torque(&cf, nrm, dist, cp.mu_roll);
+                st.wall_contacts += 1;
+                st.overlap.take(delta / r, i);
+            }
+            fs[l] = f;
+            ts[l] = t;
+            if mobility[l] == Mobility::Fixed {
+                continue;
+            }
+            let mut v_new = v + (f / mass[l] + g) * dt;
+            let x_new = x + v_new * dt;
+            // A zero torque (every particle under the paper's rolling law) changes ω by
+            // exactly ±0: adding t itself gives the same bits without the division.
+            let mut w_new = if t == DVec3::ZERO {
+                w + t
+            } else {
+                w + t / inertia[l] * dt
+            };
+            if sleep_cfg.enabled {
+                let sl = &mut m.sls[l];
+                let quiet = v_new.length_squared() < sleep_cfg.speed * sleep_cfg.speed
+                    && w_new.length_squared() < sleep_cfg.angular_speed * sleep_cfg.angular_speed;
+                if quiet {
+                    sl.quiet = sl.quiet.saturating_add(1);
+                    if sl.quiet >= sleep_cfg.quiet_steps {
+                        sl.asleep = true;
+                        v_new = DVec3::ZERO;
+                        w_new = DVec3::ZERO;
+                    }
+                } else {
+                    sl.quiet = 0;
+                    // A moving particle wakes its listed neighbours next step.
+                    let lower = &list.rev_owner[list.rev_range(i)];
+                    for &j in lower.iter().chain(&list.partner[k0..k1]) {
+                        self.wake_next[j as usize].store(true, Relaxed);
+                        self.chunk_wake_next[j as usize / CHUNK].store(true, Relaxed);
+                    }
+                }
+            }
+            vs[l] = v_new;
+            xs[l] = x_new;
+            ws[l] = w_new;
+            if !(x_new.is_finite() && v_new.is_finite() && w_new.is_finite())
+                && st.non_finite.is_none()
+            {
+                st.non_finite = Some(i);
+            }
+            st.kinetic +=
+                0.5 * mass[l] * v_new.length_squared() + 0.5 * inertia[l] * w_new.length_squared();
+            st.max_speed2 = st.max_speed2.max(v_new.length_squared());
+            st.max_disp2 = st.max_disp2.max((x_new - reference[l]).length_squared());
+        }
+        if sleep_cfg.enabled {
+            *m.dormant = m
+                .sls
+                .iter()
+                .zip(mobility)
+                .all(|(sl, &mob)| sl.asleep || mob == Mobility::Fixed);
+        }
+        debug_assert!(self.n >= first + len);
+        st
+    }
+}
+
+/// Which contact law a pass is compiled for: the common ones are constants, so their
+/// sub-model choices fold away; any other is read at run time.
+#[derive(Clone, Copy)]
+enum LawSel {
+    Default,
+    TotalCap,
+    Any,
+}
+
+impl LawSel {
+    fn of(law: ContactLaw) -> Self {
+        if law == DefaultLaw.law() {
+            LawSel::Default
+        } else if law == TotalCapLaw.law() {
+            LawSel::TotalCap
+        } else {
+            LawSel::Any
+        }
+    }
+}
+
+/// A contact law known at compile time (or not).
+trait LawOf: Copy + Send + Sync {
+    fn law(self) -> ContactLaw;
+}
+
+/// `ContactLaw::default()`: Hooke, literal Voigt dashpot, cap on the spring, the paper's
+/// rolling law.
+#[derive(Clone, Copy)]
+struct DefaultLaw;
+
+impl LawOf for DefaultLaw {
+    #[inline(always)]
+    fn law(self) -> ContactLaw {
+        ContactLaw {
+            normal: NormalModel::Hooke,
+            damping: DampingModel::Viscous,
+            tangential: TangentialModel::HistorySpringCap,
+            rolling: RollingModel::PaperThreshold,
+        }
+    }
+}
+
+/// The default law with the cap on spring + dashpot (LAMMPS `gran/hooke/history`).
+#[derive(Clone, Copy)]
+struct TotalCapLaw;
+
+impl LawOf for TotalCapLaw {
+    #[inline(always)]
+    fn law(self) -> ContactLaw {
+        ContactLaw {
+            tangential: TangentialModel::HistoryTotalCap,
+            ..DefaultLaw.law()
+        }
+    }
+}
+
+/// Any other law, read at run time.
+#[derive(Clone, Copy)]
+struct AnyLaw(ContactLaw);
+
+impl LawOf for AnyLaw {
+    #[inline(always)]
+    fn law(self) -> ContactLaw {
+        self.0
+    }
+}
+
+/// The result of one touching pair at this step, from its owner's side.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct PairForce {
+    /// Force on the owner (N); the partner gets its negation.
+    pub force: DVec3,
+    /// Torque on the owner (N·m).
+    pub torque_owner: DVec3,
+    /// Torque on the partner (N·m).
+    pub torque_partner: DVec3,
+}
+
+/// What the pair pass measures per chunk of owners.
+#[derive(Clone, Copy, Default)]
+struct PairStats {
+    pair_contacts: usize,
+    overlap: Worst,
 }
 
 /// Buffers of the body pass, reused from step to step.

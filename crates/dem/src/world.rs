@@ -102,8 +102,6 @@ pub(crate) struct BodyContactHistory {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(crate) struct SleepState {
     pub asleep: bool,
-    /// Copies of its state still owed to the other half of the double buffer.
-    pub copies_owed: u8,
     pub quiet: u32,
 }
 
@@ -118,11 +116,16 @@ pub struct World {
     pub(crate) time: f64,
     pub(crate) steps: u64,
     pub(crate) list: NeighborList,
-    /// The state being written by a step while the current one is read (swapped after).
-    pub(crate) next_position: Vec<DVec3>,
-    pub(crate) next_velocity: Vec<DVec3>,
-    pub(crate) next_angular_velocity: Vec<DVec3>,
-    /// `wall_stride` entries per particle.
+    /// Per list entry: the force and torques of the pair at this step (valid where the
+    /// entry is touching), written by the pair pass and summed by the particle pass.
+    pub(crate) pair_out: Vec<crate::step::PairForce>,
+    /// Set during the pair pass on both particles of every touching pair.
+    pub(crate) pair_flag: Vec<std::sync::atomic::AtomicBool>,
+    /// Per chunk of owners, the last chunk that holds one of their partners.
+    pub(crate) chunk_reach: Vec<u32>,
+    /// `wall_stride` entries per particle, laid out by chunk of the particle pass, then
+    /// by wall, then by particle (`wall_slot`), so that one wall's histories of
+    /// consecutive particles are contiguous.
     pub(crate) wall_history: Vec<TangentialState>,
     pub(crate) wall_stride: usize,
     /// Bit w set when the particle touched wall w at the last step.
@@ -131,6 +134,9 @@ pub struct World {
     pub(crate) wall_near: Vec<u64>,
     /// Largest particle radius at the last list build (m).
     pub(crate) r_max: f64,
+    /// Largest squared displacement of any particle since the last list build, as
+    /// measured at the end of each step (m²): bounds how far every particle has moved.
+    pub(crate) disp_bound2: f64,
     pub(crate) body_history: Vec<BodyContactHistory>,
     pub(crate) body_scratch: crate::step::BodyScratch,
     /// Per-particle force and torque from bodies, written by the body pass and consumed
@@ -335,14 +341,20 @@ impl World {
             time: 0.0,
             steps: 0,
             list: NeighborList::new(config.skin),
-            next_position: Vec::new(),
-            next_velocity: Vec::new(),
-            next_angular_velocity: Vec::new(),
-            wall_history: vec![TangentialState::default(); n * wall_stride],
+            pair_out: Vec::new(),
+            pair_flag: (0..n)
+                .map(|_| std::sync::atomic::AtomicBool::new(false))
+                .collect(),
+            chunk_reach: Vec::new(),
+            wall_history: vec![
+                TangentialState::default();
+                n.div_ceil(crate::step::CHUNK) * crate::step::CHUNK * wall_stride
+            ],
             wall_stride,
             wall_touch: vec![0; n],
             wall_near: vec![0; n],
             r_max: 0.0,
+            disp_bound2: 0.0,
             body_history: Vec::new(),
             body_scratch: Default::default(),
             body_force: vec![DVec3::ZERO; n],
@@ -462,6 +474,8 @@ impl World {
                 !(mobility[i] == Mobility::Fixed && mobility[j] == Mobility::Fixed)
             });
         self.r_max = self.particles.max_radius();
+        self.disp_bound2 = 0.0;
+        self.chunk_reach = self.list.partner_chunk_reach(crate::step::CHUNK);
         // Walls a particle can reach before the next build (it moves less than half the
         // skin meanwhile); moving walls are always checked.
         let skin = self.config.skin;
@@ -513,14 +527,16 @@ impl World {
         Ok(())
     }
 
-    /// Each listed pair once: (particle, entry) with partner > particle.
+    /// Each listed pair once: (owner, entry).
     fn list_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
-        (0..self.particles.len()).flat_map(move |i| {
-            self.list
-                .range(i)
-                .filter(move |&k| self.list.partner[k] as usize > i)
-                .map(move |k| (i, k))
-        })
+        (0..self.particles.len()).flat_map(move |i| self.list.range(i).map(move |k| (i, k)))
+    }
+
+    /// Index of the history of particle `i` against wall `w` in `wall_history`.
+    #[inline]
+    pub(crate) fn wall_slot(&self, i: usize, w: usize) -> usize {
+        use crate::step::CHUNK;
+        (i / CHUNK) * CHUNK * self.wall_stride + w * CHUNK + i % CHUNK
     }
 
     /// Whether particle `i` sleeps (false when out of range).
@@ -570,9 +586,7 @@ impl World {
                     if law.tangential != TangentialModel::None {
                         e += 0.5
                             * c.k_s
-                            * self.wall_history[i * self.wall_stride + w]
-                                .xi
-                                .length_squared();
+                            * self.wall_history[self.wall_slot(i, w)].xi.length_squared();
                     }
                 }
             }
@@ -607,14 +621,15 @@ impl Clone for World {
             time: self.time,
             steps: self.steps,
             list: self.list.clone(),
-            next_position: self.next_position.clone(),
-            next_velocity: self.next_velocity.clone(),
-            next_angular_velocity: self.next_angular_velocity.clone(),
+            pair_out: self.pair_out.clone(),
+            pair_flag: copy(&self.pair_flag),
+            chunk_reach: self.chunk_reach.clone(),
             wall_history: self.wall_history.clone(),
             wall_stride: self.wall_stride,
             wall_touch: self.wall_touch.clone(),
             wall_near: self.wall_near.clone(),
             r_max: self.r_max,
+            disp_bound2: self.disp_bound2,
             body_history: self.body_history.clone(),
             body_scratch: Default::default(),
             body_force: self.body_force.clone(),
