@@ -130,19 +130,29 @@ fn finds_concealed_drag_and_the_refit_runs() {
     assert!(json["located"].as_array().is_some_and(|l| !l.is_empty()));
     let best = &json["candidates"][0];
     assert_eq!(best["effects"], serde_json::json!(["drag"]), "{best}");
-    for key in ["params", "score", "rmse_before", "rmse_after", "p_value"] {
+    assert_eq!(best["effect"], "drag", "{best}");
+    for key in [
+        "effect",
+        "params",
+        "uncertainty",
+        "score",
+        "rmse_before",
+        "rmse_after",
+        "p_value",
+    ] {
         assert!(
             best.get(key).is_some(),
             "candidates[0] has no `{key}`: {best}"
         );
     }
-    let p = &best["params"][0];
+    let value = best["params"]["cd_area_m2"].as_f64().unwrap();
+    assert!((value - 0.02).abs() <= 0.1 * 0.02, "C_d A = {value} m^2");
+    let se = best["uncertainty"]["cd_area_m2"].as_f64().unwrap();
+    assert!(se.is_finite() && se > 0.0, "uncertainty {se}");
+    let p = &best["parameters"][0];
     assert_eq!(p["effect"], "drag");
     assert_eq!(p["field"], "cd_area_m2");
-    let value = p["value"].as_f64().unwrap();
-    assert!((value - 0.02).abs() <= 0.1 * 0.02, "C_d A = {value} m^2");
-    let se = p["change_se"].as_f64().unwrap();
-    assert!(se.is_finite() && se > 0.0, "uncertainty {se}");
+    assert_eq!(p["value"].as_f64(), Some(value));
     let (before, after) = (
         best["rmse_before"].as_f64().unwrap(),
         best["rmse_after"].as_f64().unwrap(),

@@ -26,6 +26,7 @@ pub mod locate;
 pub mod report;
 pub mod sim;
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -162,6 +163,9 @@ pub struct ParamValue {
     pub field: &'static str,
     /// The field's value after the refit.
     pub value: f64,
+    /// Standard error of the field's value (the change's, carried through the field's
+    /// relation to the fitted parameter).
+    pub value_se: f64,
     /// Unit of the field.
     pub field_unit: &'static str,
 }
@@ -169,10 +173,16 @@ pub struct ParamValue {
 /// A candidate: one effect or a small combination, refined and scored.
 #[derive(Debug, Clone, Serialize)]
 pub struct Candidate {
+    /// Its name: the effects' keys joined by `+` (`drag`, `drag+cog_y`).
+    pub effect: String,
     /// Its effects.
     pub effects: Vec<Effect>,
-    /// The fitted parameters.
-    pub params: Vec<ParamValue>,
+    /// The refitted scenario fields and their values (field → value, field units).
+    pub params: BTreeMap<String, f64>,
+    /// Jackknife standard error of each field's value (field → s.e., field units).
+    pub uncertainty: BTreeMap<String, f64>,
+    /// The fitted parameters in full: change, its s.e., the field written.
+    pub parameters: Vec<ParamValue>,
     /// Information criterion on held-out trials (lower is better): N·L̄ + k ln N with
     /// L̄ the mean held-out loss, N = trials × channels, k parameters.
     pub score: f64,
@@ -205,11 +215,7 @@ pub struct Candidate {
 impl Candidate {
     /// The candidate's name: effect keys joined by `+`.
     pub fn name(&self) -> String {
-        self.effects
-            .iter()
-            .map(|e| e.key())
-            .collect::<Vec<_>>()
-            .join("+")
+        self.effect.clone()
     }
 }
 
@@ -446,11 +452,14 @@ pub fn diagnose(
     }
     if n < 3 {
         diag.not_judged.push(whole(format!(
-            "{n} trial(s): scoring a candidate on held-out trials needs at least 3 (fit on \
-             the others, test on each in turn)"
+            "{}: scoring a candidate on held-out trials needs at least 3 (fit on \
+             the others, test on each in turn)",
+            trials_words(n)
         )));
-        diag.verdict_text =
-            format!("Not judged: {n} trial(s) are too few for a verdict (at least 3 are needed).");
+        diag.verdict_text = format!(
+            "Not judged: {} are too few for a verdict (at least 3 are needed).",
+            trials_words(n)
+        );
         diag.simulations = sim.runs();
         diag.data = Some(data);
         return Ok(diag);
@@ -551,7 +560,7 @@ pub fn diagnose(
         } else {
             0.0
         };
-        let params = r
+        let parameters: Vec<ParamValue> = r
             .effects
             .iter()
             .zip(&r.theta)
@@ -559,6 +568,12 @@ pub fn diagnose(
             .map(|((&e, &th), &se)| {
                 let p = e.param(model);
                 let (field, value, field_unit) = e.physical(sim.base(), th);
+                // H = 1/softness: s.e.(H) = s.e.(softness) H².
+                let value_se = if e == Effect::Plastic && value.is_finite() {
+                    se * value * value
+                } else {
+                    se
+                };
                 ParamValue {
                     effect: e,
                     name: p.name,
@@ -567,13 +582,28 @@ pub fn diagnose(
                     unit: p.unit,
                     field,
                     value,
+                    value_se,
                     field_unit,
                 }
             })
             .collect();
         Candidate {
+            effect: r
+                .effects
+                .iter()
+                .map(|e| e.key())
+                .collect::<Vec<_>>()
+                .join("+"),
             effects: r.effects.clone(),
-            params,
+            params: parameters
+                .iter()
+                .map(|p| (p.field.to_string(), p.value))
+                .collect(),
+            uncertainty: parameters
+                .iter()
+                .map(|p| (p.field.to_string(), p.value_se))
+                .collect(),
+            parameters,
             score: n_eff * mean + k * n_eff.ln(),
             heldout_loss: mean,
             heldout_losses: ho.losses,
@@ -685,7 +715,7 @@ pub fn diagnose(
                     .effects
                     .iter()
                     .copied()
-                    .zip(best.params.iter().map(|p| p.change))
+                    .zip(best.parameters.iter().map(|p| p.change))
                     .collect::<Vec<_>>(),
             );
             s.board = std::fs::canonicalize(&board_path).unwrap_or(board_path.clone());
@@ -743,23 +773,30 @@ pub fn diagnose(
     Ok(diag)
 }
 
+fn trials_words(n: usize) -> String {
+    if n == 1 {
+        "1 trial".into()
+    } else {
+        format!("{n} trials")
+    }
+}
+
 fn same_set(a: &[Effect], b: &[Effect]) -> bool {
     a.len() == b.len() && a.iter().all(|e| b.contains(e))
 }
 
 fn found_words(best: &Candidate, base_loss: f64) -> String {
     let params: Vec<String> = best
-        .params
+        .parameters
         .iter()
         .map(|p| {
             format!(
-                "{}: {} = {:.4} ± {:.4} {} (change {:+.4} {})",
+                "{}: {} = {} {} (change {} {})",
                 p.effect.label(),
                 p.field,
-                p.value,
-                p.change_se,
+                report::plus_minus(p.value, p.value_se),
                 p.field_unit,
-                p.change,
+                report::plus_minus(p.change, p.change_se),
                 p.unit
             )
         })

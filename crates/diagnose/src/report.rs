@@ -11,6 +11,18 @@ use crate::data::Data;
 use crate::error::DiagnoseError;
 use crate::{Diagnosis, Verdict};
 
+/// `value ± se` with as many decimals as the standard error's two leading digits need.
+pub fn plus_minus(value: f64, se: f64) -> String {
+    if !(se.is_finite() && se > 0.0) {
+        return format!("{value:.4}");
+    }
+    if !value.is_finite() {
+        return format!("{value}");
+    }
+    let decimals = (1 - se.log10().floor() as i32).clamp(0, 10) as usize;
+    format!("{value:.decimals$} ± {se:.decimals$}")
+}
+
 /// report.md: the diagnosis in plain words.
 pub fn markdown(d: &Diagnosis) -> String {
     let mut s = String::new();
@@ -85,12 +97,14 @@ pub fn markdown(d: &Diagnosis) -> String {
         let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
         for (i, c) in d.candidates.iter().enumerate() {
             let params: Vec<String> = c
-                .params
+                .parameters
                 .iter()
                 .map(|p| {
                     format!(
-                        "{} = {:.4} ± {:.4} {}",
-                        p.field, p.value, p.change_se, p.field_unit
+                        "{} = {} {}",
+                        p.field,
+                        plus_minus(p.value, p.value_se),
+                        p.field_unit
                     )
                 })
                 .collect();
@@ -321,4 +335,16 @@ pub fn write_outputs(d: &Diagnosis, out: &Path) -> Result<Vec<PathBuf>, Diagnose
         }
     }
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::plus_minus;
+
+    #[test]
+    fn plus_minus_keeps_two_digits_of_the_error() {
+        assert_eq!(plus_minus(0.11283, 2.1e-5), "0.112830 ± 0.000021");
+        assert_eq!(plus_minus(602.7414, 3.414), "602.7 ± 3.4");
+        assert_eq!(plus_minus(0.02, f64::NAN), "0.0200");
+    }
 }

@@ -107,7 +107,7 @@ fn two_trials_give_an_interval_but_no_verdict() {
     let reasons = whole_reasons(&d);
     assert_eq!(reasons.len(), 1, "{reasons:?}");
     assert!(
-        reasons[0].starts_with("2 trial(s)") && reasons[0].contains("at least 3"),
+        reasons[0].starts_with("2 trials") && reasons[0].contains("at least 3"),
         "{}",
         reasons[0]
     );

@@ -158,7 +158,7 @@ fn two_concealed_effects_are_both_found() {
         "ranked first: {}",
         best.name()
     );
-    for p in &best.params {
+    for p in &best.parameters {
         let truth = if p.effect == Effect::Drag {
             0.02
         } else {

@@ -92,7 +92,7 @@ pub fn show(d: &Diagnosis) {
     }
     for c in &d.candidates {
         let p: Vec<String> = c
-            .params
+            .parameters
             .iter()
             .map(|p| format!("{} {:+.5} ± {:.5}", p.name, p.change, p.change_se))
             .collect();
@@ -128,7 +128,7 @@ pub fn assert_found(
         .found()
         .unwrap_or_else(|| panic!("no missing physics found: {}", d.verdict_text));
     assert_eq!(best.effects, vec![effect], "ranked first: {}", best.name());
-    let got = best.params[0].change;
+    let got = best.parameters[0].change;
     assert!(
         (got - truth_change).abs() <= rel_tol * truth_change.abs(),
         "{}: recovered {got}, truth {truth_change} (tolerance {:.0}%)",
