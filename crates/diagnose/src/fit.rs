@@ -396,6 +396,11 @@ pub struct Term {
     pub kept: bool,
 }
 
+/// Ridge of the sparse regression on unit columns (STRidge, Rudy et al. 2017): nearly
+/// collinear sensitivities (drag and speed friction on a uniformly accelerating board)
+/// would otherwise take large coefficients of opposite sign that cancel.
+pub const STLSQ_RIDGE: f64 = 0.05;
+
 /// Sequentially thresholded least squares (Brunton et al.'s SINDy) of the residual `r`
 /// on the sensitivity columns: solve with every column, drop the terms whose
 /// unit-column coefficient is below `threshold` × |r|, solve again, until nothing
@@ -415,7 +420,7 @@ pub fn stlsq(effects: &[Effect], cols: &[Vec<f64>], r: &[f64], threshold: f64) -
     let mut xi = vec![0.0; cols.len()];
     for _ in 0..10 {
         let c: Vec<&[f64]> = active.iter().map(|&i| unit[i].as_slice()).collect();
-        let sol = lstsq(&c, r, 1e-6).unwrap_or_else(|| vec![0.0; c.len()]);
+        let sol = lstsq(&c, r, STLSQ_RIDGE).unwrap_or_else(|| vec![0.0; c.len()]);
         xi = vec![0.0; cols.len()];
         for (a, v) in active.iter().zip(&sol) {
             xi[*a] = *v;
@@ -429,6 +434,15 @@ pub fn stlsq(effects: &[Effect], cols: &[Vec<f64>], r: &[f64], threshold: f64) -
             break;
         }
         active = next;
+    }
+    // The ridge chose the terms; the kept terms' coefficients are refitted without it
+    // (it shrinks them by 1/(1 + ridge) on orthogonal columns).
+    let c: Vec<&[f64]> = active.iter().map(|&i| unit[i].as_slice()).collect();
+    if let Some(sol) = lstsq(&c, r, 1e-9) {
+        xi = vec![0.0; cols.len()];
+        for (a, v) in active.iter().zip(&sol) {
+            xi[*a] = *v;
+        }
     }
     effects
         .iter()

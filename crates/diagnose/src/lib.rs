@@ -200,8 +200,9 @@ pub struct Candidate {
     pub rmse_before: f64,
     /// The same after the refit, m.
     pub rmse_after: f64,
-    /// Single effects this candidate does not beat on the held-out trials (paired test,
-    /// p > 0.05): the recordings cannot tell them apart from it.
+    /// For a significant candidate: the significant single effects it does not beat on
+    /// the held-out trials (paired test, p > 0.05), which the recordings cannot tell
+    /// apart from it. Empty for the others.
     pub confounded_with: Vec<Effect>,
     /// Gauss–Newton iterations.
     pub iterations: usize,
@@ -694,10 +695,19 @@ pub fn diagnose(
         .filter(|c| c.effects.len() == 1)
         .map(|c| (c.effects[0], c.heldout_losses.clone()))
         .collect();
-    for c in &mut candidates {
+    let significant: Vec<Effect> = candidates
+        .iter()
+        .filter(|c| c.effects.len() == 1 && c.significant)
+        .map(|c| c.effects[0])
+        .collect();
+    for c in candidates.iter_mut().filter(|c| c.significant) {
         c.confounded_with = singles
             .iter()
-            .filter(|(e, l)| !c.effects.contains(e) && paired_p(l, &c.heldout_losses) > 0.05)
+            .filter(|(e, l)| {
+                significant.contains(e)
+                    && !c.effects.contains(e)
+                    && paired_p(l, &c.heldout_losses) > 0.05
+            })
             .map(|(e, _)| *e)
             .collect();
     }
