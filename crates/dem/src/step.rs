@@ -445,6 +445,17 @@ impl World {
             chunk_wake_now: &self.chunk_wake_now,
             chunk_wake_next: &self.chunk_wake_next,
             wall_near: &self.wall_near,
+            wall_axis: self
+                .walls
+                .iter()
+                .map(|w| {
+                    let n = w.normal.to_array();
+                    let zeros = n.iter().filter(|c| **c == 0.0).count();
+                    (zeros == 2)
+                        .then(|| n.iter().position(|c| *c != 0.0))
+                        .flatten()
+                })
+                .collect(),
             radius: &p.radius,
             mass: &p.mass,
             inertia: &p.inertia,
@@ -518,6 +529,8 @@ struct ParticleCtx<'a> {
     chunk_wake_now: &'a [AtomicBool],
     chunk_wake_next: &'a [AtomicBool],
     wall_near: &'a [u64],
+    /// Per wall, the axis its normal lies along (two components exactly zero), if any.
+    wall_axis: Vec<Option<usize>>,
     radius: &'a [f64],
     mass: &'a [f64],
     inertia: &'a [f64],
@@ -614,7 +627,7 @@ impl ParticleCtx<'_> {
             } else {
                 (DVec3::ZERO, DVec3::ZERO)
             };
-            let (k0, k1) = (offsets[l] as usize, offsets[l + 1] as usize);
+            let own = || offsets[l] as usize..offsets[l + 1] as usize;
             if pair_flag[l].load(Relaxed) {
                 pair_flag[l].store(false, Relaxed);
                 // Ascending partner order: lower partners (the transposed items, owners
@@ -626,7 +639,7 @@ impl ParticleCtx<'_> {
                         t += self.pair_out[k].torque_partner;
                     }
                 }
-                for k in k0..k1 {
+                for k in own() {
                     if list.touching[k] {
                         f += self.pair_out[k].force;
                         t += self.pair_out[k].torque_owner;
@@ -653,9 +666,21 @@ impl ParticleCtx<'_> {
                 }
                 *touch |= bit;
                 let nrm = wall.normal;
-                let v_rel = v - dist * w.cross(nrm) - wall.velocity;
+                // A particle that does not turn, against a wall at rest: the relative
+                // velocity is v (the terms dropped are zeros).
+                let v_rel = if w == DVec3::ZERO && wall.velocity == DVec3::ZERO {
+                    v
+                } else {
+                    v - dist * w.cross(nrm) - wall.velocity
+                };
                 let cp = &self.params[material[l] as usize * nm + wall.material as usize];
-                let cf = law.force(cp, h, nrm, delta, v_rel, dt);
+                // Against a wall along an axis, ξ stays in the plane exactly (its normal
+                // component is n·ξ, a single product): nothing to project.
+                let in_plane = match self.wall_axis[wi] {
+                    Some(a) => h.xi[a] == 0.0,
+                    None => false,
+                };
+                let cf = law.force_with(cp, h, nrm, delta, v_rel, dt, in_plane);
                 f += cf.force;
                 t += law.torque(&cf, nrm, dist, cp.mu_roll);
                 st.wall_contacts += 1;
@@ -690,7 +715,7 @@ impl ParticleCtx<'_> {
                     sl.quiet = 0;
                     // A moving particle wakes its listed neighbours next step.
                     let lower = &list.rev_owner[list.rev_range(i)];
-                    for &j in lower.iter().chain(&list.partner[k0..k1]) {
+                    for &j in lower.iter().chain(&list.partner[own()]) {
                         self.wake_next[j as usize].store(true, Relaxed);
                         self.chunk_wake_next[j as usize / CHUNK].store(true, Relaxed);
                     }
@@ -699,15 +724,20 @@ impl ParticleCtx<'_> {
             vs[l] = v_new;
             xs[l] = x_new;
             ws[l] = w_new;
-            if !(x_new.is_finite() && v_new.is_finite() && w_new.is_finite())
-                && st.non_finite.is_none()
-            {
-                st.non_finite = Some(i);
+            let v2 = v_new.length_squared();
+            let kinetic = 0.5 * mass[l] * v2 + 0.5 * inertia[l] * w_new.length_squared();
+            let disp2 = (x_new - reference[l]).length_squared();
+            // A non-finite component of v or ω makes the energy non-finite, and one of x
+            // (x was finite) the displacement: the full test runs only then.
+            if !(kinetic + disp2).is_finite() {
+                let finite = x_new.is_finite() && v_new.is_finite() && w_new.is_finite();
+                if !finite && st.non_finite.is_none() {
+                    st.non_finite = Some(i);
+                }
             }
-            st.kinetic +=
-                0.5 * mass[l] * v_new.length_squared() + 0.5 * inertia[l] * w_new.length_squared();
-            st.max_speed2 = st.max_speed2.max(v_new.length_squared());
-            st.max_disp2 = st.max_disp2.max((x_new - reference[l]).length_squared());
+            st.kinetic += kinetic;
+            st.max_speed2 = st.max_speed2.max(v2);
+            st.max_disp2 = st.max_disp2.max(disp2);
         }
         if sleep_cfg.enabled {
             *m.dormant = m

@@ -63,6 +63,23 @@ impl ContactLaw {
         v_rel: DVec3,
         dt: f64,
     ) -> ContactForce {
+        self.force_with(p, state, n, delta, v_rel, dt, false)
+    }
+
+    /// [`ContactLaw::force`], told by the caller when n·ξ is known to be exactly zero
+    /// (`in_plane`: a plane wall along an axis, whose ξ never leaves the plane).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn force_with(
+        &self,
+        p: &ContactParams,
+        state: &mut TangentialState,
+        n: DVec3,
+        delta: f64,
+        v_rel: DVec3,
+        dt: f64,
+        in_plane: bool,
+    ) -> ContactForce {
         let v_n = v_rel.dot(n);
         let elastic = self.normal.force(p.k_n, delta);
         let f_n = self.damping.total(elastic, p.eta_n, v_n);
@@ -73,7 +90,9 @@ impl ContactLaw {
             mu_static: p.mu_static,
             mu_dynamic: p.mu_dynamic,
         };
-        let f_t = self.tangential.force(state, &tp, n, v_t, f_n, dt);
+        let f_t = self
+            .tangential
+            .force_with(state, &tp, n, v_t, f_n, dt, in_plane);
         ContactForce {
             force: f_n * n + f_t,
             tangential: f_t,
@@ -88,6 +107,16 @@ impl ContactLaw {
     /// and the same `n` and `f_t`: the sign works out.
     #[inline(always)]
     pub fn torque(&self, c: &ContactForce, n: DVec3, lever: f64, mu_roll: f64) -> DVec3 {
+        if self.rolling == RollingModel::PaperThreshold {
+            // |lever n × F_t|² ≤ lever² |n|² |F_t|²: when that bound is well inside M_t²
+            // (by far more than round-off), the law's answer is zero, and the cross
+            // product need not be made. Same result, bit for bit.
+            let m_t = mu_roll * lever * c.normal.max(0.0);
+            let bound = lever * lever * n.length_squared() * c.tangential.length_squared();
+            if bound * (1.0 + 1e-6) < m_t * m_t {
+                return DVec3::ZERO;
+            }
+        }
         let from_tangential = -lever * n.cross(c.tangential);
         self.rolling
             .torque(from_tangential, lever, c.normal, mu_roll)

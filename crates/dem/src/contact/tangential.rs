@@ -57,13 +57,34 @@ impl TangentialModel {
         f_n: f64,
         dt: f64,
     ) -> DVec3 {
+        self.force_with(state, p, n, v_t, f_n, dt, false)
+    }
+
+    /// [`TangentialModel::force`], told by the caller when n·ξ is known to be exactly
+    /// zero (`in_plane`), so that keeping ξ in the tangent plane would change nothing.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn force_with(
+        self,
+        state: &mut TangentialState,
+        p: &TangentialParams,
+        n: DVec3,
+        v_t: DVec3,
+        f_n: f64,
+        dt: f64,
+        in_plane: bool,
+    ) -> DVec3 {
         if self == TangentialModel::None {
             return DVec3::ZERO;
         }
         // Keep ξ in the current tangent plane, with its length, as the contact turns. When
         // the normal has barely turned (|n·ξ| < 1e-8 |ξ|) the length changes by less than
         // 1e-16 relative, below round-off, and the square root is skipped.
-        let old_len2 = state.xi.length_squared();
+        let old_len2 = if in_plane {
+            0.0
+        } else {
+            state.xi.length_squared()
+        };
         if old_len2 > 0.0 {
             let dn = n.dot(state.xi);
             let projected = state.xi - n * dn;
