@@ -1,7 +1,8 @@
-//! Project tasks: `cargo xtask bench` (later `calibrate` and `validate`).
+//! Project tasks: `cargo xtask bench`, `calibrate`, `validate` and `diagnose`.
 
 mod bench;
 mod calibrate;
+mod diagnose;
 mod validate;
 
 use std::process::ExitCode;
@@ -34,6 +35,13 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+        Some("diagnose") => match diagnose::run(&args[1..]) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("xtask diagnose: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Some("validate") => match validate::run(&args[1..]) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
@@ -42,7 +50,12 @@ fn main() -> ExitCode {
             }
         },
         Some("-h") | Some("--help") | None => {
-            println!("{USAGE}\n\n{}\n\n{}", calibrate::USAGE, validate::USAGE);
+            println!(
+                "{USAGE}\n\n{}\n\n{}\n\n{}",
+                calibrate::USAGE,
+                validate::USAGE,
+                diagnose::USAGE
+            );
             ExitCode::SUCCESS
         }
         Some(other) => {

@@ -200,9 +200,9 @@ pub struct Candidate {
     pub rmse_before: f64,
     /// The same after the refit, m.
     pub rmse_after: f64,
-    /// For a significant candidate: the significant single effects it does not beat on
-    /// the held-out trials (paired test, p > 0.05), which the recordings cannot tell
-    /// apart from it. Empty for the others.
+    /// For a significant candidate: the significant single effects that neither beat
+    /// it nor are beaten by it on the held-out trials (paired tests, p > 0.05 both
+    /// ways): the recordings cannot tell them apart from it. Empty for the others.
     pub confounded_with: Vec<Effect>,
     /// Gauss–Newton iterations.
     pub iterations: usize,
@@ -707,6 +707,7 @@ pub fn diagnose(
                 significant.contains(e)
                     && !c.effects.contains(e)
                     && paired_p(l, &c.heldout_losses) > 0.05
+                    && paired_p(&c.heldout_losses, l) > 0.05
             })
             .map(|(e, _)| *e)
             .collect();

@@ -144,10 +144,12 @@ fn growth_words(c: Channel, p: f64) -> String {
     let order = match c {
         Channel::X | Channel::Y | Channel::Z => 2.0,
         Channel::Speed => 1.0,
-        _ => 0.0,
+        Channel::AccX | Channel::AccZ => 0.0,
+        // Angles answer to moments through the board's dynamics: no simple reading.
+        _ => f64::NAN,
     };
     let force_power = p - order;
-    let meaning = if order == 0.0 {
+    let meaning = if order.is_nan() {
         String::new()
     } else if force_power < -0.5 {
         ", as an offset in time or position would make".into()
@@ -280,5 +282,7 @@ mod tests {
         assert!(growth_words(Channel::X, 2.0).contains("constant force"));
         assert!(growth_words(Channel::Speed, 2.0).contains("growing with speed"));
         assert!(growth_words(Channel::X, 1.0).contains("offset"));
+        assert!(growth_words(Channel::AccX, 2.0).contains("speed squared"));
+        assert!(!growth_words(Channel::Edge, 2.0).contains("force"));
     }
 }
