@@ -23,301 +23,27 @@ pub mod data;
 pub mod error;
 pub mod fit;
 pub mod locate;
+mod options;
+mod outcome;
+mod rank;
 pub mod report;
 pub mod sim;
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::Path;
 
 use rayon::prelude::*;
-use serde::Serialize;
 
 pub use catalogue::{Effect, ModelKind};
 pub use channels::{Channel, ObserveOptions, Series};
 pub use error::DiagnoseError;
 pub use locate::Located;
+pub use options::Options;
+pub use outcome::{Baseline, Candidate, Diagnosis, NotJudged, ParamValue, Sensitivity, Verdict};
 
 use crate::data::Data;
-use crate::fit::{paired_p, stlsq, Problem, Refined, Term};
+use crate::fit::{stlsq, Problem, Refined};
+use crate::rank::Scorer;
 use crate::sim::Simulator;
-
-/// What to diagnose and how.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Options {
-    /// The base scenario (what the user simulated).
-    pub scenario: PathBuf,
-    /// The recording set.
-    pub recordings: PathBuf,
-    /// The candidates to consider. Default: the whole catalogue.
-    pub effects: Vec<Effect>,
-    /// How trials and runs become channels.
-    pub observe: ObserveOptions,
-    /// Resolution floor of each channel's scatter (see [`Channel::default_floor`]).
-    pub floors: [f64; channels::N_CHANNELS],
-    /// Shortest recordings that can be judged, s. Default 0.2.
-    pub min_duration_s: f64,
-    /// Significance level of the paired held-out test. Default 0.01.
-    pub alpha: f64,
-    /// Smallest share of the baseline's held-out loss a candidate must remove to count.
-    /// Default 0.2.
-    pub materiality: f64,
-    /// Threshold of the sparse regression (share of the residual norm). Default 0.1.
-    pub stlsq_threshold: f64,
-    /// An effect of its parameter's typical size that moves the channels by less than
-    /// this (in units of the trials' scatter, weighted norm) is not identifiable.
-    /// Default 0.05.
-    pub identifiability: f64,
-    /// A not-judged effect whose sensitivities correlate with the verdict's beyond this
-    /// is named in a caution. Default 0.9.
-    pub confound_correlation: f64,
-    /// Gauss–Newton iterations per candidate. Default 6.
-    pub max_iterations: usize,
-    /// Pairs are formed from this many best single candidates. Default 3.
-    pub pairs_from_top: usize,
-}
-
-impl Options {
-    /// Defaults for a scenario and a recording set.
-    pub fn new(scenario: &Path, recordings: &Path) -> Self {
-        let mut floors = [0.0; channels::N_CHANNELS];
-        for c in Channel::ALL {
-            floors[c.index()] = c.default_floor();
-        }
-        Self {
-            scenario: scenario.to_path_buf(),
-            recordings: recordings.to_path_buf(),
-            effects: Effect::ALL.to_vec(),
-            observe: ObserveOptions::default(),
-            floors,
-            min_duration_s: 0.2,
-            alpha: 0.01,
-            materiality: 0.2,
-            stlsq_threshold: 0.1,
-            identifiability: 0.05,
-            confound_correlation: 0.9,
-            max_iterations: 6,
-            pairs_from_top: 3,
-        }
-    }
-
-    fn check(&self) -> Result<(), DiagnoseError> {
-        let bad = |name, value: f64, valid: &str| {
-            Err(DiagnoseError::Option {
-                name,
-                value: value.to_string(),
-                valid: valid.into(),
-            })
-        };
-        if !(self.observe.grid_step_s.is_finite() && self.observe.grid_step_s >= 1e-4) {
-            return bad(
-                "grid_step_s",
-                self.observe.grid_step_s,
-                "at least 1e-4 s, finite",
-            );
-        }
-        if !(self.alpha > 0.0 && self.alpha < 0.5) {
-            return bad("alpha", self.alpha, "in (0, 0.5)");
-        }
-        if !(0.0..1.0).contains(&self.materiality) {
-            return bad("materiality", self.materiality, "in [0, 1)");
-        }
-        if self.effects.is_empty() {
-            return Err(DiagnoseError::Option {
-                name: "effects",
-                value: "none".into(),
-                valid: format!("one or more of: {}", catalogue::keys()),
-            });
-        }
-        Ok(())
-    }
-}
-
-/// The verdict.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Verdict {
-    /// A candidate beats the base scenario on held-out trials, consistently and
-    /// materially.
-    MissingPhysics,
-    /// Nothing beats the base scenario beyond the recordings' own scatter.
-    None,
-    /// The recordings do not allow a verdict (see `not_judged`).
-    NotJudged,
-}
-
-/// One fitted parameter of a candidate.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ParamValue {
-    /// The effect it belongs to.
-    pub effect: Effect,
-    /// The fitted change θ's name.
-    pub name: &'static str,
-    /// The fitted change θ from the base scenario.
-    pub change: f64,
-    /// Its jackknife standard error over trials.
-    pub change_se: f64,
-    /// Unit of the change.
-    pub unit: &'static str,
-    /// The scenario field the refit sets.
-    pub field: &'static str,
-    /// The field's value after the refit.
-    pub value: f64,
-    /// Standard error of the field's value (the change's, carried through the field's
-    /// relation to the fitted parameter).
-    pub value_se: f64,
-    /// Unit of the field.
-    pub field_unit: &'static str,
-}
-
-/// A candidate: one effect or a small combination, refined and scored.
-#[derive(Debug, Clone, Serialize)]
-pub struct Candidate {
-    /// Its name: the effects' keys joined by `+` (`drag`, `drag+cog_y`).
-    pub effect: String,
-    /// Its effects.
-    pub effects: Vec<Effect>,
-    /// The refitted scenario fields and their values (field → value, field units).
-    pub params: BTreeMap<String, f64>,
-    /// Jackknife standard error of each field's value (field → s.e., field units).
-    pub uncertainty: BTreeMap<String, f64>,
-    /// The fitted parameters in full: change, its s.e., the field written.
-    pub parameters: Vec<ParamValue>,
-    /// Information criterion on held-out trials (lower is better): N·L̄ + k ln N with
-    /// L̄ the mean held-out loss, N = trials × channels, k parameters.
-    pub score: f64,
-    /// Mean held-out loss (1 ≈ within the trials' scatter).
-    pub heldout_loss: f64,
-    /// Held-out loss per trial.
-    pub heldout_losses: Vec<f64>,
-    /// One-sided paired t test p-value of its improvement over the baseline.
-    pub p_value: f64,
-    /// Share of the baseline's held-out loss it removes.
-    pub improvement: f64,
-    /// True when p < alpha and improvement ≥ materiality.
-    pub significant: bool,
-    /// RMS distance of the board centre from the trials' mean, base scenario, m.
-    pub rmse_before: f64,
-    /// The same after the refit, m.
-    pub rmse_after: f64,
-    /// For a significant candidate: the significant single effects that neither beat
-    /// it nor are beaten by it on the held-out trials (paired tests, p > 0.05 both
-    /// ways): the recordings cannot tell them apart from it. Empty for the others.
-    pub confounded_with: Vec<Effect>,
-    /// Gauss–Newton iterations.
-    pub iterations: usize,
-    /// Whether the refinement converged.
-    pub converged: bool,
-    /// The refitted run's channels.
-    #[serde(skip)]
-    pub run: Arc<Series>,
-}
-
-impl Candidate {
-    /// The candidate's name: effect keys joined by `+`.
-    pub fn name(&self) -> String {
-        self.effect.clone()
-    }
-}
-
-/// Something that could not be judged, and why.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct NotJudged {
-    /// The effect concerned, or none when the whole verdict is concerned.
-    pub effect: Option<Effect>,
-    /// Why.
-    pub reason: String,
-}
-
-/// How much a typical-size change of each candidate moves the channels.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Sensitivity {
-    /// The effect.
-    pub effect: Effect,
-    /// Weighted norm of the channels' change for a change of the parameter's typical
-    /// size (in units of the trials' scatter).
-    pub typical_change: f64,
-    /// The typical size used.
-    pub typical_size: f64,
-}
-
-/// The baseline's scores.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Baseline {
-    /// Information criterion on held-out trials (nothing fitted, k = 0).
-    pub score: f64,
-    /// Mean held-out loss.
-    pub heldout_loss: f64,
-    /// Held-out loss per trial.
-    pub heldout_losses: Vec<f64>,
-    /// RMS distance of the board centre from the trials' mean, m.
-    pub rmse: f64,
-}
-
-/// The outcome of a diagnosis.
-#[derive(Debug, Clone, Serialize)]
-pub struct Diagnosis {
-    /// The verdict.
-    pub verdict: Verdict,
-    /// The verdict in words.
-    pub verdict_text: String,
-    /// Per-channel departures of the base scenario.
-    pub located: Vec<Located>,
-    /// The departures in words.
-    pub located_summary: String,
-    /// The channel that departs first.
-    pub first_departure: Option<Channel>,
-    /// Candidates, best (lowest score) first.
-    pub candidates: Vec<Candidate>,
-    /// The sparse regression of the residual on every identifiable candidate.
-    pub attribution: Vec<Term>,
-    /// What could not be judged.
-    pub not_judged: Vec<NotJudged>,
-    /// Sensitivities of the candidates at the base scenario.
-    pub sensitivities: Vec<Sensitivity>,
-    /// The base scenario's scores.
-    pub baseline: Option<Baseline>,
-    /// The base scenario file.
-    pub scenario: PathBuf,
-    /// The recording set.
-    pub recordings: PathBuf,
-    /// The board.
-    pub board: String,
-    /// Snow model name.
-    pub model: String,
-    /// True when the recordings are synthetic.
-    pub synthetic: bool,
-    /// Trial ids.
-    pub trials: Vec<String>,
-    /// Channels compared.
-    pub channels: Vec<Channel>,
-    /// Compared span, s.
-    pub duration_s: f64,
-    /// Forward simulations run.
-    pub simulations: usize,
-    /// Candidate runs that failed (the fit treated them as infeasible), with why.
-    pub failed_runs: Vec<String>,
-    /// The options used.
-    pub options: Options,
-    /// The recordings as compared (for figures).
-    #[serde(skip)]
-    pub data: Option<Data>,
-    /// The base scenario's run.
-    #[serde(skip)]
-    pub baseline_run: Option<Arc<Series>>,
-    /// The base scenario with the verdict's effects applied (physical effects only).
-    #[serde(skip)]
-    pub refitted: Option<carve_scenario::Scenario>,
-}
-
-impl Diagnosis {
-    /// The best candidate when the verdict is missing physics.
-    pub fn found(&self) -> Option<&Candidate> {
-        (self.verdict == Verdict::MissingPhysics)
-            .then(|| self.candidates.first())
-            .flatten()
-    }
-}
 
 /// Runs a diagnosis; `progress` gets one line per stage.
 pub fn diagnose(
@@ -550,74 +276,15 @@ pub fn diagnose(
         rmse: baseline_rmse,
     });
 
-    let score = |r: Refined| -> Candidate {
-        let ho = problem.held_out(&r);
-        let se = ho.jackknife_se();
-        let mean = ho.losses.iter().sum::<f64>() / n as f64;
-        let k = r.effects.len() as f64;
-        let p_value = paired_p(&base_losses, &ho.losses);
-        let improvement = if base_mean > 0.0 {
-            (base_mean - mean) / base_mean
-        } else {
-            0.0
-        };
-        let parameters: Vec<ParamValue> = r
-            .effects
-            .iter()
-            .zip(&r.theta)
-            .zip(&se)
-            .map(|((&e, &th), &se)| {
-                let p = e.param(model);
-                let (field, value, field_unit) = e.physical(sim.base(), th);
-                // H = 1/softness: s.e.(H) = s.e.(softness) H².
-                let value_se = if e == Effect::Plastic && value.is_finite() {
-                    se * value * value
-                } else {
-                    se
-                };
-                ParamValue {
-                    effect: e,
-                    name: p.name,
-                    change: th,
-                    change_se: se,
-                    unit: p.unit,
-                    field,
-                    value,
-                    value_se,
-                    field_unit,
-                }
-            })
-            .collect();
-        Candidate {
-            effect: r
-                .effects
-                .iter()
-                .map(|e| e.key())
-                .collect::<Vec<_>>()
-                .join("+"),
-            effects: r.effects.clone(),
-            params: parameters
-                .iter()
-                .map(|p| (p.field.to_string(), p.value))
-                .collect(),
-            uncertainty: parameters
-                .iter()
-                .map(|p| (p.field.to_string(), p.value_se))
-                .collect(),
-            parameters,
-            score: n_eff * mean + k * n_eff.ln(),
-            heldout_loss: mean,
-            heldout_losses: ho.losses,
-            p_value,
-            improvement,
-            significant: p_value < opts.alpha && improvement >= opts.materiality,
-            rmse_before: baseline_rmse,
-            rmse_after: data.rmse_xy(&r.run),
-            confounded_with: Vec::new(),
-            iterations: r.iterations,
-            converged: r.converged,
-            run: r.run,
-        }
+    let scorer = Scorer {
+        problem: &problem,
+        base: sim.base(),
+        base_losses: base_losses.clone(),
+        base_mean,
+        n_eff,
+        baseline_rmse,
+        alpha: opts.alpha,
+        materiality: opts.materiality,
     };
 
     progress(&format!(
@@ -636,34 +303,17 @@ pub fn diagnose(
         .collect();
     let mut candidates = Vec::new();
     for r in singles {
-        candidates.push(score(r?));
+        candidates.push(scorer.candidate(r?));
     }
     candidates.sort_by(|a, b| a.score.total_cmp(&b.score));
 
-    // Small combinations: pairs of the best singles that beat the baseline, and the
-    // sparse regression's set.
-    let base_score = n_eff * base_mean;
-    let top: Vec<Effect> = candidates
-        .iter()
-        .filter(|c| c.score < base_score)
-        .take(opts.pairs_from_top)
-        .map(|c| c.effects[0])
-        .collect();
-    let mut combos: Vec<Vec<Effect>> = Vec::new();
-    for a in 0..top.len() {
-        for b in a + 1..top.len() {
-            combos.push(vec![top[a], top[b]]);
-        }
-    }
     let kept: Vec<Effect> = diag
         .attribution
         .iter()
         .filter(|t| t.kept)
         .map(|t| t.effect)
         .collect();
-    if (2..=4).contains(&kept.len()) && !combos.iter().any(|c| same_set(c, &kept)) {
-        combos.push(kept);
-    }
+    let combos = rank::combinations(&candidates, n_eff * base_mean, opts.pairs_from_top, &kept);
     if !combos.is_empty() {
         progress(&format!(
             "diagnose: refining {} combinations ({} simulations so far)",
@@ -684,34 +334,10 @@ pub fn diagnose(
         })
         .collect();
     for r in refined {
-        candidates.push(score(r?));
+        candidates.push(scorer.candidate(r?));
     }
     candidates.sort_by(|a, b| a.score.total_cmp(&b.score));
-    // Confounded: a single effect that the candidate does not beat significantly on the
-    // held-out trials explains the recordings as well, whatever the sensitivities'
-    // resemblance.
-    let singles: Vec<(Effect, Vec<f64>)> = candidates
-        .iter()
-        .filter(|c| c.effects.len() == 1)
-        .map(|c| (c.effects[0], c.heldout_losses.clone()))
-        .collect();
-    let significant: Vec<Effect> = candidates
-        .iter()
-        .filter(|c| c.effects.len() == 1 && c.significant)
-        .map(|c| c.effects[0])
-        .collect();
-    for c in candidates.iter_mut().filter(|c| c.significant) {
-        c.confounded_with = singles
-            .iter()
-            .filter(|(e, l)| {
-                significant.contains(e)
-                    && !c.effects.contains(e)
-                    && paired_p(l, &c.heldout_losses) > 0.05
-                    && paired_p(&c.heldout_losses, l) > 0.05
-            })
-            .map(|(e, _)| *e)
-            .collect();
-    }
+    rank::mark_confounded(&mut candidates);
     diag.candidates = candidates;
     diag.simulations = sim.runs();
     diag.failed_runs = sim.failures();
@@ -790,10 +416,6 @@ fn trials_words(n: usize) -> String {
     } else {
         format!("{n} trials")
     }
-}
-
-fn same_set(a: &[Effect], b: &[Effect]) -> bool {
-    a.len() == b.len() && a.iter().all(|e| b.contains(e))
 }
 
 fn found_words(best: &Candidate, base_loss: f64) -> String {
