@@ -142,9 +142,12 @@ impl Simulator {
         Ok(out)
     }
 
-    /// The candidate runs that failed, with why.
+    /// The candidate runs that failed, with why, sorted (parallel runs fail in any
+    /// order; the report must not depend on it).
     pub fn failures(&self) -> Vec<String> {
-        self.failures.lock().map(|f| f.clone()).unwrap_or_default()
+        let mut f = self.failures.lock().map(|f| f.clone()).unwrap_or_default();
+        f.sort();
+        f
     }
 
     fn simulate(&self, setting: &[(Effect, f64)]) -> Result<Series, DiagnoseError> {
