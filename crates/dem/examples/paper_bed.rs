@@ -106,6 +106,23 @@ fn checksum(w: &World) -> u64 {
     h
 }
 
+/// User + system CPU time of this process (s), from /proc (Linux); NaN elsewhere. On a
+/// loaded machine it moves far less than the wall time.
+fn cpu_s() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the command name (which ends with ')'): utime and stime are 14 and 15.
+    let rest = &stat[stat.rfind(')').map_or(0, |p| p + 2)..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |k: usize| {
+        f.get(k)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let steps: u64 = args.first().map_or(2_000, |s| s.parse().expect("STEPS"));
@@ -124,12 +141,13 @@ fn main() {
             .unwrap();
         pool.install(|| {
             let mut w = world.clone();
-            let t0 = Instant::now();
+            let (t0, c0) = (Instant::now(), cpu_s());
             let last = w.run(steps).unwrap();
             let wall_s = t0.elapsed().as_secs_f64();
+            let cpu = cpu_s() - c0;
             let n = w.particles().len();
             println!(
-                "{{\"case\":\"{case}\",\"particles\":{n},\"steps\":{steps},\"threads\":{t},\"wall_s\":{wall_s:.4},\"particle_steps_per_s\":{:.4e},\"contacts\":{},\"max_speed\":{:e},\"checksum\":\"{:016x}\"}}",
+                "{{\"case\":\"{case}\",\"particles\":{n},\"steps\":{steps},\"threads\":{t},\"wall_s\":{wall_s:.4},\"cpu_s\":{cpu:.2},\"particle_steps_per_s\":{:.4e},\"contacts\":{},\"max_speed\":{:e},\"checksum\":\"{:016x}\"}}",
                 n as f64 * steps as f64 / wall_s,
                 last.pair_contacts + last.wall_contacts,
                 last.max_speed,

@@ -349,6 +349,14 @@ impl NeighborList {
         self.stale = false;
     }
 
+    /// For each chunk of `chunk` owners, the smallest of their `min_gap`.
+    pub fn chunk_min_gap(&self, chunk: usize) -> Vec<f64> {
+        self.min_gap
+            .chunks(chunk)
+            .map(|g| g.iter().copied().fold(f64::INFINITY, f64::min))
+            .collect()
+    }
+
     /// For each chunk of `chunk` owners, the last chunk that holds one of their partners
     /// (at least the chunk itself).
     pub fn partner_chunk_reach(&self, chunk: usize) -> Vec<u32> {

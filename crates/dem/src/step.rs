@@ -303,17 +303,25 @@ impl World {
         let n = self.particles.len();
         let n_chunks = n.div_ceil(CHUNK);
         let sleep_on = self.config.sleep.enabled;
-        // A chunk of owners is skipped when it and every chunk holding a partner of it idle.
+        // Two particles have closed their gap by at most twice the largest displacement
+        // since the build: an owner whose smallest gap is wider has nothing touching.
+        let closing = 2.0 * self.disp_bound2.sqrt() * (1.0 + 1e-9) + self.list.gap_margin;
+        // A chunk of owners is skipped when none of its gaps can have closed, or when it
+        // and every chunk holding a partner of it idle.
         let skip: Vec<bool> = (0..n_chunks)
-            .map(|c| sleep_on && (c..=self.chunk_reach[c] as usize).all(|d| self.chunk_idle(d)))
+            .map(|c| {
+                self.chunk_gap[c] > closing
+                    || sleep_on && (c..=self.chunk_reach[c] as usize).all(|d| self.chunk_idle(d))
+            })
             .collect();
+        if skip.iter().all(|&s| s) {
+            // Nothing to compute (a bed at rest): no parallel pass at all.
+            return vec![PairStats::default(); n_chunks];
+        }
         let dt = self.config.dt;
         let nm = self.n_materials;
         let params = &self.params;
         let list = &mut self.list;
-        // Two particles have closed their gap by at most twice the largest displacement
-        // since the build: an owner whose smallest gap is wider has nothing touching.
-        let closing = 2.0 * self.disp_bound2.sqrt() * (1.0 + 1e-9) + list.gap_margin;
         let min_gap = &list.min_gap[..];
         self.pair_out
             .resize(list.partner.len(), PairForce::default());
@@ -602,6 +610,8 @@ impl ParticleCtx<'_> {
         let offsets = &self.list.offsets[first..=first + len];
         let list = self.list;
         let whs = &mut *m.whs;
+        // Which particles the second loop integrates (awake and free).
+        let mut moving = [false; CHUNK];
         for l in 0..len {
             let i = first + l;
             if sleep_cfg.enabled {
@@ -688,9 +698,17 @@ impl ParticleCtx<'_> {
             }
             fs[l] = f;
             ts[l] = t;
-            if mobility[l] == Mobility::Fixed {
+            moving[l] = mobility[l] == Mobility::Free;
+        }
+        // Second loop: integration and statistics, from the forces just stored (a short
+        // loop body lets the processor overlap particles).
+        for l in 0..len {
+            if !moving[l] {
                 continue;
             }
+            let i = first + l;
+            let (x, v, w, f, t) = (xs[l], vs[l], ws[l], fs[l], ts[l]);
+            let own = || offsets[l] as usize..offsets[l + 1] as usize;
             let mut v_new = v + (f / mass[l] + g) * dt;
             let x_new = x + v_new * dt;
             // A zero torque (every particle under the paper's rolling law) changes ω by

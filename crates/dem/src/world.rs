@@ -123,6 +123,8 @@ pub struct World {
     pub(crate) pair_flag: Vec<std::sync::atomic::AtomicBool>,
     /// Per chunk of owners, the last chunk that holds one of their partners.
     pub(crate) chunk_reach: Vec<u32>,
+    /// Per chunk of owners, the smallest gap of the list (`NeighborList::min_gap`).
+    pub(crate) chunk_gap: Vec<f64>,
     /// `wall_stride` entries per particle, laid out by chunk of the particle pass, then
     /// by wall, then by particle (`wall_slot`), so that one wall's histories of
     /// consecutive particles are contiguous.
@@ -346,6 +348,7 @@ impl World {
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
             chunk_reach: Vec::new(),
+            chunk_gap: Vec::new(),
             wall_history: vec![
                 TangentialState::default();
                 n.div_ceil(crate::step::CHUNK) * crate::step::CHUNK * wall_stride
@@ -476,6 +479,7 @@ impl World {
         self.r_max = self.particles.max_radius();
         self.disp_bound2 = 0.0;
         self.chunk_reach = self.list.partner_chunk_reach(crate::step::CHUNK);
+        self.chunk_gap = self.list.chunk_min_gap(crate::step::CHUNK);
         // Walls a particle can reach before the next build (it moves less than half the
         // skin meanwhile); moving walls are always checked.
         let skin = self.config.skin;
@@ -624,6 +628,7 @@ impl Clone for World {
             pair_out: self.pair_out.clone(),
             pair_flag: copy(&self.pair_flag),
             chunk_reach: self.chunk_reach.clone(),
+            chunk_gap: self.chunk_gap.clone(),
             wall_history: self.wall_history.clone(),
             wall_stride: self.wall_stride,
             wall_touch: self.wall_touch.clone(),
