@@ -70,6 +70,7 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
     let head = match d.verdict {
         Verdict::MissingPhysics => "missing physics found",
         Verdict::None => "no significant missing physics",
+        Verdict::Unexplained => "unexplained mismatch: outside the catalogue",
         Verdict::NotJudged => "not judged",
     };
     println!(

@@ -92,6 +92,7 @@ pub fn diagnose(
         duration_s: 0.0,
         simulations: 0,
         failed_runs: Vec::new(),
+        residual_mismatch: false,
         options: opts.clone(),
         data: None,
         baseline_run: None,
@@ -347,6 +348,15 @@ pub fn diagnose(
         Some(best) if best.significant => {
             diag.verdict = Verdict::MissingPhysics;
             diag.verdict_text = found_words(best, base_mean);
+            if best.heldout_loss > opts.mismatch_loss {
+                diag.residual_mismatch = true;
+                diag.verdict_text.push_str(&format!(
+                    " It explains only part of the gap: after the refit the held-out loss is \
+                     still {:.3}, beyond the recordings' scatter (about 1); more physics is \
+                     missing, outside the catalogue.",
+                    best.heldout_loss
+                ));
+            }
             let mut s = sim.scenario(
                 &best
                     .effects
@@ -360,31 +370,47 @@ pub fn diagnose(
             s.name = format!("{} (refitted by carve diagnose: {})", s.name, best.name());
             diag.refitted = Some(s);
         }
-        Some(best) => {
-            diag.verdict = Verdict::None;
-            diag.verdict_text = format!(
-                "No significant missing physics: no candidate beats the base scenario beyond \
-                 the recordings' own scatter. The best, {} ({}), changes the held-out loss \
-                 from {:.3} to {:.3} (p = {:.3}; a verdict needs p < {} and at least {:.0}% \
-                 of the loss removed).",
-                best.name(),
-                best.effects
-                    .iter()
-                    .map(|e| e.label())
-                    .collect::<Vec<_>>()
-                    .join(" + "),
-                base_mean,
-                best.heldout_loss,
-                best.p_value,
-                opts.alpha,
-                opts.materiality * 100.0
-            );
-        }
-        None => {
-            diag.verdict = Verdict::None;
-            diag.verdict_text = "No significant missing physics: no candidate of the \
-                                 catalogue is identifiable from these recordings."
-                .into();
+        best => {
+            // Nothing explains the gap: is there a gap beyond the scatter at all?
+            let departs = diag.located.iter().any(|l| l.first_exit_s.is_some());
+            let mismatch = base_mean > opts.mismatch_loss && departs;
+            let best_words = best.map(|best| {
+                format!(
+                    "the best, {} ({}), changes the held-out loss from {:.3} to {:.3} \
+                     ({:.0}% removed, p = {:.3}; a verdict needs p < {} and at least {:.0}% \
+                     removed)",
+                    best.name(),
+                    best.effects
+                        .iter()
+                        .map(|e| e.label())
+                        .collect::<Vec<_>>()
+                        .join(" + "),
+                    base_mean,
+                    best.heldout_loss,
+                    best.improvement * 100.0,
+                    best.p_value,
+                    opts.alpha,
+                    opts.materiality * 100.0
+                )
+            });
+            let best_words =
+                best_words.unwrap_or_else(|| "no candidate is identifiable here".into());
+            if mismatch {
+                diag.verdict = Verdict::Unexplained;
+                diag.verdict_text = format!(
+                    "Unexplained mismatch: the base scenario departs from the recordings \
+                     beyond their scatter (held-out loss {base_mean:.3}; about 1 is within \
+                     it), but no effect of the catalogue explains it: {best_words}. The \
+                     missing physics lies outside the catalogue. {}",
+                    diag.located_summary
+                );
+            } else {
+                diag.verdict = Verdict::None;
+                diag.verdict_text = format!(
+                    "No significant missing physics: no candidate beats the base scenario \
+                     beyond the recordings' own scatter; {best_words}."
+                );
+            }
         }
     }
     for nj in &diag.not_judged {

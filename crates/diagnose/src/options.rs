@@ -28,6 +28,11 @@ pub struct Options {
     /// Smallest share of the baseline's held-out loss a candidate must remove to count.
     /// Default 0.2.
     pub materiality: f64,
+    /// A base scenario whose mean held-out loss exceeds this, and which leaves the band
+    /// somewhere, departs from the recordings beyond their scatter (a loss of 1 is the
+    /// scatter; 2 is a bias as large as it): with no candidate significant, the verdict
+    /// is then "unexplained" rather than "none". Default 2.
+    pub mismatch_loss: f64,
     /// Threshold of the sparse regression (share of the residual norm). Default 0.1.
     pub stlsq_threshold: f64,
     /// An effect of its parameter's typical size that moves the channels by less than
@@ -59,6 +64,7 @@ impl Options {
             min_duration_s: 0.2,
             alpha: 0.01,
             materiality: 0.2,
+            mismatch_loss: 2.0,
             stlsq_threshold: 0.1,
             identifiability: 0.05,
             confound_correlation: 0.9,
@@ -87,6 +93,9 @@ impl Options {
         }
         if !(0.0..1.0).contains(&self.materiality) {
             return bad("materiality", self.materiality, "in [0, 1)");
+        }
+        if !(self.mismatch_loss.is_finite() && self.mismatch_loss >= 1.0) {
+            return bad("mismatch_loss", self.mismatch_loss, "at least 1, finite");
         }
         if self.effects.is_empty() {
             return Err(DiagnoseError::Option {

@@ -23,6 +23,9 @@ pub enum Verdict {
     MissingPhysics,
     /// Nothing beats the base scenario beyond the recordings' own scatter.
     None,
+    /// The base scenario departs from the recordings beyond their scatter, but no
+    /// candidate of the catalogue explains it: the missing physics lies outside it.
+    Unexplained,
     /// The recordings do not allow a verdict (see `not_judged`).
     NotJudged,
 }
@@ -178,6 +181,9 @@ pub struct Diagnosis {
     pub simulations: usize,
     /// Candidate runs that failed (the fit treated them as infeasible), with why.
     pub failed_runs: Vec<String>,
+    /// True when the verdict's candidate leaves a held-out loss above the options'
+    /// `mismatch_loss`: it explains part of the gap, and more is missing.
+    pub residual_mismatch: bool,
     /// The options used.
     pub options: Options,
     /// The recordings as compared (for figures).
