@@ -4,44 +4,13 @@
 
 use carve_ride::{run, Pose, RigidBody, RunConfig, RunResult, SlopeBounds, StartState};
 use carve_terrain::{LinearSpring, SpringElement, SpringParams};
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DQuat, DVec3};
+
+mod common;
+
+use common::{base, body as boxed};
 
 const G: f64 = 9.81;
-
-/// A flat base of `nx` × `ny` elements, length `l`, width `w` (m), with a circular
-/// sidecut of radius `r` when given (as in `tests/spring.rs`).
-fn base(l: f64, w: f64, r: Option<f64>, nx: usize, ny: usize) -> Vec<SpringElement> {
-    let mut out = Vec::new();
-    let dx = l / nx as f64;
-    for i in 0..nx {
-        let x = -l / 2.0 + (i as f64 + 0.5) * dx;
-        let depth = match r {
-            Some(r) => {
-                let tip = r - (r * r - (l / 2.0).powi(2)).sqrt();
-                tip - (r - (r * r - x * x).sqrt())
-            }
-            None => 0.0,
-        };
-        let half = w / 2.0 - depth;
-        let dy = 2.0 * half / ny as f64;
-        for j in 0..ny {
-            let y = -half + (j as f64 + 0.5) * dy;
-            out.push(SpringElement {
-                centre: DVec3::new(x, y, 0.0),
-                normal: DVec3::NEG_Z,
-                area: dx * dy,
-            });
-        }
-    }
-    out
-}
-
-fn boxed(m: f64, sides: DVec3, cog: DVec3) -> RigidBody {
-    let (a, b, c) = (sides.x, sides.y, sides.z);
-    let i =
-        DMat3::from_diagonal(DVec3::new(b * b + c * c, a * a + c * c, a * a + b * b) * (m / 12.0));
-    RigidBody::new(m, cog, i).unwrap()
-}
 
 fn config(dt: f64, duration: f64, gravity: DVec3) -> RunConfig {
     RunConfig {
