@@ -2,22 +2,8 @@
 
 use std::time::Instant;
 
-use carve_dem::lattice::hex_monolayer;
-use carve_dem::{
-    ContactParams, MaterialTable, ParticleSpec, Particles, PlaneWall, World, WorldConfig,
-};
-use glam::DVec3;
+use carve_dem::World;
 use serde::Serialize;
-
-/// Table 2 particles.
-const R: f64 = 7e-3;
-const M: f64 = 1.1e-4;
-/// The paper's slope.
-const SLOPE_DEG: f64 = 23.0;
-const LENGTH: f64 = 2.7;
-const WIDTH: f64 = 1.5;
-/// Friction of the bench bed's base: above tan 23° = 0.424 so the monolayer holds.
-const BASE_MU: f64 = 0.5;
 
 /// One line of output.
 #[derive(Serialize)]
@@ -34,75 +20,15 @@ pub struct Record {
     pub max_speed_m_s: f64,
 }
 
-/// The `paper-bed` case: Table 2's 22,821 spheres as a hexagonal monolayer on a 23°
-/// slope in the slope frame (base plane z = 0 with μ = 0.5, walls at the four edges),
-/// settled. See docs/bench/README.md.
+/// The `paper-bed` case: Table 2's 22,821 spheres as a hexagonal monolayer on the 23°
+/// slope (`carve_dem::scenes::paper_bed`), not yet settled. See docs/bench/README.md.
 pub fn paper_bed(count: usize) -> Result<World, String> {
-    let th = SLOPE_DEG.to_radians();
-    let g = 9.81;
-    let cfg = WorldConfig {
-        gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
-        dt: 1e-5,
-        ..WorldConfig::default()
-    };
-    let mut m = MaterialTable::new();
-    let snow = m.add("snow");
-    let base = m.add("base");
-    let wall = m.add("wall");
-    let p = ContactParams::paper_particle();
-    m.set_pair(snow, snow, p).map_err(|e| e.to_string())?;
-    m.set_pair(snow, base, p.with_friction(BASE_MU))
-        .map_err(|e| e.to_string())?;
-    m.set_pair(snow, wall, p).map_err(|e| e.to_string())?;
-    let (sites, _) =
-        hex_monolayer(count, R, LENGTH, WIDTH, R).ok_or("the bed does not fit on the slope")?;
-    let mut ps = Particles::new();
-    for x in sites {
-        ps.push(ParticleSpec::at_rest(x, R, M, snow))
-            .map_err(|e| e.to_string())?;
-    }
-    let walls = vec![
-        PlaneWall::new(DVec3::ZERO, DVec3::Z, base).map_err(|e| e.to_string())?,
-        PlaneWall::new(DVec3::ZERO, DVec3::X, wall).map_err(|e| e.to_string())?,
-        PlaneWall::new(DVec3::new(LENGTH, 0.0, 0.0), -DVec3::X, wall).map_err(|e| e.to_string())?,
-        PlaneWall::new(DVec3::ZERO, DVec3::Y, wall).map_err(|e| e.to_string())?,
-        PlaneWall::new(DVec3::new(0.0, WIDTH, 0.0), -DVec3::Y, wall).map_err(|e| e.to_string())?,
-    ];
-    World::new(cfg, m, ps, walls, vec![]).map_err(|e| e.to_string())
+    carve_dem::scenes::paper_bed(count).map_err(|e| e.to_string())
 }
 
-/// A 3D pour: a block of spheres dropped into a box (dense contacts, rebuilds).
+/// A 3D pour: a block of spheres dropped into a box (`carve_dem::scenes::pour`).
 pub fn pour(side: usize) -> Result<World, String> {
-    let mut m = MaterialTable::new();
-    let snow = m.add("snow");
-    let wall = m.add("wall");
-    let p = ContactParams::paper_particle();
-    m.set_pair(snow, snow, p).map_err(|e| e.to_string())?;
-    m.set_pair(snow, wall, p).map_err(|e| e.to_string())?;
-    let s = 2.05 * R;
-    let mut ps = Particles::new();
-    for k in 0..side {
-        for j in 0..side {
-            for i in 0..side {
-                let x = DVec3::new(
-                    R + i as f64 * s,
-                    R + j as f64 * s + 0.3 * R * (k % 2) as f64,
-                    R + 0.02 + k as f64 * s,
-                );
-                ps.push(ParticleSpec::at_rest(x, R, M, snow))
-                    .map_err(|e| e.to_string())?;
-            }
-        }
-    }
-    let l = side as f64 * s + R;
-    let walls = vec![
-        PlaneWall::new(DVec3::ZERO, DVec3::Z, wall).map_err(|e| e.to_string())?,
-        PlaneWall::new(DVec3::ZERO, DVec3::X, wall).map_err(|e| e.to_string())?,
-        PlaneWall::new(DVec3::new(l, 0.0, 0.0), -DVec3::X, wall).map_err(|e| e.to_string())?,
-        PlaneWall::new(DVec3::ZERO, DVec3::Y, wall).map_err(|e| e.to_string())?,
-        PlaneWall::new(DVec3::new(0.0, l, 0.0), -DVec3::Y, wall).map_err(|e| e.to_string())?,
-    ];
-    World::new(WorldConfig::default(), m, ps, walls, vec![]).map_err(|e| e.to_string())
+    carve_dem::scenes::pour(side).map_err(|e| e.to_string())
 }
 
 /// Times `steps` steps of a copy of `world` on `threads` threads.

@@ -12,81 +12,7 @@
 
 use std::time::Instant;
 
-use carve_dem::lattice::hex_monolayer;
-use carve_dem::{
-    ContactParams, MaterialTable, ParticleSpec, Particles, PlaneWall, World, WorldConfig,
-};
-use glam::DVec3;
-
-const R: f64 = 7e-3;
-const M: f64 = 1.1e-4;
-const LENGTH: f64 = 2.7;
-const WIDTH: f64 = 1.5;
-
-fn bed(count: usize) -> World {
-    let th = 23f64.to_radians();
-    let g = 9.81;
-    let cfg = WorldConfig {
-        gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
-        dt: 1e-5,
-        ..WorldConfig::default()
-    };
-    let mut m = MaterialTable::new();
-    let snow = m.add("snow");
-    let base = m.add("base");
-    let wall = m.add("wall");
-    let p = ContactParams::paper_particle();
-    m.set_pair(snow, snow, p).unwrap();
-    m.set_pair(snow, base, p.with_friction(0.5)).unwrap();
-    m.set_pair(snow, wall, p).unwrap();
-    let (sites, _) = hex_monolayer(count, R, LENGTH, WIDTH, R).unwrap();
-    let mut ps = Particles::new();
-    for x in sites {
-        ps.push(ParticleSpec::at_rest(x, R, M, snow)).unwrap();
-    }
-    let walls = vec![
-        PlaneWall::new(DVec3::ZERO, DVec3::Z, base).unwrap(),
-        PlaneWall::new(DVec3::ZERO, DVec3::X, wall).unwrap(),
-        PlaneWall::new(DVec3::new(LENGTH, 0.0, 0.0), -DVec3::X, wall).unwrap(),
-        PlaneWall::new(DVec3::ZERO, DVec3::Y, wall).unwrap(),
-        PlaneWall::new(DVec3::new(0.0, WIDTH, 0.0), -DVec3::Y, wall).unwrap(),
-    ];
-    World::new(cfg, m, ps, walls, vec![]).unwrap()
-}
-
-/// The `pour` case of `cargo xtask bench`: a 20³ block dropped into a box (dense
-/// contacts, list rebuilds), here to check that two builds give identical results.
-fn pour() -> World {
-    let mut m = MaterialTable::new();
-    let snow = m.add("snow");
-    let wall = m.add("wall");
-    let p = ContactParams::paper_particle();
-    m.set_pair(snow, snow, p).unwrap();
-    m.set_pair(snow, wall, p).unwrap();
-    let (side, s) = (20, 2.05 * R);
-    let mut ps = Particles::new();
-    for k in 0..side {
-        for j in 0..side {
-            for i in 0..side {
-                let x = DVec3::new(
-                    R + i as f64 * s,
-                    R + j as f64 * s + 0.3 * R * (k % 2) as f64,
-                    R + 0.02 + k as f64 * s,
-                );
-                ps.push(ParticleSpec::at_rest(x, R, M, snow)).unwrap();
-            }
-        }
-    }
-    let l = side as f64 * s + R;
-    let walls = vec![
-        PlaneWall::new(DVec3::ZERO, DVec3::Z, wall).unwrap(),
-        PlaneWall::new(DVec3::ZERO, DVec3::X, wall).unwrap(),
-        PlaneWall::new(DVec3::new(l, 0.0, 0.0), -DVec3::X, wall).unwrap(),
-        PlaneWall::new(DVec3::ZERO, DVec3::Y, wall).unwrap(),
-        PlaneWall::new(DVec3::new(0.0, l, 0.0), -DVec3::Y, wall).unwrap(),
-    ];
-    World::new(WorldConfig::default(), m, ps, walls, vec![]).unwrap()
-}
+use carve_dem::{scenes, World};
 
 fn checksum(w: &World) -> u64 {
     // FNV-1a over the bits of every position, velocity and angular velocity.
@@ -132,7 +58,12 @@ fn main() {
     let settle: u64 = args.get(2).map_or(3_000, |s| s.parse().expect("SETTLE"));
     let case = args.get(3).map_or("bed", String::as_str);
     let count: usize = args.get(4).map_or(22_821, |s| s.parse().expect("COUNT"));
-    let mut world = if case == "pour" { pour() } else { bed(count) };
+    let mut world = if case == "pour" {
+        scenes::pour(20)
+    } else {
+        scenes::paper_bed(count)
+    }
+    .expect("the scene builds");
     world.run(settle).unwrap();
     for t in threads {
         let pool = rayon::ThreadPoolBuilder::new()

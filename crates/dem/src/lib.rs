@@ -39,6 +39,7 @@ pub mod material;
 pub mod mesh;
 pub mod neighbor;
 pub mod particles;
+pub mod scenes;
 pub mod state;
 mod step;
 pub mod timestep;
