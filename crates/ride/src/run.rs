@@ -120,6 +120,27 @@ pub struct Sample {
     pub wrench: Wrench,
 }
 
+impl Sample {
+    /// The bits of the state and wrench (centre, velocity, angular velocity, force,
+    /// moment, then the orientation's w, x, y, z): equal exactly when two runs reached
+    /// the same instant bit for bit, for checks of reproducibility.
+    pub fn bits(&self) -> Vec<u64> {
+        let mut out = Vec::with_capacity(19);
+        for v in [
+            self.state.origin,
+            self.state.velocity,
+            self.state.angular_velocity,
+            self.wrench.force,
+            self.wrench.moment,
+        ] {
+            out.extend(v.to_array().iter().map(|x| x.to_bits()));
+        }
+        let q = self.state.orientation;
+        out.extend([q.w, q.x, q.y, q.z].iter().map(|x| x.to_bits()));
+        out
+    }
+}
+
 /// Progress report handed to the callback.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Progress {

@@ -273,21 +273,9 @@ fn corners_run(effects: BodyEffects) -> RunResult {
     run(&body, &mut Corners, &start, &cfg, &mut |_| {}).unwrap()
 }
 
+/// The bits of the run's last sample.
 fn last_bits(r: &RunResult) -> Vec<u64> {
-    let s = r.samples.last().unwrap();
-    let mut out = Vec::new();
-    for v in [
-        s.state.origin,
-        s.state.velocity,
-        s.state.angular_velocity,
-        s.wrench.force,
-        s.wrench.moment,
-    ] {
-        out.extend(v.to_array().iter().map(|x| x.to_bits()));
-    }
-    let q = s.state.orientation;
-    out.extend([q.w, q.x, q.y, q.z].iter().map(|x| x.to_bits()));
-    out
+    r.samples.last().expect("a run has samples").bits()
 }
 
 /// With both effects zero the run is bit-identical to the loop before the effects were

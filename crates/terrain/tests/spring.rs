@@ -2,45 +2,14 @@
 
 use approx::assert_relative_eq;
 use carve_ride::{
-    orientation_from_angles, run, EndReason, Pose, RideError, RigidBody, RunConfig, RunResult,
-    SlopeBounds, StartState,
+    orientation_from_angles, run, EndReason, Pose, RideError, RigidBody, RunResult, StartState,
 };
 use carve_terrain::{LinearSpring, ReactionDirection, SpringElement, SpringParams};
 use glam::{DQuat, DVec3};
 
 mod common;
 
-use common::{base, body};
-
-const G: f64 = 9.81;
-
-fn paper_like(cog: DVec3) -> RigidBody {
-    body(0.573, DVec3::new(0.5, 0.133, 0.04), cog)
-}
-
-fn slope_gravity(deg: f64) -> DVec3 {
-    let t = deg.to_radians();
-    G * DVec3::new(t.sin(), 0.0, -t.cos())
-}
-
-fn config(dt: f64, duration: f64, gravity: DVec3) -> RunConfig {
-    RunConfig {
-        dt,
-        duration,
-        output_interval: 1e-3,
-        gravity,
-        bounds: SlopeBounds {
-            x_min: -0.25,
-            x_max: 2.45,
-            y_min: -0.75,
-            y_max: 0.75,
-        },
-        report_time: 0.8,
-        attack_min_speed: 1e-2,
-        progress_every: 1000,
-        effects: Default::default(),
-    }
-}
+use common::{base, config, paper_like, slope_gravity, G};
 
 fn start() -> StartState {
     StartState {

@@ -2,34 +2,13 @@
 //! normal springs and plastic sinkage with a penetration hardness, checked against their
 //! analytic answers; with both off the model is unchanged bit for bit.
 
-use carve_ride::{run, Pose, RigidBody, RunConfig, RunResult, SlopeBounds, StartState};
+use carve_ride::{run, Pose, RigidBody, RunResult, StartState};
 use carve_terrain::{LinearSpring, SpringElement, SpringParams};
 use glam::{DQuat, DVec3};
 
 mod common;
 
-use common::{base, body as boxed};
-
-const G: f64 = 9.81;
-
-fn config(dt: f64, duration: f64, gravity: DVec3) -> RunConfig {
-    RunConfig {
-        dt,
-        duration,
-        output_interval: 1e-3,
-        gravity,
-        bounds: SlopeBounds {
-            x_min: -0.25,
-            x_max: 2.45,
-            y_min: -0.75,
-            y_max: 0.75,
-        },
-        report_time: 0.8,
-        attack_min_speed: 1e-2,
-        progress_every: 1000,
-        effects: Default::default(),
-    }
-}
+use common::{base, config, paper_like, slope_gravity, G};
 
 fn start(settle: bool) -> StartState {
     StartState {
@@ -41,11 +20,6 @@ fn start(settle: bool) -> StartState {
         angular_velocity: DVec3::ZERO,
         settle,
     }
-}
-
-fn slope_gravity(deg: f64) -> DVec3 {
-    let t = deg.to_radians();
-    G * DVec3::new(t.sin(), 0.0, -t.cos())
 }
 
 fn ride(
@@ -66,25 +40,9 @@ fn ride(
     .unwrap()
 }
 
+/// The bits of the run's last sample.
 fn bits(r: &RunResult) -> Vec<u64> {
-    let s = r.samples.last().unwrap();
-    let mut out = Vec::new();
-    for v in [
-        s.state.origin,
-        s.state.velocity,
-        s.state.angular_velocity,
-        s.wrench.force,
-        s.wrench.moment,
-    ] {
-        out.extend(v.to_array().iter().map(|x| x.to_bits()));
-    }
-    let q = s.state.orientation;
-    out.extend([q.w, q.x, q.y, q.z].iter().map(|x| x.to_bits()));
-    out
-}
-
-fn paper_like(cog: DVec3) -> RigidBody {
-    boxed(0.573, DVec3::new(0.5, 0.133, 0.04), cog)
+    r.samples.last().expect("a run has samples").bits()
 }
 
 /// With no damping and no hardness the model is eq. (5) as before: the final state of

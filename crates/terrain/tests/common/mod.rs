@@ -2,9 +2,12 @@
 
 #![allow(dead_code)]
 
-use carve_ride::RigidBody;
+use carve_ride::{RigidBody, RunConfig, SlopeBounds};
 use carve_terrain::SpringElement;
 use glam::{DMat3, DVec3};
+
+/// Gravitational acceleration, m/s².
+pub const G: f64 = 9.81;
 
 /// A flat rectangular base of `nx` × `ny` elements, length `l` and width `w` (m), with a
 /// circular sidecut of radius `r` (m) over the whole length when `r` is finite: the width
@@ -42,4 +45,35 @@ pub fn body(m: f64, sides: DVec3, cog: DVec3) -> RigidBody {
     let i =
         DMat3::from_diagonal(DVec3::new(b * b + c * c, a * a + c * c, a * a + b * b) * (m / 12.0));
     RigidBody::new(m, cog, i).unwrap()
+}
+
+/// A box with the R600's Table 1 mass (0.573 kg) and outline, centre of mass at `cog`.
+pub fn paper_like(cog: DVec3) -> RigidBody {
+    body(0.573, DVec3::new(0.5, 0.133, 0.04), cog)
+}
+
+/// Gravity in the slope frame of a slope inclined at `deg` degrees.
+pub fn slope_gravity(deg: f64) -> DVec3 {
+    let t = deg.to_radians();
+    G * DVec3::new(t.sin(), 0.0, -t.cos())
+}
+
+/// A run on the paper's 2.7 × 1.5 m slope (the start 0.25 m below the top edge).
+pub fn config(dt: f64, duration: f64, gravity: DVec3) -> RunConfig {
+    RunConfig {
+        dt,
+        duration,
+        output_interval: 1e-3,
+        gravity,
+        bounds: SlopeBounds {
+            x_min: -0.25,
+            x_max: 2.45,
+            y_min: -0.75,
+            y_max: 0.75,
+        },
+        report_time: 0.8,
+        attack_min_speed: 1e-2,
+        progress_every: 1000,
+        effects: Default::default(),
+    }
 }
