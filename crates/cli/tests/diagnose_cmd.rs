@@ -235,17 +235,7 @@ fn refuses_bad_requests_before_any_work() {
     assert!(!o.status.success());
     let err = stderr(&o);
     assert!(err.contains("warp"), "{err}");
-    for key in [
-        "drag",
-        "speed_friction",
-        "friction",
-        "damping",
-        "slope_angle",
-        "cog_x",
-        "cog_y",
-        "time_offset",
-        "plastic",
-    ] {
+    for key in carve_diagnose::Effect::ALL.map(|e| e.key()) {
         assert!(err.contains(key), "catalogue lacks {key}: {err}");
     }
     assert!(!out2.exists());

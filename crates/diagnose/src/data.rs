@@ -179,6 +179,11 @@ impl Data {
     }
 }
 
+/// Euclidean norm of a.
+pub fn norm(a: &[f64]) -> f64 {
+    a.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
 /// Squared Euclidean norm of a − b.
 pub fn dist2(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()

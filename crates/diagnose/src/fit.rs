@@ -11,7 +11,7 @@ use carve_harness::stats::t_cdf;
 
 use crate::catalogue::{Effect, ModelKind, Param};
 use crate::channels::Series;
-use crate::data::{dist2, Data};
+use crate::data::{dist2, norm, Data};
 use crate::error::DiagnoseError;
 use crate::sim::{Setting, Simulator};
 
@@ -406,11 +406,8 @@ pub const STLSQ_RIDGE: f64 = 0.05;
 /// unit-column coefficient is below `threshold` × |r|, solve again, until nothing
 /// changes.
 pub fn stlsq(effects: &[Effect], cols: &[Vec<f64>], r: &[f64], threshold: f64) -> Vec<Term> {
-    let rn = dist2(r, &vec![0.0; r.len()]).sqrt().max(1e-300);
-    let norms: Vec<f64> = cols
-        .iter()
-        .map(|c| dist2(c, &vec![0.0; c.len()]).sqrt())
-        .collect();
+    let rn = norm(r).max(1e-300);
+    let norms: Vec<f64> = cols.iter().map(|c| norm(c)).collect();
     let unit: Vec<Vec<f64>> = cols
         .iter()
         .zip(&norms)

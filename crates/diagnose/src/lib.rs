@@ -40,7 +40,7 @@ pub use locate::Located;
 pub use options::Options;
 pub use outcome::{Baseline, Candidate, Diagnosis, NotJudged, ParamValue, Sensitivity, Verdict};
 
-use crate::data::Data;
+use crate::data::{norm, Data};
 use crate::fit::{stlsq, Problem, Refined};
 use crate::rank::Scorer;
 use crate::sim::Simulator;
@@ -224,7 +224,6 @@ pub fn diagnose(
     ));
     let zeros = vec![0.0; probe_effects.len()];
     let j0 = problem.jacobian(&probe_effects, &zeros, &f0)?;
-    let norm = |c: &[f64]| c.iter().map(|x| x * x).sum::<f64>().sqrt();
     let mut identifiable = Vec::new();
     for (i, &e) in probe_effects.iter().enumerate() {
         let p = e.param(model);
