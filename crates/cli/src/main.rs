@@ -12,6 +12,7 @@ mod board_cmd;
 mod diagnose_cmd;
 mod output;
 mod run_cmd;
+mod sweep_cmd;
 mod synth_cmd;
 
 /// carve: a rigid miniature snowboard riding DEM snow or a linear spring snow model.
@@ -39,6 +40,13 @@ enum Command {
     /// a catalogue of missing physics, refit, and write the report and the refitted
     /// scenario.
     Diagnose(diagnose_cmd::DiagnoseArgs),
+    /// Run a design sweep (a base scenario and axes of boards, board fields and scenario
+    /// fields) locally across points or as a Slurm job array, and gather `results.csv`
+    /// and plots.
+    Sweep(sweep_cmd::SweepArgs),
+    /// One point of a sweep directory (a Slurm array task's work).
+    #[command(hide = true)]
+    SweepPoint(sweep_cmd::SweepPointArgs),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +56,8 @@ fn main() -> ExitCode {
         Command::Run(args) => finish(run_cmd::run(&args)),
         Command::Synth(args) => finish(synth_cmd::run(&args)),
         Command::Diagnose(args) => finish(diagnose_cmd::run(&args)),
+        Command::Sweep(args) => finish(sweep_cmd::run(&args)),
+        Command::SweepPoint(args) => finish(sweep_cmd::run_point(&args)),
     }
 }
 
