@@ -247,6 +247,14 @@ pub fn plan(file: &SweepFile, text: &str, path: &Path, force: bool) -> Result<Pl
     })
 }
 
+/// A board spec's violation as a message.
+fn violation(v: &carve_board::SpecViolation) -> String {
+    format!(
+        "board field `{}` = {}: {}; valid range: {}",
+        v.field, v.value, v.reason, v.range
+    )
+}
+
 fn to_json<T: serde::Serialize>(v: &T) -> Json {
     serde_json::to_value(v).unwrap_or(Json::Null)
 }
@@ -382,6 +390,8 @@ impl Ctx<'_> {
         let text = std::fs::read_to_string(&f)
             .map_err(|e| bad(format!("{}: cannot read board file: {e}", f.display())))?;
         let spec = carve_board::parse_spec(&text, &f).map_err(|e| bad(e.to_string()))?;
+        spec.validate()
+            .map_err(|v| bad(format!("{}: {}", f.display(), violation(&v))))?;
         let j = to_json(&spec);
         if let Ok(mut m) = self.boards.lock() {
             m.insert(f, j.clone());
@@ -492,7 +502,9 @@ impl Ctx<'_> {
         let scenario = carve_scenario::parse(&scenario_ron, Path::new(SCENARIO_FILE))
             .map_err(|e| invalid(e.to_string()))?;
         carve_board::parse_spec(&board_ron, Path::new(BOARD_FILE))
-            .map_err(|e| invalid(e.to_string()))?;
+            .map_err(|e| invalid(e.to_string()))?
+            .validate()
+            .map_err(|v| invalid(violation(&v)))?;
 
         let mut canonical = format!("{SCENARIO_FILE}\n{scenario_ron}\n{BOARD_FILE}\n{board_ron}\n");
         if let Some(m) = &material_ron {
