@@ -7,6 +7,7 @@
 #                                    start munged, slurmctld and slurmd, wait for the node
 #   scripts/slurm-local.sh stop      stop the daemons this script started, by their pids
 #   scripts/slurm-local.sh status    show the pids and sinfo
+#   scripts/slurm-local.sh running   exit 0 when all three daemons it started are running
 #
 # State, logs and pid files live in $CARVE_SLURM_DIR (default /tmp/carve-slurm). Only the
 # pids recorded there are ever signalled.
@@ -29,6 +30,8 @@ do_install() {
         say "slurm-wlm and munge already installed"
         return 0
     fi
+    command -v apt-get >/dev/null || die "apt-get not found: install Slurm and munge by hand (docs/cluster.md)"
+    [[ "$(id -u)" == 0 ]] || die "installing needs root"
     apt-get update
     DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends slurm-wlm munge
 }
@@ -156,10 +159,15 @@ status() {
     sinfo 2>/dev/null || true
 }
 
+running() {
+    alive "$STATE/munged.pid" && alive "$STATE/slurmctld.pid" && alive "$STATE/slurmd.pid"
+}
+
 case "${1:-}" in
+    running) running ;;
     install) do_install ;;
     start) start ;;
     stop) stop ;;
     status) status ;;
-    *) die "usage: $0 install|start|stop|status" ;;
+    *) die "usage: $0 install|start|stop|status|running" ;;
 esac
