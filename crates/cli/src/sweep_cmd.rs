@@ -244,9 +244,7 @@ pub fn run(args: &SweepArgs) -> Result<(), SweepCmdError> {
             done.store(finished, Ordering::Relaxed);
             bar.set_length(steps.max(1));
             if finished > 0 {
-                bar.println(format!(
-                    "{finished} of {points} points finished before: skipped"
-                ));
+                bar.suspend(|| eprintln!("{finished} of {points} points finished before: skipped"));
             }
             bar.set_message(message(finished, 0));
         }
@@ -258,7 +256,7 @@ pub fn run(args: &SweepArgs) -> Result<(), SweepCmdError> {
         Event::Failed { index, error, .. } => {
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             let f = failed.fetch_add(1, Ordering::Relaxed) + 1;
-            bar.println(format!("point {index} failed: {error}"));
+            bar.suspend(|| eprintln!("point {index} failed: {error}"));
             bar.set_message(message(d, f));
         }
     };

@@ -131,8 +131,9 @@ pub enum SweepError {
         /// What the scenario or board check reported.
         message: String,
     },
-    /// A point's run could not be prepared (its scenario, board or snow model).
-    #[error("{}: {source}", path.display())]
+    /// A point's run could not be prepared (its scenario, board or snow model); the
+    /// scenario crate's message names the file.
+    #[error("{source}")]
     Prepare {
         /// The point's scenario file.
         path: PathBuf,

@@ -499,8 +499,18 @@ impl Ctx<'_> {
             .map_err(|e| invalid(format!("scenario: {e}")))?;
         let board_ron =
             ron::ser::to_string_pretty(&spec, cfg).map_err(|e| invalid(format!("board: {e}")))?;
-        let scenario = carve_scenario::parse(&scenario_ron, Path::new(SCENARIO_FILE))
-            .map_err(|e| invalid(e.to_string()))?;
+        let scenario = carve_scenario::parse(&scenario_ron, Path::new(SCENARIO_FILE)).map_err(
+            |e| match e {
+                // The line would be the generated file's: name the field only.
+                carve_scenario::ScenarioError::Invalid {
+                    field,
+                    value,
+                    reason,
+                    ..
+                } => invalid(format!("field `{field}` = {value}: {reason}")),
+                other => invalid(other.to_string()),
+            },
+        )?;
         carve_board::parse_spec(&board_ron, Path::new(BOARD_FILE))
             .map_err(|e| invalid(e.to_string()))?
             .validate()

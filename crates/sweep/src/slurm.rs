@@ -13,19 +13,25 @@ use crate::error::SweepError;
 use crate::resolve::{Plan, Point};
 use crate::run::{write_atomic, PointStatus};
 
-/// Wall time of one linear-spring step on one core, s (R600, 213 base elements:
-/// about 60 µs measured in a release build; a 3x margin is applied on top).
+/// Wall time of one linear-spring step on one core, s. Measured here: R600 (1.2 s at
+/// 1e-4 s, 12,000 steps) in 1.13 s with the dev profile, 94 µs a step; the release
+/// build is faster. [`TIME_FACTOR`] comes on top.
 pub const SPRING_S_PER_STEP: f64 = 1e-4;
-/// Wall time of one DEM step per particle on one core, s (the paper bed: about 2.2e-7 s
-/// per particle-step on two cores; 5e-7 for one).
+/// Wall time of one DEM step per particle on one core, s. Measured here: the reduced
+/// R600 bed (`scenarios/paper/r600-dem-quick.ron`, 3,150 particles, 85,000 steps of
+/// 1e-5 s) in 31.8 s on two shared cores with the dev profile, 1.2e-7 s per
+/// particle-step, sleeping particles included; 5e-7 leaves room for an awake bed on one
+/// core.
 pub const DEM_S_PER_PARTICLE_STEP: f64 = 5e-7;
 /// Safety factor on the estimated time.
 pub const TIME_FACTOR: f64 = 3.0;
 /// The shortest time asked for, s (start-up, file system, a slow node).
 pub const MIN_TIME_S: u64 = 600;
-/// Memory of a run without its particles and samples, MiB.
+/// Memory of a run without its particles and samples, MiB (the spring R600 run peaks
+/// at 6.8 MB resident; the rest is room for the allocator and the node).
 pub const BASE_MEM_MIB: u64 = 256;
-/// Memory per DEM particle (state, neighbour lists, the cached bed), KiB.
+/// Memory per DEM particle (state, neighbour lists, the cached bed), KiB (the reduced
+/// bed above peaks at 15.5 MB resident for 3,150 particles, about 3 KiB each).
 pub const MEM_KIB_PER_PARTICLE: u64 = 4;
 /// Memory per output sample (kept in memory until the run ends), KiB.
 pub const MEM_KIB_PER_SAMPLE: u64 = 2;
