@@ -80,6 +80,19 @@ pub enum SweepCmdError {
         /// The sweep file.
         sweep: PathBuf,
     },
+    /// The job array left the queue with points that have neither a summary nor an
+    /// error (a task killed for its time or memory, a node lost).
+    #[error("job {job} is done but {pending} points have no result (first: point {index}); see the task logs in {}", logs.display())]
+    Unfinished {
+        /// The Slurm job id.
+        job: String,
+        /// Points without a result.
+        pending: usize,
+        /// The first such point's index.
+        index: usize,
+        /// The tasks' log folder.
+        logs: PathBuf,
+    },
     /// Some points failed (the others finished and were gathered).
     #[error("{failed} of {total} points failed; the first: point {index}: {error}")]
     PointsFailed {
@@ -211,7 +224,17 @@ pub fn run(args: &SweepArgs) -> Result<(), SweepCmdError> {
             },
         )?;
         bar.finish_and_clear();
-        return report(&carve_sweep::gather(&args.out)?, plan.points.len());
+        let gathered = carve_sweep::gather(&args.out)?;
+        report(&gathered, plan.points.len())?;
+        if let Some((index, _)) = gathered.pending.first() {
+            return Err(SweepCmdError::Unfinished {
+                job,
+                pending: gathered.pending.len(),
+                index: *index,
+                logs: args.out.join("slurm"),
+            });
+        }
+        return Ok(());
     }
 
     // Locally: every point, in parallel across points, one display for the sweep.
