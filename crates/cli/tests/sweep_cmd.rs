@@ -10,11 +10,30 @@ use std::time::Instant;
 
 const CARVE: &str = env!("CARGO_BIN_EXE_carve");
 
-fn scratch(name: &str) -> PathBuf {
+/// A scratch directory for one test, removed when the test passes (kept for a look
+/// when it fails).
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn scratch(name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("carve-sweep-cmd-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
 }
 
 /// Writes a short R600 spring base (0.85 s) and a sweep over `axes` into `dir`.
