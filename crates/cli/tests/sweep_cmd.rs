@@ -117,19 +117,23 @@ fn bad_sweeps_are_refused_naming_file_line_and_field() {
     ];
     for (axes, expected) in cases {
         let sweep = write_sweep(&d, axes);
-        let o = carve(
-            &[
+        // Locally and for Slurm alike: refused before anything is written or submitted.
+        for slurm in [false, true] {
+            let mut args = vec![
                 "sweep",
                 sweep.to_str().unwrap(),
                 "--out",
                 out.to_str().unwrap(),
-            ],
-            None,
-        );
-        let e = stderr(&o);
-        assert!(!o.status.success(), "{e}");
-        assert!(e.contains(expected), "expected {expected:?} in {e}");
-        assert!(!out.exists(), "the sweep directory was created for {axes}");
+            ];
+            if slurm {
+                args.push("--slurm");
+            }
+            let o = carve(&args, None);
+            let e = stderr(&o);
+            assert!(!o.status.success(), "{e}");
+            assert!(e.contains(expected), "expected {expected:?} in {e}");
+            assert!(!out.exists(), "the sweep directory was created for {axes}");
+        }
     }
     // A --time Slurm would not take: refused before sbatch is looked for.
     let sweep = write_sweep(&d, "        (field: \"seed\", values: [0]),\n");

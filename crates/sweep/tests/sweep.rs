@@ -429,3 +429,48 @@ fn missing_base_names_the_file() {
         .to_string();
     assert!(e.contains("nope.ron") && e.contains("cannot read"), "{e}");
 }
+
+#[test]
+fn the_job_array_script_asks_for_what_it_is_given() {
+    let d = scratch("script");
+    let sweep = write_sweep(
+        &d,
+        "",
+        "    axes: [(field: \"seed\", values: [0, 1, 2, 3, 4])],\n",
+    );
+    let plan = plan_file(&sweep, false).unwrap();
+    let out = d.join("out");
+    carve_sweep::write_plan(&plan, &out).unwrap();
+    let mut opts = carve_sweep::slurm::SlurmOptions {
+        partition: Some("short".into()),
+        time: Some("01:30:00".into()),
+        mem: Some("2G".into()),
+        cpus_per_task: 2,
+        carve: PathBuf::from("/shared/bin/carve"),
+        workdir: d.to_path_buf(),
+    };
+    let path = carve_sweep::slurm::write_script(&plan, &out, &[0, 2, 3], &opts).unwrap();
+    let s = std::fs::read_to_string(&path).unwrap();
+    for line in [
+        "#SBATCH --array=0,2-3\n",
+        "#SBATCH --partition=short\n",
+        "#SBATCH --time=01:30:00\n",
+        "#SBATCH --mem=2G\n",
+        "#SBATCH --cpus-per-task=2\n",
+        "exec '/shared/bin/carve' sweep-point '",
+    ] {
+        assert!(s.contains(line), "{line:?} not in\n{s}");
+    }
+    // Unless given, the estimates: spring runs ask for the shortest time.
+    opts.partition = None;
+    opts.time = None;
+    opts.mem = None;
+    let s = std::fs::read_to_string(
+        carve_sweep::slurm::write_script(&plan, &out, &[0, 1, 2, 3, 4], &opts).unwrap(),
+    )
+    .unwrap();
+    assert!(s.contains("#SBATCH --array=0-4\n"), "{s}");
+    assert!(s.contains("#SBATCH --time=00:10:00\n"), "{s}");
+    assert!(s.contains("#SBATCH --mem=257M\n"), "{s}");
+    assert!(!s.contains("--partition"), "{s}");
+}
