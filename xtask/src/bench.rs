@@ -152,3 +152,50 @@ pub fn paper_run(
         })
     })
 }
+
+/// The `carving-bed` case: the settled bed of a DEM scenario (the shipped default
+/// reading, `scenarios/paper/r600-dem.ron`), from the cache or built first (untimed),
+/// every particle woken so the pair pass runs on its touching contacts. With `export`,
+/// the settled bed is also written as a LAMMPS data file for the peers
+/// (`docs/bench/peers/README.md`).
+pub fn carving_bed(
+    scenario: &std::path::Path,
+    export: Option<&std::path::Path>,
+) -> Result<World, String> {
+    let sc = carve_scenario::load(scenario).map_err(|e| e.to_string())?;
+    let carve_scenario::SnowModel::Dem { bed, .. } = &sc.snow else {
+        return Err(format!("{} is not a DEM scenario", scenario.display()));
+    };
+    let geom = carve_bed::SlopeGeometry {
+        angle_deg: sc.slope.angle_deg,
+        width_m: sc.slope.width_m,
+        length_m: sc.slope.length_m,
+        start_from_top_m: sc.slope.start_from_top_m,
+    };
+    let g = geom.gravity();
+    let (state, _) = carve_bed::settled_state(bed, &geom, g, std::path::Path::new("."), &mut |s| {
+        eprintln!("{s}")
+    })
+    .map_err(|e| e.to_string())?;
+    let (mut world, _) = carve_bed::laid_world(
+        bed,
+        &geom,
+        g,
+        sc.time_step_s,
+        carve_dem::ContactParams::paper_board(),
+        vec![],
+    )
+    .map_err(|e| e.to_string())?;
+    world.import_state(&state).map_err(|e| e.to_string())?;
+    world.wake_all();
+    if let Some(path) = export {
+        carve_dem::lammps::write_data(path, world.particles(), 3, 0.05)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        eprintln!(
+            "carving-bed: wrote {} ({} particles)",
+            path.display(),
+            world.particles().len()
+        );
+    }
+    Ok(world)
+}

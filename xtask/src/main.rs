@@ -1,5 +1,6 @@
-//! Project tasks: `cargo xtask bench`, `calibrate`, `validate` and `diagnose`.
+//! Project tasks: `cargo xtask bench`, `bed-study`, `calibrate`, `validate` and `diagnose`.
 
+mod bed_study;
 mod bench;
 mod calibrate;
 mod diagnose;
@@ -8,11 +9,15 @@ mod validate;
 use std::process::ExitCode;
 
 const USAGE: &str =
-    "usage: cargo xtask bench [--case paper-bed|pour|paper-run|paper-run-awake|all] [--steps N] [--threads 1,2] [--quick] [--duration S]
+    "usage: cargo xtask bench [--case paper-bed|pour|carving-bed|paper-run|paper-run-awake|all] [--steps N] [--threads 1,2] [--quick] [--duration S] [--export-lammps FILE]
 
   bench   solver throughput, one JSON object per line on stdout:
           paper-bed  Table 2's 22,821 spheres settled on the 23 degree slope (DESIGN sections 3-4)
           pour       a block of spheres poured into a box (dense 3D contacts)
+          carving-bed  the settled bed of scenarios/paper/r600-dem.ron (the default, carving
+                     reading: touching pairs, a fixed rough base), every particle awake
+                     (built and cached on first use, untimed); --export-lammps FILE also
+                     writes it as a LAMMPS data file for docs/bench/peers
           paper-run  one full DEM board run, scenarios/paper/r600-dem.ron, sleeping on (the bed is
                      built and cached on first use, untimed); paper-run-awake: the same with every
                      particle integrated (long: use --duration to time part of it)
@@ -25,6 +30,13 @@ fn main() -> ExitCode {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("xtask bench: {e}");
+                ExitCode::FAILURE
+            }
+        },
+        Some("bed-study") => match bed_study::run(&args[1..]) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("xtask bed-study: {e}");
                 ExitCode::FAILURE
             }
         },
@@ -51,7 +63,8 @@ fn main() -> ExitCode {
         },
         Some("-h") | Some("--help") | None => {
             println!(
-                "{USAGE}\n\n{}\n\n{}\n\n{}",
+                "{USAGE}\n\n{}\n\n{}\n\n{}\n\n{}",
+                bed_study::USAGE,
                 calibrate::USAGE,
                 validate::USAGE,
                 diagnose::USAGE
@@ -71,6 +84,7 @@ fn run_bench(args: &[String]) -> Result<(), String> {
     let mut threads = vec![1usize, 2];
     let mut quick = false;
     let mut duration: Option<f64> = None;
+    let mut export: Option<std::path::PathBuf> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut value = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
@@ -94,6 +108,7 @@ fn run_bench(args: &[String]) -> Result<(), String> {
                     ))?;
             }
             "--quick" => quick = true,
+            "--export-lammps" => export = Some(value("--export-lammps")?.into()),
             "--duration" => {
                 let v = value("--duration")?;
                 duration = Some(v.parse().ok().filter(|d: &f64| *d > 0.0).ok_or(format!(
@@ -105,11 +120,13 @@ fn run_bench(args: &[String]) -> Result<(), String> {
     }
     let scale = if quick { 10 } else { 1 };
     let cases: Vec<&str> = match case.as_str() {
-        "all" => vec!["paper-bed", "pour", "paper-run"],
-        "paper-bed" | "pour" | "paper-run" | "paper-run-awake" => vec![case.as_str()],
+        "all" => vec!["paper-bed", "pour", "carving-bed", "paper-run"],
+        "paper-bed" | "pour" | "carving-bed" | "paper-run" | "paper-run-awake" => {
+            vec![case.as_str()]
+        }
         other => {
             return Err(format!(
-                "unknown case '{other}' (valid: paper-bed, pour, paper-run, paper-run-awake, all)"
+                "unknown case '{other}' (valid: paper-bed, pour, carving-bed, paper-run, paper-run-awake, all)"
             ))
         }
     };
@@ -127,6 +144,10 @@ fn run_bench(args: &[String]) -> Result<(), String> {
         }
         let (mut world, settle, default_steps) = match c {
             "paper-bed" => (bench::paper_bed(22_821 / scale)?, 3_000, 2_000),
+            "carving-bed" => {
+                let scenario = std::path::Path::new("scenarios/paper/r600-dem.ron");
+                (bench::carving_bed(scenario, export.as_deref())?, 100, 2_000)
+            }
             _ => (bench::pour(if quick { 10 } else { 20 })?, 20_000, 2_000),
         };
         eprintln!(

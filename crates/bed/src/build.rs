@@ -3,19 +3,19 @@
 use std::path::Path;
 use std::time::Instant;
 
-use carve_dem::lattice::hex_monolayer;
+use carve_dem::lattice::{hex_cover, hex_monolayer, pour_cloud};
 use carve_dem::{
-    ContactParams, MaterialId, MaterialTable, ParticleSpec, Particles, PlaneWall, RigidBody, World,
-    WorldConfig, WorldState,
+    ContactParams, MaterialId, MaterialTable, Mobility, ParticleSpec, Particles, PlaneWall,
+    RigidBody, World, WorldConfig, WorldState,
 };
 use glam::DVec3;
 
 use crate::cache::{self, CacheMiss};
 use crate::error::BedError;
-use crate::spec::{Base, BedSpec, SlopeGeometry};
+use crate::spec::{Base, BedSpec, Layout, SlopeGeometry};
 
 /// Bumped whenever the meaning of a cached bed changes.
-const BED_FORMAT: &str = "carve-bed v1 / carve-dem 0.1";
+const BED_FORMAT: &str = "carve-bed v3 / carve-dem 0.1";
 
 /// Material ids of a bed world.
 #[derive(Clone, Copy, Debug)]
@@ -77,6 +77,7 @@ pub fn validate(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(), BedError> {
     pos("settle_max_s", spec.settle_max_s)?;
     pos("settle_dt_s", spec.settle_dt_s)?;
     pos("skin_m", spec.skin_m)?;
+    pos("max_overlap_ratio", spec.max_overlap_ratio)?;
     if spec.particles == 0 {
         return Err(BedError::Invalid {
             field: "particles",
@@ -91,13 +92,55 @@ pub fn validate(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(), BedError> {
             valid: "must be finite and >= 0".into(),
         });
     }
-    let Base::FrictionPlane { mu } = spec.base;
-    if !(mu.is_finite() && mu >= 0.0) {
-        return Err(BedError::Invalid {
-            field: "base.mu",
-            value: mu.to_string(),
-            valid: "must be finite and >= 0 (at or below tan(slope angle) the layer slides down and is held by the bottom wall)".into(),
-        });
+    let tan = geom.angle_deg.to_radians().tan();
+    match spec.base {
+        Base::FrictionPlane { mu } if !(mu.is_finite() && mu > tan) => {
+            return Err(BedError::Invalid {
+                field: "base.mu",
+                value: mu.to_string(),
+                valid: format!(
+                    "must be finite and above tan(slope angle) = {tan:.3}: particles that cannot roll slide down a plane with less friction, and the whole bed ends piled on the bottom wall; use `base: RoughParticles(..)` for a base that holds the bed by interlocking"
+                ),
+            });
+        }
+        Base::RoughParticles { mu } if !(mu.is_finite() && mu >= 0.0) => {
+            return Err(BedError::Invalid {
+                field: "base.mu",
+                value: mu.to_string(),
+                valid: "must be finite and >= 0".into(),
+            });
+        }
+        _ => {}
+    }
+    if let Layout::Strip { width_m, .. } = spec.layout {
+        let min = 6.0 * spec.radius_m;
+        if !(width_m.is_finite() && width_m >= min && width_m <= geom.width_m) {
+            return Err(BedError::Invalid {
+                field: "layout.width_m",
+                value: width_m.to_string(),
+                valid: format!(
+                    "must be at least three particle diameters ({min} m) and at most the slope's width ({} m)",
+                    geom.width_m
+                ),
+            });
+        }
+    }
+    if !matches!(spec.layout, Layout::HexMonolayer) {
+        let (_, top) = pour_cloud_of(spec, geom)?;
+        let floor = floor_z(spec);
+        let fall_s = (2.0 * (top - floor) / 9.81).sqrt();
+        if 2.0 * fall_s > spec.settle_max_s {
+            return Err(BedError::Invalid {
+                field: "layout",
+                value: format!("{:?}", spec.layout),
+                valid: format!(
+                    "{} particles pour from a cloud {:.3} m deep here, which takes {fall_s:.2} s to fall: more than half of `settle_max_s` = {} s; widen the strip, pour fewer particles or raise settle_max_s",
+                    spec.particles,
+                    top - floor,
+                    spec.settle_max_s
+                ),
+            });
+        }
     }
     // Refuse up front what cannot fit in memory: ~1 KB per particle in the solver.
     let bytes = spec.particles as u64 * 1024;
@@ -125,9 +168,8 @@ pub fn materials(
     let wall = t.add("wall");
     let board_id = t.add("board");
     let p = spec.particle_contact;
-    let Base::FrictionPlane { mu } = spec.base;
     t.set_pair(snow, snow, p)?;
-    t.set_pair(snow, base, p.with_friction(mu))?;
+    t.set_pair(snow, base, p.with_friction(spec.base.plane_mu()))?;
     t.set_pair(snow, wall, p.with_friction(spec.wall_mu))?;
     t.set_pair(snow, board_id, board)?;
     Ok((
@@ -141,8 +183,64 @@ pub fn materials(
     ))
 }
 
-/// The bed as laid, before settling: a hexagonal monolayer resting on the base plane
-/// z = −2r (so the layer's top is at z = 0), four walls at the slope's edges, and the
+/// Height of the base plane (m): the centres of a monolayer resting on it are at z = −r,
+/// its top at z = 0.
+fn plane_z(spec: &BedSpec) -> f64 {
+    -2.0 * spec.radius_m
+}
+
+/// Height (m) on which the mobile particles are laid: the base plane, or the top of the
+/// fixed layer of a rough base.
+fn floor_z(spec: &BedSpec) -> f64 {
+    match spec.base {
+        Base::FrictionPlane { .. } => plane_z(spec),
+        Base::RoughParticles { .. } => plane_z(spec) + 2.0 * spec.radius_m,
+    }
+}
+
+/// The slope's extent along the fall line, (top edge, bottom edge), m.
+fn x_range(geom: &SlopeGeometry) -> (f64, f64) {
+    (
+        -geom.start_from_top_m,
+        geom.length_m - geom.start_from_top_m,
+    )
+}
+
+/// The starting cloud of a poured bed and its top (m).
+fn pour_cloud_of(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(Vec<DVec3>, f64), BedError> {
+    let seed = match spec.layout {
+        Layout::Poured { seed } | Layout::Strip { seed, .. } => seed,
+        Layout::HexMonolayer => 0,
+    };
+    let hw = spec.layout.half_width(geom.width_m);
+    pour_cloud(
+        spec.particles,
+        spec.radius_m,
+        x_range(geom),
+        (-hw, hw),
+        floor_z(spec),
+        POUR_FILL,
+        seed,
+    )
+    .ok_or_else(|| BedError::Invalid {
+        field: "layout",
+        value: format!("{:?}", spec.layout),
+        valid: format!(
+            "the bed must be at least {} m wide to pour into",
+            2.4 * spec.radius_m
+        ),
+    })
+}
+
+/// Fraction of the pouring cloud's grid cells that hold a particle: loose enough that
+/// the particles fall nearly freely, dense enough that the cloud stays a few diameters
+/// deep (about 0.3 solid fraction).
+const POUR_FILL: f64 = 0.5;
+
+/// The bed as laid, before settling: the mobile particles (a hexagonal monolayer resting
+/// on the base, or a poured bed's starting cloud above it), the fixed layer of a rough
+/// base (after the mobile particles, so mobile indices do not depend on the base), the
+/// base plane at z = −2r, four walls at the slope's (or the strip's) edges, and the
 /// given bodies.
 pub fn laid_world(
     spec: &BedSpec,
@@ -155,34 +253,48 @@ pub fn laid_world(
     validate(spec, geom)?;
     let r = spec.radius_m;
     let (l, w) = (geom.length_m, geom.width_m);
-    let Some((sites, _spacing)) = hex_monolayer(spec.particles, r, l, w, -r) else {
-        let fit = (1..=spec.particles)
-            .rev()
-            .step_by((spec.particles / 64).max(1))
-            .find(|&n| hex_monolayer(n, r, l, w, 0.0).is_some())
-            .unwrap_or(0);
-        return Err(BedError::DoesNotFit {
-            count: spec.particles,
-            radius: r,
-            width: w,
-            length: l,
-            fit,
-        });
+    let (x0, x1) = x_range(geom);
+    let hw = spec.layout.half_width(w);
+    let floor = floor_z(spec);
+    let mobile = match spec.layout {
+        Layout::HexMonolayer => {
+            let Some((sites, _spacing)) = hex_monolayer(spec.particles, r, l, w, floor + r) else {
+                let fit = (1..=spec.particles)
+                    .rev()
+                    .step_by((spec.particles / 64).max(1))
+                    .find(|&n| hex_monolayer(n, r, l, w, 0.0).is_some())
+                    .unwrap_or(0);
+                return Err(BedError::DoesNotFit {
+                    count: spec.particles,
+                    radius: r,
+                    width: w,
+                    length: l,
+                    fit,
+                });
+            };
+            let shift = DVec3::new(x0, -w / 2.0, 0.0);
+            sites.into_iter().map(|x| x + shift).collect()
+        }
+        Layout::Poured { .. } | Layout::Strip { .. } => pour_cloud_of(spec, geom)?.0,
     };
-    let shift = DVec3::new(-geom.start_from_top_m, -w / 2.0, 0.0);
     let (table, ids) = materials(spec, board)?;
     let mut ps = Particles::new();
-    for x in sites {
-        ps.push(ParticleSpec::at_rest(x + shift, r, spec.mass_kg, ids.snow))?;
+    for x in mobile {
+        ps.push(ParticleSpec::at_rest(x, r, spec.mass_kg, ids.snow))?;
     }
-    let x0 = -geom.start_from_top_m;
-    let x1 = l - geom.start_from_top_m;
+    if let Base::RoughParticles { .. } = spec.base {
+        for x in hex_cover(r, x0, x1, -hw, hw, plane_z(spec) + r) {
+            let mut p = ParticleSpec::at_rest(x, r, spec.mass_kg, ids.snow);
+            p.mobility = Mobility::Fixed;
+            ps.push(p)?;
+        }
+    }
     let walls = vec![
-        PlaneWall::new(DVec3::new(0.0, 0.0, -2.0 * r), DVec3::Z, ids.base)?,
+        PlaneWall::new(DVec3::new(0.0, 0.0, plane_z(spec)), DVec3::Z, ids.base)?,
         PlaneWall::new(DVec3::new(x0, 0.0, 0.0), DVec3::X, ids.wall)?,
         PlaneWall::new(DVec3::new(x1, 0.0, 0.0), -DVec3::X, ids.wall)?,
-        PlaneWall::new(DVec3::new(0.0, -w / 2.0, 0.0), DVec3::Y, ids.wall)?,
-        PlaneWall::new(DVec3::new(0.0, w / 2.0, 0.0), -DVec3::Y, ids.wall)?,
+        PlaneWall::new(DVec3::new(0.0, -hw, 0.0), DVec3::Y, ids.wall)?,
+        PlaneWall::new(DVec3::new(0.0, hw, 0.0), -DVec3::Y, ids.wall)?,
     ];
     let config = WorldConfig {
         gravity,
@@ -190,9 +302,68 @@ pub fn laid_world(
         law: spec.law,
         skin: spec.skin_m,
         sleep: spec.sleep,
+        max_overlap_ratio: spec.max_overlap_ratio,
         ..WorldConfig::default()
     };
     Ok((World::new(config, table, ps, walls, bodies)?, ids))
+}
+
+/// Every particle of the bed's world: the mobile ones and a rough base's fixed layer.
+pub fn total_particles(spec: &BedSpec, geom: &SlopeGeometry) -> usize {
+    let fixed = match spec.base {
+        Base::FrictionPlane { .. } => 0,
+        Base::RoughParticles { .. } => {
+            let (x0, x1) = x_range(geom);
+            let hw = spec.layout.half_width(geom.width_m);
+            hex_cover(spec.radius_m, x0, x1, -hw, hw, 0.0).len()
+        }
+    };
+    spec.particles + fixed
+}
+
+/// Runs `world` until it is at rest: every particle slower than `settle_speed_m_s` and,
+/// with sleeping, every mobile particle asleep; at most `settle_max_s` of simulated time.
+fn settle(
+    world: &mut World,
+    spec: &BedSpec,
+    phase: &'static str,
+    progress: &mut dyn FnMut(&str),
+) -> Result<(), BedError> {
+    let block = 500;
+    let start = world.steps();
+    let max_steps = (spec.settle_max_s / spec.settle_dt_s).ceil() as u64;
+    loop {
+        let stats = world.run(block)?;
+        let awake = if spec.sleep.enabled {
+            world.awake_count()
+        } else {
+            world.particles().len()
+        };
+        let done = world.steps() - start;
+        if done % 5_000 == 0 {
+            progress(&format!(
+                "bed ({phase}): t = {:.3} s, fastest particle {:.2e} m/s, {awake} awake",
+                world.time(),
+                stats.max_speed
+            ));
+        }
+        let slow = stats.max_speed < spec.settle_speed_m_s;
+        let settled = slow && (!spec.sleep.enabled || awake == 0);
+        if settled && done >= 2 * block {
+            return Ok(());
+        }
+        if done >= max_steps {
+            return Err(BedError::NotSettled {
+                phase,
+                max_s: spec.settle_max_s,
+                speed: stats.max_speed,
+                threshold: spec.settle_speed_m_s,
+                awake: if spec.sleep.enabled { awake } else { 0 },
+                quiet_steps: spec.sleep.quiet_steps,
+                sleep_speed: spec.sleep.speed,
+            });
+        }
+    }
 }
 
 /// The cache key: a hash of everything that makes the settled bed.
@@ -215,7 +386,7 @@ pub fn settled_state(
     let key = key(spec, geom, gravity);
     let dir = base_dir.join(&spec.cache_dir);
     let path = cache::path_for(&dir, key);
-    let miss = match cache::load(&path, key, spec.particles) {
+    let miss = match cache::load(&path, key, total_particles(spec, geom)) {
         Ok(state) => {
             progress(&format!(
                 "bed: using the settled bed cached in {}",
@@ -229,48 +400,37 @@ pub fn settled_state(
             why
         }
     };
-    let (mut world, _) = laid_world(
-        spec,
-        geom,
-        gravity,
-        spec.settle_dt_s,
-        ContactParams::paper_board(),
-        vec![],
-    )?;
-    progress(&format!(
-        "bed: settling {} particles (r = {} m) on {}° ...",
-        spec.particles, spec.radius_m, geom.angle_deg
-    ));
+    let laid = |g: DVec3| -> Result<World, BedError> {
+        let board = ContactParams::paper_board();
+        Ok(laid_world(spec, geom, g, spec.settle_dt_s, board, vec![])?.0)
+    };
     let t0 = Instant::now();
-    let block = 500;
-    let max_steps = (spec.settle_max_s / spec.settle_dt_s).ceil() as u64;
-    loop {
-        let stats = world.run(block)?;
-        let awake = if spec.sleep.enabled {
-            world.awake_count()
-        } else {
-            world.particles().len()
-        };
-        if world.steps() % 5_000 == 0 {
-            progress(&format!(
-                "bed: t = {:.3} s, fastest particle {:.2e} m/s, {awake} awake",
-                world.time(),
-                stats.max_speed
-            ));
+    progress(&format!(
+        "bed: settling {} particles (r = {} m, {:?}) on {}° ...",
+        spec.particles, spec.radius_m, spec.layout, geom.angle_deg
+    ));
+    let mut world = match spec.layout {
+        Layout::HexMonolayer => laid(gravity)?,
+        Layout::Poured { .. } | Layout::Strip { .. } => {
+            // Poured with gravity normal to the slope, then tilted: raining the cloud onto
+            // the inclined slope would carry every particle ~0.5 m downhill before it lands.
+            // The pour only prepares the packing: a pile still creeping when the time is
+            // up goes on to the tilt, which alone must come to rest.
+            let mut flat = laid(DVec3::new(0.0, 0.0, -gravity.length()))?;
+            let phase = "poured, gravity normal to the slope";
+            match settle(&mut flat, spec, phase, progress) {
+                Ok(()) | Err(BedError::NotSettled { .. }) => {}
+                Err(e) => return Err(e),
+            }
+            let poured = flat.export_state();
+            let mut tilted = laid(gravity)?;
+            tilted.import_state(&poured)?;
+            // Sleeping particles would not feel the tilt.
+            tilted.wake_all();
+            tilted
         }
-        let settled =
-            stats.max_speed < spec.settle_speed_m_s && (!spec.sleep.enabled || awake == 0);
-        if settled && world.steps() >= 2 * block {
-            break;
-        }
-        if world.steps() >= max_steps {
-            return Err(BedError::NotSettled {
-                max_s: spec.settle_max_s,
-                speed: stats.max_speed,
-                threshold: spec.settle_speed_m_s,
-            });
-        }
-    }
+    };
+    settle(&mut world, spec, "on the slope", progress)?;
     let settle_s = world.time();
     let wall_s = t0.elapsed().as_secs_f64();
     let mut state = world.export_state();

@@ -33,14 +33,22 @@ pub enum BedError {
     #[error("DEM solver: {0}")]
     Solver(#[from] carve_dem::DemError),
     /// The bed did not come to rest.
-    #[error("the bed did not settle within {max_s} s of simulated time: the fastest particle still moves at {speed:.3e} m/s (threshold `settle_speed_m_s` = {threshold:.1e} m/s); raise settle_max_s or check that the base friction holds the layer")]
+    #[error("the bed did not settle within `settle_max_s` = {max_s} s of simulated time ({phase}): {}", not_settled_reason(*speed, *threshold, *awake, *quiet_steps, *sleep_speed))]
     NotSettled {
+        /// Which settling phase.
+        phase: &'static str,
         /// The time limit, s.
         max_s: f64,
-        /// Largest speed at the end, m/s.
+        /// Largest speed in the last step, m/s.
         speed: f64,
-        /// The threshold, m/s.
+        /// The speed threshold `settle_speed_m_s`, m/s.
         threshold: f64,
+        /// Mobile particles still awake (0 without sleeping).
+        awake: usize,
+        /// Quiet steps a particle needs to sleep.
+        quiet_steps: u32,
+        /// Speed below which a step counts as quiet, m/s.
+        sleep_speed: f64,
     },
     /// A cache file could not be written.
     #[error("cannot write the bed cache {path}: {source}")]
@@ -53,4 +61,19 @@ pub enum BedError {
     /// The board mesh could not be used.
     #[error("board mesh: {0}")]
     Board(String),
+}
+
+/// Why a bed is not at rest, in words that name the criterion that failed.
+fn not_settled_reason(
+    speed: f64,
+    threshold: f64,
+    awake: usize,
+    quiet_steps: u32,
+    sleep_speed: f64,
+) -> String {
+    if speed >= threshold {
+        format!("the fastest particle still moves at {speed:.3e} m/s (threshold `settle_speed_m_s` = {threshold:.1e} m/s); raise settle_max_s, or check that the base holds the bed")
+    } else {
+        format!("every particle is slower than `settle_speed_m_s` = {threshold:.1e} m/s, but {awake} are still awake: a particle sleeps after `sleep.quiet_steps` = {quiet_steps} consecutive steps below `sleep.speed` = {sleep_speed:.1e} m/s, and these keep being woken by a moving neighbour or a creeping contact; raise settle_max_s or let the bed settle without sleeping")
+    }
 }

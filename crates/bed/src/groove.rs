@@ -205,7 +205,10 @@ pub fn write_outputs(
     let floor = w.walls().first().map_or(-0.014, |b| b.point.z);
     let summary = summarize(released, &p.position, &p.radius, path, floor);
     let json = dir.join("groove.json");
-    std::fs::write(&json, serde_json::to_string_pretty(&summary)? + "\n")?;
+    let mut value = serde_json::to_value(&summary)?;
+    value["placement_sink_m"] = snow.placement_sink_m().into();
+    value["placement_note"] = snow.placement_note().into();
+    std::fs::write(&json, serde_json::to_string_pretty(&value)? + "\n")?;
     files.push(json);
     if path.len() >= 2 {
         let (mut x0, mut x1, mut y0, mut y1) = (

@@ -15,7 +15,9 @@ pub mod groove;
 mod snow;
 mod spec;
 
-pub use build::{key, laid_world, materials, settled_state, validate, Materials, Origin};
+pub use build::{
+    key, laid_world, materials, settled_state, total_particles, validate, Materials, Origin,
+};
 pub use error::BedError;
 pub use snow::{DemSnow, Placement};
-pub use spec::{Base, BedSpec, ContactSpec, SlopeGeometry};
+pub use spec::{Base, BedSpec, ContactSpec, Layout, SlopeGeometry};

@@ -10,7 +10,7 @@ use glam::DVec3;
 
 use crate::build::{self, Origin};
 use crate::error::BedError;
-use crate::spec::{BedSpec, SlopeGeometry};
+use crate::spec::{BedSpec, Layout, SlopeGeometry};
 
 /// How the board is put down on the bed before the run (`docs/dem-bed.md`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -19,10 +19,17 @@ pub struct Placement {
     pub clearance_m: f64,
     /// Lowering speed until the first contact, m/s.
     pub approach_m_s: f64,
-    /// Lowering speed after the first contact, m/s (slow, so the over-damped contacts'
-    /// dashpots do not carry the board).
-    pub press_m_s: f64,
-    /// Give up after this much simulated time, s.
+    /// After the first contact the board sinks under its weight (its motion normal to
+    /// the slope integrated, position across and along and attitude held) until it
+    /// moves slower than this, m/s, and the bed carries its weight to `load_tolerance`.
+    pub rest_speed_m_s: f64,
+    /// Relative difference between the bed's normal force and the weight's normal
+    /// component at which the board counts as carried.
+    pub load_tolerance: f64,
+    /// ... for this many consecutive steps.
+    pub rest_steps: u32,
+    /// Release the board after this much simulated time of lowering even if it still
+    /// sinks (a yielding bed may creep for seconds under a board held level), s.
     pub max_s: f64,
 }
 
@@ -31,7 +38,9 @@ impl Default for Placement {
         Self {
             clearance_m: 2e-3,
             approach_m_s: 0.05,
-            press_m_s: 1e-3,
+            rest_speed_m_s: 1e-4,
+            load_tolerance: 0.02,
+            rest_steps: 200,
             max_s: 0.5,
         }
     }
@@ -45,6 +54,12 @@ pub struct DemSnow {
     /// Particle positions when the board was released (m).
     released: Vec<DVec3>,
     origin: Origin,
+    /// Set when the board was released before it came to rest on the bed.
+    placement_note: Option<String>,
+    /// How far the board sank after first touching the bed while it was placed, m.
+    placement_sink: f64,
+    /// Half-width of a strip bed (m), which the board must not leave.
+    strip_half_width: Option<f64>,
 }
 
 impl std::fmt::Debug for DemSnow {
@@ -73,6 +88,25 @@ impl DemSnow {
         base_dir: &Path,
         progress: &mut dyn FnMut(&str),
     ) -> Result<Self, BedError> {
+        let strip_half_width = match spec.layout {
+            Layout::Strip { width_m, .. } => {
+                // The board's planform must fit with room to turn: its width and 50 mm
+                // on each side (the spring model's boards drift under 30 mm by 0.8 s).
+                let need = board.spec.width_m + 0.1;
+                if width_m < need {
+                    return Err(BedError::Invalid {
+                        field: "layout.width_m",
+                        value: width_m.to_string(),
+                        valid: format!(
+                            "must be at least the board's width plus 50 mm on each side ({need} m for {}): the board's path must stay on the strip",
+                            board.name
+                        ),
+                    });
+                }
+                Some(width_m / 2.0)
+            }
+            _ => None,
+        };
         let (state, origin) = build::settled_state(spec, geom, gravity, base_dir, progress)?;
         let shape = MeshShape::new(
             contact_mesh.mesh.vertices.clone(),
@@ -96,6 +130,9 @@ impl DemSnow {
             world,
             placement: Placement::default(),
             origin,
+            placement_note: None,
+            placement_sink: 0.0,
+            strip_half_width,
         })
     }
 
@@ -112,6 +149,16 @@ impl DemSnow {
     /// Particle positions when the board was released, m.
     pub fn released_positions(&self) -> &[DVec3] {
         &self.released
+    }
+
+    /// How far the board sank after it first touched the bed while it was placed, m.
+    pub fn placement_sink_m(&self) -> f64 {
+        self.placement_sink
+    }
+
+    /// Why the board was released before it came to rest, if it was.
+    pub fn placement_note(&self) -> Option<&str> {
+        self.placement_note.as_deref()
     }
 
     /// How the board is put down.
@@ -159,8 +206,9 @@ impl Snow for DemSnow {
     }
 
     /// Lowers the board, held at the requested in-plane position and attitude, onto the
-    /// bed: fast until it first touches, then slowly until the bed carries its weight's
-    /// normal component. Returns that pose; the run then releases it.
+    /// bed: at a constant speed until it first touches, then sinking under its weight
+    /// (only its motion normal to the slope free) until it rests on the bed. Returns that
+    /// pose; the run then releases it.
     fn settle(
         &mut self,
         body: &RigidBody,
@@ -174,31 +222,52 @@ impl Snow for DemSnow {
         pose.origin.z = self.top_under(requested)? + pl.clearance_m;
         let weight_n = body.mass * (-gravity.z);
         let mut touched = false;
+        let mut v = -pl.approach_m_s;
+        let mut resting = 0u32;
+        let (mut f_last, mut z_touch) = (0.0, f64::NAN);
         let steps = (pl.max_s / dt).ceil() as u64;
         for _ in 0..steps {
-            let v = if touched {
-                pl.press_m_s
-            } else {
-                pl.approach_m_s
-            };
             let mut st = BoardState::at_rest(pose, body.cog);
-            st.velocity = DVec3::new(0.0, 0.0, -v);
+            st.velocity = DVec3::new(0.0, 0.0, v);
             self.set_board(&st)?;
             let stats = self.world.step().map_err(|e| SnowError(e.to_string()))?;
-            let f = self.world.bodies()[0].contact_force;
-            if stats.body_contacts > 0 {
+            let f = self.world.bodies()[0].contact_force.z;
+            f_last = f;
+            if !touched && stats.body_contacts > 0 {
                 touched = true;
+                z_touch = pose.origin.z;
             }
-            if f.z >= weight_n {
-                self.released = self.world.particles().position.clone();
-                return Ok(pose);
+            if touched {
+                // Semi-implicit Euler of the normal motion, as the run loop integrates.
+                v += (f - weight_n) / body.mass * dt;
+                let carried = (f - weight_n).abs() <= pl.load_tolerance * weight_n;
+                resting = if carried && v.abs() < pl.rest_speed_m_s {
+                    resting + 1
+                } else {
+                    0
+                };
+                if resting >= pl.rest_steps {
+                    self.released = self.world.particles().position.clone();
+                    self.placement_sink = z_touch - pose.origin.z;
+                    return Ok(pose);
+                }
             }
-            pose.origin.z -= v * dt;
+            pose.origin.z += v * dt;
         }
-        Err(SnowError(format!(
-            "the bed did not carry the board's weight ({weight_n:.3} N normal to the slope) within {} s of lowering",
-            pl.max_s
-        )))
+        if !touched {
+            return Err(SnowError(format!(
+                "the board never touched the bed within {} s of lowering",
+                pl.max_s
+            )));
+        }
+        self.released = self.world.particles().position.clone();
+        self.placement_sink = z_touch - pose.origin.z;
+        self.placement_note = Some(format!(
+            "released after {} s of lowering while still sinking: the bed carried {f_last:.3} N of the weight's {weight_n:.3} N normal to the slope, the board moved at {v:.2e} m/s and had sunk {:.2} mm since it first touched",
+            pl.max_s,
+            (z_touch - pose.origin.z) * 1e3
+        ));
+        Ok(pose)
     }
 
     fn progress_note(&self) -> Option<String> {
@@ -230,6 +299,16 @@ impl Snow for DemSnow {
         self.set_board(state)?;
         self.world.step().map_err(|e| SnowError(e.to_string()))?;
         let b = &self.world.bodies()[0];
+        if let Some(hw) = self.strip_half_width {
+            let (lo, hi) = b.world_aabb();
+            if lo.y < -hw || hi.y > hw {
+                return Err(SnowError(format!(
+                    "the board left the strip bed (|y| up to {:.3} m, the strip ends at {hw} m) at t = {:.4} s: widen `layout.width_m`",
+                    lo.y.abs().max(hi.y.abs()),
+                    self.world.time()
+                )));
+            }
+        }
         Ok(Wrench {
             force: b.contact_force,
             moment: b.contact_torque,

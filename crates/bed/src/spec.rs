@@ -15,9 +15,64 @@ pub enum Base {
     /// A plane with its own friction against the particles (springs and dashpots as
     /// particle–particle). The friction must exceed tan(slope angle) for the bed to hold.
     FrictionPlane {
-        /// Particle–base friction coefficient. Default 0.5 (tan 23° = 0.424).
+        /// Particle–base friction coefficient. Default 0.5 (tan 23° = 0.424); values at
+        /// or below tan(slope angle) are refused.
         mu: f64,
     },
+    /// A layer of fixed particles (`Mobility::Fixed`, the particles' radius and contact)
+    /// in a touching hexagonal lattice under the whole bed, resting on a friction plane:
+    /// the mobile particles sit in its pockets and interlock with it, as pipes on a
+    /// slope roughened by glued pipes would.
+    RoughParticles {
+        /// Friction of the plane under the fixed layer, which only a particle that falls
+        /// through a gap of the layer can reach. Default 0.5.
+        mu: f64,
+    },
+}
+
+impl Base {
+    /// The friction of the plane under the bed.
+    pub fn plane_mu(&self) -> f64 {
+        match *self {
+            Base::FrictionPlane { mu } | Base::RoughParticles { mu } => mu,
+        }
+    }
+}
+
+/// How the bed's particles are laid before settling (`docs/dem-bed.md`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Layout {
+    /// A hexagonal monolayer over the whole slope at the widest spacing that holds the
+    /// count: a near-crystal (87 % cover for the paper's count).
+    #[default]
+    HexMonolayer,
+    /// The particles rained onto the whole slope from seeded random positions (a loose
+    /// cloud a few particle diameters deep), settled under gravity normal to the slope,
+    /// then under the slope's gravity: an incomplete first layer with particles above
+    /// its voids.
+    Poured {
+        /// Seed of the random starting positions.
+        seed: u64,
+    },
+    /// The same pour over a strip of the slope centred on its axis (walls at its long
+    /// edges), so the count lies several layers deep.
+    Strip {
+        /// Width of the strip across the fall line, m.
+        width_m: f64,
+        /// Seed of the random starting positions.
+        seed: u64,
+    },
+}
+
+impl Layout {
+    /// The strip's half-width (m), or the slope's when the bed covers the whole slope.
+    pub fn half_width(&self, slope_width_m: f64) -> f64 {
+        match *self {
+            Layout::Strip { width_m, .. } => width_m / 2.0,
+            _ => slope_width_m / 2.0,
+        }
+    }
 }
 
 impl Default for Base {
@@ -38,7 +93,9 @@ pub struct BedSpec {
     pub mass_kg: f64,
     /// Particle–particle contact. Default Table 2.
     pub particle_contact: ContactSpec,
-    /// The base under the monolayer. Default a friction plane with μ = 0.5.
+    /// How the particles are laid before settling. Default the hexagonal monolayer.
+    pub layout: Layout,
+    /// The base under the bed. Default a friction plane with μ = 0.5.
     pub base: Base,
     /// Friction of the four containing walls at the slope's edges (springs and dashpots as
     /// particle–particle). Default 0.12.
@@ -55,6 +112,9 @@ pub struct BedSpec {
     pub settle_dt_s: f64,
     /// Verlet skin, m. Default 1e-3.
     pub skin_m: f64,
+    /// The solver reports a blow-up when any contact's overlap exceeds this fraction of
+    /// the particle's radius. Default 0.2 (carve-dem's).
+    pub max_overlap_ratio: f64,
     /// Sleeping of particles at rest during the board's run. Default on, 1 mm/s,
     /// 200 quiet steps, kept awake within 20 mm of the board's bounds.
     pub sleep: SleepConfig,
@@ -70,6 +130,7 @@ impl Default for BedSpec {
             radius_m: 0.007,
             mass_kg: 1.1e-4,
             particle_contact: ContactParams::paper_particle(),
+            layout: Layout::default(),
             base: Base::default(),
             wall_mu: 0.12,
             law: ContactLaw::default(),
@@ -77,6 +138,7 @@ impl Default for BedSpec {
             settle_max_s: 0.5,
             settle_dt_s: 1e-5,
             skin_m: 1e-3,
+            max_overlap_ratio: 0.2,
             sleep: SleepConfig {
                 enabled: true,
                 ..SleepConfig::default()

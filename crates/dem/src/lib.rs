@@ -34,6 +34,7 @@
 pub mod body;
 pub mod contact;
 pub mod error;
+pub mod lammps;
 pub mod lattice;
 pub mod material;
 pub mod mesh;

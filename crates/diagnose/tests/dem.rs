@@ -28,6 +28,13 @@ fn friction_set_wrong_is_found_on_a_reduced_dem_bed() {
         panic!("a DEM scenario")
     };
     bed.particles = 2_000;
+    // The monolayer on a friction plane: this proves the diagnosis machinery on a DEM
+    // bed whose response is smooth in the friction; the shipped carving reading is a
+    // random poured bed whose runs depend on the packing (docs/bed-study.md).
+    bed.layout = carve_bed::Layout::HexMonolayer;
+    bed.base = carve_bed::Base::FrictionPlane { mu: 0.5 };
+    bed.settle_max_s = 0.5;
+    bed.max_overlap_ratio = 0.2;
     // One settled bed for every run of the test, outside the source tree.
     bed.cache_dir = dir.join("beds").display().to_string();
     let mut truth = base.clone();

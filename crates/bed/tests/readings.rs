@@ -1,0 +1,253 @@
+//! The bed's readings on small slopes (so CI stays fast): each builds, settles and is
+//! cached under its own key; a poured bed is the same bits from its seed whatever the
+//! thread count; a poured bed yields under a pressed board where the monolayer does not;
+//! what cannot hold or fit is refused before any work.
+
+use std::path::{Path, PathBuf};
+
+use carve_bed::{settled_state, Base, BedSpec, DemSnow, Layout, Origin, SlopeGeometry};
+use carve_board::Board;
+use carve_dem::{ContactParams, Mobility};
+use carve_ride::{Pose, RigidBody, Snow};
+use glam::{DQuat, DVec3};
+
+/// A 0.2 m × 0.6 m piece of the paper's slope (room for the 0.5 m board) at the paper's
+/// density (22,821 particles on 1.5 m × 2.7 m): 676 particles.
+fn small(layout: Layout, base: Base) -> (BedSpec, SlopeGeometry) {
+    let spec = BedSpec {
+        particles: 676,
+        layout,
+        base,
+        settle_max_s: 4.0,
+        ..BedSpec::default()
+    };
+    let geom = SlopeGeometry {
+        angle_deg: 23.0,
+        width_m: 0.2,
+        length_m: 0.6,
+        start_from_top_m: 0.3,
+    };
+    (spec, geom)
+}
+
+/// A 0.2 m × 0.3 m piece at the paper's density, for tests without a board: 338 particles.
+fn tiny(layout: Layout, base: Base) -> (BedSpec, SlopeGeometry) {
+    let (mut spec, mut geom) = small(layout, base);
+    spec.particles = 338;
+    geom.length_m = 0.3;
+    geom.start_from_top_m = 0.15;
+    (spec, geom)
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("carve-bed-readings-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn quiet(_: &str) {}
+
+const PLANE: Base = Base::FrictionPlane { mu: 0.5 };
+const ROUGH: Base = Base::RoughParticles { mu: 0.5 };
+
+/// Highest particle centre above the lowest mobile layer, in radii: 0 for one layer.
+fn layers_above_first(z: &[f64], r: f64) -> f64 {
+    let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (hi - lo) / r
+}
+
+#[test]
+fn every_reading_settles_is_cached_under_its_own_key_and_reloads_the_same() {
+    let dir = temp_dir("cache");
+    let readings = [
+        (Layout::Poured { seed: 3 }, ROUGH),
+        (
+            Layout::Strip {
+                width_m: 0.1,
+                seed: 3,
+            },
+            PLANE,
+        ),
+    ];
+    let mut keys = Vec::new();
+    for (layout, base) in readings {
+        let (spec, geom) = tiny(layout, base);
+        let g = geom.gravity();
+        let (state, origin) = settled_state(&spec, &geom, g, &dir, &mut quiet).unwrap();
+        assert!(matches!(origin, Origin::Built { .. }), "{origin:?}");
+        let total = carve_bed::total_particles(&spec, &geom);
+        assert_eq!(state.position.len(), total);
+        let mobile = &state.position[..spec.particles];
+        // At rest on the slope, within its walls, nothing below the base.
+        let hw = layout.half_width(geom.width_m);
+        for p in mobile {
+            assert!(p.y.abs() <= hw, "{layout:?}: particle at y = {}", p.y);
+            assert!(p.z > -2.0 * spec.radius_m, "{layout:?}: below the base");
+        }
+        assert!(state.asleep[..spec.particles].iter().all(|&s| s));
+        // Poured beds are not a single layer: some particles lie on others.
+        let z: Vec<f64> = mobile.iter().map(|p| p.z).collect();
+        assert!(
+            layers_above_first(&z, spec.radius_m) > 1.0,
+            "{layout:?} {base:?}: a second layer"
+        );
+        let (again, origin) = settled_state(&spec, &geom, g, &dir, &mut quiet).unwrap();
+        assert!(matches!(origin, Origin::Cached { .. }), "{origin:?}");
+        assert_eq!(again, state);
+        keys.push(carve_bed::key(&spec, &geom, g));
+    }
+    keys.sort_unstable();
+    keys.dedup();
+    assert_eq!(keys.len(), readings.len(), "one cache key per reading");
+}
+
+#[test]
+fn a_rough_base_is_fixed_particles_under_the_whole_bed() {
+    let (spec, geom) = small(Layout::Poured { seed: 1 }, ROUGH);
+    let (world, _) = carve_bed::laid_world(
+        &spec,
+        &geom,
+        geom.gravity(),
+        1e-5,
+        ContactParams::paper_board(),
+        vec![],
+    )
+    .unwrap();
+    let p = world.particles();
+    let fixed: Vec<usize> = (0..p.len())
+        .filter(|&i| p.mobility[i] == Mobility::Fixed)
+        .collect();
+    assert_eq!(fixed.len(), p.len() - spec.particles);
+    // Mobile particles first (their indices do not depend on the base), fixed after.
+    assert!(fixed.iter().all(|&i| i >= spec.particles));
+    // A touching layer: about one sphere per 2√3 r² of the slope.
+    let cell = 2.0 * 3f64.sqrt() * spec.radius_m.powi(2);
+    let expect = geom.width_m * geom.length_m / cell;
+    let n = fixed.len() as f64;
+    assert!(
+        n > 0.85 * expect && n <= expect,
+        "{n} fixed for {expect:.0}"
+    );
+}
+
+#[test]
+fn a_poured_bed_is_the_same_bits_from_its_seed_whatever_the_thread_count() {
+    let (spec, geom) = tiny(Layout::Poured { seed: 9 }, PLANE);
+    let g = geom.gravity();
+    let build = |threads: usize, spec: &BedSpec, name: &str| {
+        let dir = temp_dir(name);
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| settled_state(spec, &geom, g, &dir, &mut quiet).unwrap().0)
+    };
+    let one = build(1, &spec, "seed-1t");
+    let two = build(2, &spec, "seed-2t");
+    let bits = |s: &carve_dem::WorldState| -> Vec<u64> {
+        s.position
+            .iter()
+            .flat_map(|p| p.to_array())
+            .map(f64::to_bits)
+            .collect()
+    };
+    assert_eq!(bits(&one), bits(&two), "1 and 2 threads");
+    let other = BedSpec {
+        layout: Layout::Poured { seed: 10 },
+        ..spec.clone()
+    };
+    assert_ne!(bits(&build(2, &other, "seed-other")), bits(&one));
+}
+
+/// Lowers R600 onto the bed and returns how far it sank (m) after first touching it.
+fn sink_under_board(layout: Layout, base: Base, name: &str) -> f64 {
+    let (spec, geom) = small(layout, base);
+    let dir = temp_dir(name);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/boards/r600.ron");
+    let board = Board::from_file(&root).unwrap();
+    let mut coarse = board.spec.clone();
+    coarse.resolution_m = 0.01;
+    let contact = Board::from_spec(coarse).unwrap();
+    let g = geom.gravity();
+    let mut snow = DemSnow::new(
+        &spec,
+        &geom,
+        g,
+        1e-5,
+        &board,
+        &contact,
+        ContactParams::paper_board(),
+        &dir,
+        &mut quiet,
+    )
+    .unwrap();
+    let body = RigidBody::new(board.mass.mass, board.mass.cog, board.mass.inertia).unwrap();
+    let requested = Pose {
+        origin: DVec3::new(0.0, 0.0, 0.0),
+        orientation: DQuat::IDENTITY,
+    };
+    snow.settle(&body, g, requested).unwrap();
+    snow.placement_sink_m()
+}
+
+#[test]
+fn a_poured_bed_yields_under_the_board_where_the_monolayer_does_not() {
+    let mono = sink_under_board(Layout::HexMonolayer, PLANE, "sink-mono");
+    let poured = sink_under_board(Layout::Poured { seed: 1 }, ROUGH, "sink-poured");
+    // The monolayer only compresses its contacts (a few µm); the poured bed's particles
+    // above the voids give way (millimetres).
+    assert!(mono < 2e-5, "monolayer sinks {mono:e} m");
+    assert!(
+        poured > 50.0 * mono.max(1e-6),
+        "poured {poured:e} m vs monolayer {mono:e} m"
+    );
+    assert!(poured > 5e-4, "poured sinks {poured:e} m");
+}
+
+#[test]
+fn beds_that_cannot_hold_or_fit_are_refused_before_any_work() {
+    let dir = temp_dir("refuse");
+    let (spec, geom) = small(Layout::Poured { seed: 1 }, Base::FrictionPlane { mu: 0.3 });
+    let g = geom.gravity();
+    let e = settled_state(&spec, &geom, g, &dir, &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("base.mu") && e.contains("0.424"), "{e}");
+    assert!(e.contains("RoughParticles"), "names the alternative: {e}");
+    let (spec, geom) = small(
+        Layout::Strip {
+            width_m: 0.02,
+            seed: 1,
+        },
+        PLANE,
+    );
+    let e = settled_state(&spec, &geom, g, &dir, &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("layout.width_m") && e.contains("at least"),
+        "{e}"
+    );
+    let (mut spec, geom) = small(
+        Layout::Strip {
+            width_m: 0.05,
+            seed: 1,
+        },
+        PLANE,
+    );
+    spec.particles = 20_000;
+    spec.settle_max_s = 1.0;
+    let e = settled_state(&spec, &geom, g, &dir, &mut quiet)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("pour from a cloud") && e.contains("settle_max_s"),
+        "{e}"
+    );
+    assert!(
+        std::fs::read_dir(&dir).unwrap().next().is_none(),
+        "nothing written"
+    );
+}

@@ -1,0 +1,597 @@
+//! `cargo xtask bed-study`: the three paper boards on each reading of the DEM bed that
+//! the paper leaves open (how the bed is made, its base, the rolling law, the particle
+//! friction), side by side (`docs/bed-study.md`).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use carve_bed::{Base, Layout};
+use carve_dem::RollingModel;
+use carve_plot::{Chart, Figure, Panel, Rgb};
+use carve_scenario::{Scenario, SnowModel};
+use serde::Serialize;
+
+/// Usage of `cargo xtask bed-study`.
+pub const USAGE: &str = "usage: cargo xtask bed-study [--quick] [--readings A,B,..] [--boards r600,r1000,rst] [--out DIR]
+
+  bed-study  the three paper boards on each reading of the DEM bed (docs/bed-study.md):
+             writes study.md, study.csv, study.json, trajectories.png/.svg and
+             grooves.png/.svg into --out (default out/bed-study, or out/bed-study-quick),
+             and each run's scenario, timeseries and groove under DIR/<reading>/<board>/
+          --quick     reduced beds (the <board>-dem-quick.ron slopes, the particle count
+                      scaled with the bed's area)
+          --readings  a comma-separated subset of the readings (default all):
+                      monolayer, poured, poured-rough, strip, strip-rough,
+                      poured-rough-roll-milli, poured-rough-roll-free, poured-rough-calibrated";
+
+/// How the rolling law is read.
+#[derive(Clone, Copy, Debug, Serialize)]
+enum Rolling {
+    /// Eq. (3)-(4) with Table 2's μ_r = 28.6: the particles never turn.
+    Literal,
+    /// Eq. (3)-(4) with μ_r × 10⁻³ = 0.0286.
+    Milli,
+    /// No rolling resistance.
+    Free,
+}
+
+/// Which particle friction.
+#[derive(Clone, Copy, Debug, Serialize)]
+enum Friction {
+    /// Table 2's μ_t = 0.12.
+    Table2,
+    /// The material `cargo xtask calibrate` wrote (scenarios/calibrated/snow.ron).
+    Calibrated,
+}
+
+/// One reading of the bed.
+#[derive(Clone, Copy, Debug, Serialize)]
+struct Reading {
+    name: &'static str,
+    layout: Layout,
+    base: Base,
+    rolling: Rolling,
+    friction: Friction,
+}
+
+/// Width of the strip readings, m: the spring model's boards stay within 30 mm of the
+/// axis at 0.8 s, so ±0.2 m holds every path with the board's half-width and a margin.
+const STRIP_WIDTH_M: f64 = 0.4;
+
+fn readings() -> Vec<Reading> {
+    let plane = Base::FrictionPlane { mu: 0.5 };
+    let rough = Base::RoughParticles { mu: 0.5 };
+    let poured = Layout::Poured { seed: 1 };
+    let strip = Layout::Strip {
+        width_m: STRIP_WIDTH_M,
+        seed: 1,
+    };
+    let r = |name, layout, base, rolling, friction| Reading {
+        name,
+        layout,
+        base,
+        rolling,
+        friction,
+    };
+    use Friction::*;
+    use Rolling::*;
+    vec![
+        r("monolayer", Layout::HexMonolayer, plane, Literal, Table2),
+        r("poured", poured, plane, Literal, Table2),
+        r("poured-rough", poured, rough, Literal, Table2),
+        r("strip", strip, plane, Literal, Table2),
+        r("strip-rough", strip, rough, Literal, Table2),
+        r("poured-rough-roll-milli", poured, rough, Milli, Table2),
+        r("poured-rough-roll-free", poured, rough, Free, Table2),
+        r(
+            "poured-rough-calibrated",
+            poured,
+            rough,
+            Literal,
+            Calibrated,
+        ),
+    ]
+}
+
+/// What one board did on one reading.
+#[derive(Clone, Debug, Default, Serialize)]
+struct Row {
+    reading: String,
+    board: String,
+    /// Why the run did not finish, if it did not.
+    error: Option<String>,
+    particles: usize,
+    /// Board centre at 0.8 s, m, and its speed, m/s.
+    x_m: f64,
+    y_m: f64,
+    speed_m_s: f64,
+    /// Largest |edge| and |attack| angle, degrees.
+    max_edge_deg: f64,
+    max_attack_deg: f64,
+    /// Groove: deepest mean depth along a line parallel to the path, and the width (m)
+    /// over which the mean depth is at least half of it; particles moved > 1 mm.
+    groove_depth_m: f64,
+    groove_width_m: f64,
+    moved: usize,
+    /// Mean fraction of the mobile particles awake during the run.
+    awake_fraction: f64,
+    /// Wall time of preparing the run (settling or loading the bed), and of the run, s.
+    bed_wall_s: f64,
+    run_wall_s: f64,
+    /// The board centre's path (x, y), m, every 10 ms.
+    #[serde(skip)]
+    path: Vec<(f64, f64)>,
+    /// Groove depth by lateral offset from the path, (m, m).
+    #[serde(skip)]
+    depth_by_offset: Vec<(f64, f64)>,
+}
+
+/// Parses the arguments and runs the study.
+pub fn run(args: &[String]) -> Result<(), String> {
+    let mut quick = false;
+    let mut out: Option<PathBuf> = None;
+    let mut only: Option<Vec<String>> = None;
+    let mut boards = vec!["r600".to_string(), "r1000".into(), "rst".into()];
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
+        match a.as_str() {
+            "--quick" => quick = true,
+            "--out" => out = Some(PathBuf::from(value("--out")?)),
+            "--readings" => only = Some(list(&value("--readings")?)),
+            "--boards" => boards = list(&value("--boards")?),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                return Ok(());
+            }
+            other => return Err(format!("unknown option '{other}'\n{USAGE}")),
+        }
+    }
+    let all = readings();
+    let chosen: Vec<Reading> = match &only {
+        None => all.clone(),
+        Some(names) => names
+            .iter()
+            .map(|n| {
+                all.iter().find(|r| r.name == n).copied().ok_or(format!(
+                    "--readings: unknown reading '{n}' (valid: {})",
+                    all.iter().map(|r| r.name).collect::<Vec<_>>().join(", ")
+                ))
+            })
+            .collect::<Result<_, _>>()?,
+    };
+    for b in &boards {
+        if !["r600", "r1000", "rst"].contains(&b.as_str()) {
+            return Err(format!(
+                "--boards: unknown board '{b}' (valid: r600, r1000, rst)"
+            ));
+        }
+    }
+    let out = out.unwrap_or_else(|| {
+        PathBuf::from(if quick {
+            "out/bed-study-quick"
+        } else {
+            "out/bed-study"
+        })
+    });
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let started = Instant::now();
+    let mut rows = Vec::new();
+    for r in &chosen {
+        let mut bed_failed: Option<String> = None;
+        for b in &boards {
+            // The three boards share one bed: a bed that cannot settle fails them all.
+            let row = match &bed_failed {
+                Some(e) => Row {
+                    reading: r.name.into(),
+                    board: b.clone(),
+                    error: Some(e.clone()),
+                    ..Row::default()
+                },
+                None => run_one(r, b, quick, &out),
+            };
+            if let Some(e) = &row.error {
+                if e.contains("did not settle") {
+                    bed_failed = Some(e.clone());
+                }
+            }
+            match &row.error {
+                None => eprintln!(
+                    "bed-study {} {}: at 0.8 s x = {:.4} m, y = {:+.4} m, {:.3} m/s; max edge {:.2} deg, attack {:.2} deg; groove {:.2} mm deep, {:.0} mm wide; {} moved; {:.0} % awake; bed {:.1} s, run {:.1} s",
+                    r.name,
+                    b,
+                    row.x_m,
+                    row.y_m,
+                    row.speed_m_s,
+                    row.max_edge_deg,
+                    row.max_attack_deg,
+                    row.groove_depth_m * 1e3,
+                    row.groove_width_m * 1e3,
+                    row.moved,
+                    row.awake_fraction * 100.0,
+                    row.bed_wall_s,
+                    row.run_wall_s
+                ),
+                Some(e) => eprintln!("bed-study {} {}: failed: {e}", r.name, b),
+            }
+            rows.push(row);
+            // Written after every run, so an interrupted study keeps what it measured.
+            write_tables(&out, &chosen, &rows, quick)?;
+        }
+    }
+    write_figures(&out, &chosen, &rows)?;
+    eprintln!(
+        "bed-study: {} runs in {:.0} s; wrote {}",
+        rows.len(),
+        started.elapsed().as_secs_f64(),
+        out.join("study.md").display()
+    );
+    Ok(())
+}
+
+fn list(v: &str) -> Vec<String> {
+    v.split(',')
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect()
+}
+
+/// The scenario of `board` on `reading`: the shipped paper DEM scenario (or its reduced
+/// bed) with the reading's bed fields.
+fn scenario_for(
+    reading: &Reading,
+    board: &str,
+    quick: bool,
+) -> Result<(Scenario, PathBuf), String> {
+    let full = PathBuf::from(format!("scenarios/paper/{board}-dem.ron"));
+    let path = if quick {
+        PathBuf::from(format!("scenarios/paper/{board}-dem-quick.ron"))
+    } else {
+        full.clone()
+    };
+    let mut sc = carve_scenario::load(&path).map_err(|e| e.to_string())?;
+    let paper = carve_scenario::load(&full).map_err(|e| e.to_string())?;
+    let SnowModel::Dem { bed: paper_bed, .. } = &paper.snow else {
+        return Err(format!("{}: not a DEM scenario", full.display()));
+    };
+    let (paper_count, paper_slope) = (paper_bed.particles, paper.slope.clone());
+    let slope = sc.slope.clone();
+    let SnowModel::Dem { bed, material, .. } = &mut sc.snow else {
+        return Err(format!("{}: not a DEM scenario", path.display()));
+    };
+    bed.layout = reading.layout;
+    bed.base = reading.base;
+    // The paper's count over the paper's bed area; a reduced slope keeps its density.
+    let area = |width: f64, length: f64| reading.layout.half_width(width) * 2.0 * length;
+    bed.particles = (paper_count as f64 * area(slope.width_m, slope.length_m)
+        / area(paper_slope.width_m, paper_slope.length_m))
+    .round() as usize;
+    match reading.rolling {
+        Rolling::Literal => {}
+        Rolling::Milli => bed.particle_contact.mu_roll *= 1e-3,
+        Rolling::Free => bed.law.rolling = RollingModel::None,
+    }
+    if let Friction::Calibrated = reading.friction {
+        *material = Some(PathBuf::from("../calibrated/snow.ron"));
+    }
+    if !matches!(reading.layout, Layout::HexMonolayer) {
+        // A poured bed compacts for a second or two (particles above the first layer's
+        // voids wedge it apart and drop); deeper strips take longer.
+        bed.settle_max_s = 4.0;
+    }
+    // A board ploughing a loose bed squeezes particles harder than the monolayer does:
+    // overlaps near 0.2 r are physical here, not a blow-up (docs/bed-study.md).
+    bed.max_overlap_ratio = 0.6;
+    Ok((sc, path))
+}
+
+fn run_one(reading: &Reading, board: &str, quick: bool, out: &Path) -> Row {
+    let mut row = Row {
+        reading: reading.name.into(),
+        board: board.into(),
+        ..Row::default()
+    };
+    if let Err(e) = run_into(reading, board, quick, out, &mut row) {
+        row.error = Some(e);
+    }
+    row
+}
+
+fn run_into(
+    reading: &Reading,
+    board: &str,
+    quick: bool,
+    out: &Path,
+    row: &mut Row,
+) -> Result<(), String> {
+    let dir = out.join(reading.name).join(board);
+    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let (sc, path) = scenario_for(reading, board, quick)?;
+    if let SnowModel::Dem { bed, .. } = &sc.snow {
+        row.particles = bed.particles;
+    }
+    // The resolved scenario, runnable with `carve run` from the repository's root.
+    let mut written = sc.clone();
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let absolute = |p: &Path| std::fs::canonicalize(folder.join(p)).unwrap_or(folder.join(p));
+    written.board = absolute(&sc.board);
+    if let SnowModel::Dem {
+        material: Some(m), ..
+    } = &mut written.snow
+    {
+        *m = absolute(m);
+    }
+    let text = ron::ser::to_string_pretty(&written, ron::ser::PrettyConfig::default())
+        .map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("scenario.ron"), text + "\n").map_err(|e| e.to_string())?;
+
+    let t0 = Instant::now();
+    let mut prepared = sc.prepare(&path).map_err(|e| e.to_string())?;
+    row.bed_wall_s = t0.elapsed().as_secs_f64();
+    let (mut awake_sum, mut awake_n) = (0.0, 0usize);
+    let t1 = Instant::now();
+    let result = carve_ride::run(
+        &prepared.body,
+        prepared.snow.as_mut(),
+        &prepared.start,
+        &prepared.config,
+        &mut |p: &carve_ride::Progress| {
+            if let Some(f) = p.note.as_deref().and_then(awake_fraction) {
+                awake_sum += f;
+                awake_n += 1;
+            }
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    row.run_wall_s = t1.elapsed().as_secs_f64();
+    row.awake_fraction = awake_sum / awake_n.max(1) as f64;
+    let at = result
+        .at_report
+        .ok_or("the run ended before 0.8 s".to_string())?;
+    row.x_m = at.state.origin.x;
+    row.y_m = at.state.origin.y;
+    row.speed_m_s = at.centre_velocity.length();
+    row.max_edge_deg = result.max_abs_edge.to_degrees();
+    row.max_attack_deg = result.max_abs_attack.to_degrees();
+    row.path = result
+        .samples
+        .iter()
+        .step_by(10)
+        .map(|s| (s.state.origin.x, s.state.origin.y))
+        .collect();
+    let path_xy: Vec<(f64, f64)> = result
+        .samples
+        .iter()
+        .map(|s| (s.state.origin.x, s.state.origin.y))
+        .collect();
+    let csv = dir.join("timeseries.csv");
+    let mut f = std::io::BufWriter::new(std::fs::File::create(&csv).map_err(|e| e.to_string())?);
+    carve_scenario::output::write_timeseries(&mut f, &result).map_err(|e| e.to_string())?;
+    drop(f);
+    prepared
+        .snow
+        .write_outputs(&dir, &path_xy)
+        .map_err(|e| e.to_string())?;
+    let groove: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("groove.json")).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())?;
+    row.moved = groove["moved_particles"].as_u64().unwrap_or(0) as usize;
+    row.groove_depth_m = groove["groove_depth_m"].as_f64().unwrap_or(0.0);
+    row.depth_by_offset = groove["depth_by_offset_m"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|p| Some((p[0].as_f64()?, p[1].as_f64()?)))
+                .collect()
+        })
+        .unwrap_or_default();
+    row.groove_width_m = half_depth_width(&row.depth_by_offset);
+    let summary = carve_scenario::output::summary(&prepared, &result, row.run_wall_s);
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n",
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// The fraction in a DEM bed's progress note ("N of M particles awake").
+fn awake_fraction(note: &str) -> Option<f64> {
+    let mut w = note.split_whitespace();
+    let n: f64 = w.next()?.parse().ok()?;
+    if w.next()? != "of" {
+        return None;
+    }
+    let m: f64 = w.next()?.parse().ok()?;
+    (m > 0.0).then(|| n / m)
+}
+
+/// Width (m) of the band of lateral offsets whose mean depth is at least half the
+/// deepest, around the deepest offset; 0 when nothing sank.
+fn half_depth_width(by_offset: &[(f64, f64)]) -> f64 {
+    let Some((k, &(_, deepest))) = by_offset
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+    else {
+        return 0.0;
+    };
+    if deepest <= 0.0 {
+        return 0.0;
+    }
+    let half = deepest / 2.0;
+    let mut lo = k;
+    while lo > 0 && by_offset[lo - 1].1 >= half {
+        lo -= 1;
+    }
+    let mut hi = k;
+    while hi + 1 < by_offset.len() && by_offset[hi + 1].1 >= half {
+        hi += 1;
+    }
+    // Each sampled offset stands for its share of the spacing.
+    let step = if by_offset.len() > 1 {
+        by_offset[1].0 - by_offset[0].0
+    } else {
+        0.0
+    };
+    (by_offset[hi].0 - by_offset[lo].0) + step
+}
+
+fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> Result<(), String> {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# The DEM bed's readings, three boards each{}\n\nWritten by `cargo xtask bed-study{}` (docs/bed-study.md). Board centre at 0.8 s; angles are the largest magnitudes over the run; the groove is the deepest mean drop of the snow surface along a line parallel to the path (offsets −80..80 mm in 10 mm steps) and the width over which the mean drop is at least half of that; awake is the mean fraction of mobile particles integrated.\n",
+        if quick { " (reduced beds)" } else { "" },
+        if quick { " --quick" } else { "" }
+    );
+    let _ = writeln!(
+        md,
+        "| reading | layout | base | rolling | friction |\n| --- | --- | --- | --- | --- |"
+    );
+    for r in readings {
+        let _ = writeln!(
+            md,
+            "| {} | {:?} | {:?} | {:?} | {:?} |",
+            r.name, r.layout, r.base, r.rolling, r.friction
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n| reading | board | particles | x (m) | y (mm) | speed (m/s) | max edge (°) | max attack (°) | groove depth (mm) | groove width (mm) | moved | awake | bed (s) | run (s) |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+    );
+    let mut csv = String::from("reading,board,particles,error,x_m,y_m,speed_m_s,max_edge_deg,max_attack_deg,groove_depth_m,groove_width_m,moved,awake_fraction,bed_wall_s,run_wall_s\n");
+    for r in rows {
+        if let Some(e) = &r.error {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | failed: {} |||||||||||",
+                r.reading,
+                r.board,
+                r.particles,
+                e.replace('|', "/")
+            );
+        } else {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.4} | {:+.1} | {:.3} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {:.0} % | {:.1} | {:.1} |",
+                r.reading,
+                r.board,
+                r.particles,
+                r.x_m,
+                r.y_m * 1e3,
+                r.speed_m_s,
+                r.max_edge_deg,
+                r.max_attack_deg,
+                r.groove_depth_m * 1e3,
+                r.groove_width_m * 1e3,
+                r.moved,
+                r.awake_fraction * 100.0,
+                r.bed_wall_s,
+                r.run_wall_s
+            );
+        }
+        let _ = writeln!(
+            csv,
+            "{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{}",
+            r.reading,
+            r.board,
+            r.particles,
+            r.error.clone().unwrap_or_default().replace('"', "'"),
+            r.x_m,
+            r.y_m,
+            r.speed_m_s,
+            r.max_edge_deg,
+            r.max_attack_deg,
+            r.groove_depth_m,
+            r.groove_width_m,
+            r.moved,
+            r.awake_fraction,
+            r.bed_wall_s,
+            r.run_wall_s
+        );
+    }
+    let write = |name: &str, text: String| {
+        let p = out.join(name);
+        let tmp = out.join(format!(".{name}.tmp"));
+        std::fs::write(&tmp, text)
+            .and_then(|()| std::fs::rename(&tmp, &p))
+            .map_err(|e| format!("cannot write {}: {e}", p.display()))
+    };
+    write("study.md", md)?;
+    write("study.csv", csv)?;
+    write(
+        "study.json",
+        serde_json::to_string_pretty(
+            &serde_json::json!({ "quick": quick, "readings": readings, "rows": rows }),
+        )
+        .map_err(|e| e.to_string())?
+            + "\n",
+    )
+}
+
+fn write_figures(out: &Path, readings: &[Reading], rows: &[Row]) -> Result<(), String> {
+    let colors = [Rgb(31, 119, 180), Rgb(214, 39, 40), Rgb(44, 160, 44)];
+    let boards: Vec<String> = {
+        let mut b: Vec<String> = rows.iter().map(|r| r.board.clone()).collect();
+        b.dedup();
+        b.sort();
+        b.dedup();
+        b
+    };
+    let color = |board: &str| colors[boards.iter().position(|b| b == board).unwrap_or(0) % 3];
+    let mut traj = Vec::new();
+    let mut grooves = Vec::new();
+    for r in readings {
+        let mut p = Chart::new(r.name)
+            .x_label("x down the fall line (m)")
+            .y_label("y across (mm)");
+        let mut g = Chart::new(r.name)
+            .x_label("offset from the path (mm)")
+            .y_label("mean groove depth (mm)");
+        for row in rows
+            .iter()
+            .filter(|x| x.reading == r.name && x.error.is_none())
+        {
+            let c = color(&row.board);
+            p = p.line(
+                row.board.to_uppercase(),
+                row.path.iter().map(|&(x, y)| (x, y * 1e3)).collect(),
+                c,
+            );
+            g = g.line(
+                row.board.to_uppercase(),
+                row.depth_by_offset
+                    .iter()
+                    .map(|&(o, d)| (o * 1e3, d * 1e3))
+                    .collect(),
+                c,
+            );
+        }
+        traj.push(Panel::from(p));
+        grooves.push(Panel::from(g));
+    }
+    let cols = readings.len().clamp(1, 4);
+    for (name, panels, title) in [
+        (
+            "trajectories",
+            traj,
+            "Board centre paths on each bed reading",
+        ),
+        (
+            "grooves",
+            grooves,
+            "Groove depth across the path on each bed reading",
+        ),
+    ] {
+        let fig = Figure::grid(panels, cols).title(title);
+        for ext in ["png", "svg"] {
+            let p = out.join(format!("{name}.{ext}"));
+            fig.save(&p)
+                .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        }
+    }
+    Ok(())
+}
