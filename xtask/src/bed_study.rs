@@ -13,7 +13,7 @@ use carve_scenario::{Scenario, SnowModel};
 use serde::Serialize;
 
 /// Usage of `cargo xtask bed-study`.
-pub const USAGE: &str = "usage: cargo xtask bed-study [--quick] [--readings A,B,..] [--boards r600,r1000,rst] [--out DIR]
+pub const USAGE: &str = "usage: cargo xtask bed-study [--quick] [--readings A,B,..] [--boards r600,r1000,rst] [--seeds 1,2,..] [--out DIR]
 
   bed-study  the three paper boards on each reading of the DEM bed (docs/bed-study.md):
              writes study.md, study.csv, study.json, trajectories.png/.svg and
@@ -23,7 +23,9 @@ pub const USAGE: &str = "usage: cargo xtask bed-study [--quick] [--readings A,B,
                       scaled with the bed's area)
           --readings  a comma-separated subset of the readings (default all):
                       monolayer, poured, poured-rough, strip, strip-rough,
-                      poured-rough-roll-milli, poured-rough-roll-free, poured-rough-calibrated";
+                      poured-rough-roll-milli, poured-rough-roll-free, poured-rough-calibrated
+          --seeds     the pour's seeds (default 1): each poured or strip reading is run on a
+                      bed poured from each seed, so the table shows the packing's scatter";
 
 /// How the rolling law is read.
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -58,6 +60,25 @@ struct Reading {
 /// Width of the strip readings, m: the spring model's boards stay within 30 mm of the
 /// axis at 0.8 s, so ±0.2 m holds every path with the board's half-width and a margin.
 const STRIP_WIDTH_M: f64 = 0.4;
+
+impl Reading {
+    /// The pour's seed (0 for the monolayer).
+    fn seed(&self) -> u64 {
+        match self.layout {
+            Layout::Poured { seed } | Layout::Strip { seed, .. } => seed,
+            Layout::HexMonolayer => 0,
+        }
+    }
+
+    /// The same reading poured from `seed`.
+    fn with_seed(mut self, seed: u64) -> Self {
+        match &mut self.layout {
+            Layout::Poured { seed: s } | Layout::Strip { seed: s, .. } => *s = seed,
+            Layout::HexMonolayer => {}
+        }
+        self
+    }
+}
 
 fn readings() -> Vec<Reading> {
     let plane = Base::FrictionPlane { mu: 0.5 };
@@ -99,6 +120,8 @@ fn readings() -> Vec<Reading> {
 struct Row {
     reading: String,
     board: String,
+    /// The pour's seed (0 for the monolayer, which has none).
+    seed: u64,
     /// Why the run did not finish, if it did not.
     error: Option<String>,
     particles: usize,
@@ -133,6 +156,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let mut out: Option<PathBuf> = None;
     let mut only: Option<Vec<String>> = None;
     let mut boards = vec!["r600".to_string(), "r1000".into(), "rst".into()];
+    let mut seeds = vec![1u64];
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut value = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
@@ -141,6 +165,17 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "--out" => out = Some(PathBuf::from(value("--out")?)),
             "--readings" => only = Some(list(&value("--readings")?)),
             "--boards" => boards = list(&value("--boards")?),
+            "--seeds" => {
+                let v = value("--seeds")?;
+                seeds = list(&v)
+                    .iter()
+                    .map(|s| s.parse::<u64>().ok())
+                    .collect::<Option<Vec<_>>>()
+                    .filter(|s| !s.is_empty())
+                    .ok_or(format!(
+                        "--seeds: '{v}' is not a list of whole numbers like 1,2,3"
+                    ))?;
+            }
             "-h" | "--help" => {
                 println!("{USAGE}");
                 return Ok(());
@@ -178,7 +213,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let started = Instant::now();
     let mut rows = Vec::new();
+    // Each poured reading once per seed; the monolayer has no seed.
+    let mut runs: Vec<Reading> = Vec::new();
     for r in &chosen {
+        match r.layout {
+            Layout::HexMonolayer => runs.push(*r),
+            _ => runs.extend(seeds.iter().map(|&s| r.with_seed(s))),
+        }
+    }
+    for r in &runs {
         let mut bed_failed: Option<String> = None;
         for b in &boards {
             // The three boards share one bed: a bed that cannot settle fails them all.
@@ -186,6 +229,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 Some(e) => Row {
                     reading: r.name.into(),
                     board: b.clone(),
+                    seed: r.seed(),
                     error: Some(e.clone()),
                     ..Row::default()
                 },
@@ -198,8 +242,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             match &row.error {
                 None => eprintln!(
-                    "bed-study {} {}: at 0.8 s x = {:.4} m, y = {:+.4} m, {:.3} m/s; max edge {:.2} deg, attack {:.2} deg; groove {:.2} mm deep, {:.0} mm wide; {} moved; {:.0} % awake; bed {:.1} s, run {:.1} s",
+                    "bed-study {} (seed {}) {}: at 0.8 s x = {:.4} m, y = {:+.4} m, {:.3} m/s; max edge {:.2} deg, attack {:.2} deg; groove {:.2} mm deep, {:.0} mm wide; {} moved; {:.0} % awake; bed {:.1} s, run {:.1} s",
                     r.name,
+                    r.seed(),
                     b,
                     row.x_m,
                     row.y_m,
@@ -213,7 +258,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                     row.bed_wall_s,
                     row.run_wall_s
                 ),
-                Some(e) => eprintln!("bed-study {} {}: failed: {e}", r.name, b),
+                Some(e) => eprintln!("bed-study {} (seed {}) {}: failed: {e}", r.name, r.seed(), b),
             }
             rows.push(row);
             // Written after every run, so an interrupted study keeps what it measured.
@@ -290,6 +335,7 @@ fn run_one(reading: &Reading, board: &str, quick: bool, out: &Path) -> Row {
     let mut row = Row {
         reading: reading.name.into(),
         board: board.into(),
+        seed: reading.seed(),
         ..Row::default()
     };
     if let Err(e) = run_into(reading, board, quick, out, &mut row) {
@@ -305,7 +351,9 @@ fn run_into(
     out: &Path,
     row: &mut Row,
 ) -> Result<(), String> {
-    let dir = out.join(reading.name).join(board);
+    let dir = out
+        .join(format!("{}-seed{}", reading.name, reading.seed()))
+        .join(board);
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let (sc, path) = scenario_for(reading, board, quick)?;
     if let SnowModel::Dem { bed, .. } = &sc.snow {
@@ -460,15 +508,16 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
     }
     let _ = writeln!(
         md,
-        "\n| reading | board | particles | x (m) | y (mm) | speed (m/s) | max edge (°) | max attack (°) | groove depth (mm) | groove width (mm) | moved | awake | bed (s) | run (s) |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+        "\n| reading | seed | board | particles | x (m) | y (mm) | speed (m/s) | max edge (°) | max attack (°) | groove depth (mm) | groove width (mm) | moved | awake | bed (s) | run (s) |\n| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
     );
-    let mut csv = String::from("reading,board,particles,error,x_m,y_m,speed_m_s,max_edge_deg,max_attack_deg,groove_depth_m,groove_width_m,moved,awake_fraction,bed_wall_s,run_wall_s\n");
+    let mut csv = String::from("reading,seed,board,particles,error,x_m,y_m,speed_m_s,max_edge_deg,max_attack_deg,groove_depth_m,groove_width_m,moved,awake_fraction,bed_wall_s,run_wall_s\n");
     for r in rows {
         if let Some(e) = &r.error {
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | failed: {} |||||||||||",
+                "| {} | {} | {} | {} | failed: {} |||||||||||",
                 r.reading,
+                r.seed,
                 r.board,
                 r.particles,
                 e.replace('|', "/")
@@ -476,8 +525,9 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
         } else {
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {:.4} | {:+.1} | {:.3} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {:.0} % | {:.1} | {:.1} |",
+                "| {} | {} | {} | {} | {:.4} | {:+.1} | {:.3} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {:.0} % | {:.1} | {:.1} |",
                 r.reading,
+                r.seed,
                 r.board,
                 r.particles,
                 r.x_m,
@@ -495,8 +545,9 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
         }
         let _ = writeln!(
             csv,
-            "{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{}",
             r.reading,
+            r.seed,
             r.board,
             r.particles,
             r.error.clone().unwrap_or_default().replace('"', "'"),
@@ -511,6 +562,42 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
             r.awake_fraction,
             r.bed_wall_s,
             r.run_wall_s
+        );
+    }
+    // Over the seeds: mean and sample standard deviation of each reading and board.
+    let mut groups: Vec<(&str, &str)> = Vec::new();
+    for r in rows.iter().filter(|r| r.error.is_none()) {
+        if !groups.contains(&(r.reading.as_str(), r.board.as_str())) {
+            groups.push((r.reading.as_str(), r.board.as_str()));
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\nOver the pour's seeds (mean ± sample standard deviation):\n\n| reading | board | seeds | x (m) | y (mm) | max edge (°) | max attack (°) | groove depth (mm) |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"
+    );
+    for (reading, board) in groups {
+        let g: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.error.is_none() && r.reading == reading && r.board == board)
+            .collect();
+        let stat = |f: &dyn Fn(&Row) -> f64, scale: f64| -> String {
+            let n = g.len() as f64;
+            let m = g.iter().map(|r| f(r)).sum::<f64>() / n;
+            if g.len() < 2 {
+                return format!("{:.3}", m * scale);
+            }
+            let var = g.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (n - 1.0);
+            format!("{:.3} ± {:.3}", m * scale, var.sqrt() * scale)
+        };
+        let _ = writeln!(
+            md,
+            "| {reading} | {board} | {} | {} | {} | {} | {} | {} |",
+            g.len(),
+            stat(&|r| r.x_m, 1.0),
+            stat(&|r| r.y_m, 1e3),
+            stat(&|r| r.max_edge_deg, 1.0),
+            stat(&|r| r.max_attack_deg, 1.0),
+            stat(&|r| r.groove_depth_m, 1e3)
         );
     }
     let write = |name: &str, text: String| {
@@ -556,13 +643,17 @@ fn write_figures(out: &Path, readings: &[Reading], rows: &[Row]) -> Result<(), S
             .filter(|x| x.reading == r.name && x.error.is_none())
         {
             let c = color(&row.board);
+            let label = match row.seed {
+                0 => row.board.to_uppercase(),
+                s => format!("{} seed {s}", row.board.to_uppercase()),
+            };
             p = p.line(
-                row.board.to_uppercase(),
+                label.clone(),
                 row.path.iter().map(|&(x, y)| (x, y * 1e3)).collect(),
                 c,
             );
             g = g.line(
-                row.board.to_uppercase(),
+                label,
                 row.depth_by_offset
                     .iter()
                     .map(|&(o, d)| (o * 1e3, d * 1e3))

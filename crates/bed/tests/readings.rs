@@ -134,7 +134,7 @@ fn a_rough_base_is_fixed_particles_under_the_whole_bed() {
 
 #[test]
 fn a_poured_bed_is_the_same_bits_from_its_seed_whatever_the_thread_count() {
-    let (spec, geom) = tiny(Layout::Poured { seed: 9 }, PLANE);
+    let (spec, geom) = tiny(Layout::Poured { seed: 9 }, ROUGH);
     let g = geom.gravity();
     let build = |threads: usize, spec: &BedSpec, name: &str| {
         let dir = temp_dir(name);
@@ -163,7 +163,11 @@ fn a_poured_bed_is_the_same_bits_from_its_seed_whatever_the_thread_count() {
 
 /// Lowers R600 onto the bed and returns how far it sank (m) after first touching it.
 fn sink_under_board(layout: Layout, base: Base, name: &str) -> f64 {
-    let (spec, geom) = small(layout, base);
+    let (mut spec, geom) = small(layout, base);
+    if layout == Layout::HexMonolayer {
+        // 636 fit in one layer on this piece of slope (the edges cost a row).
+        spec.particles = 620;
+    }
     let dir = temp_dir(name);
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/boards/r600.ron");
     let board = Board::from_file(&root).unwrap();
@@ -196,6 +200,7 @@ fn sink_under_board(layout: Layout, base: Base, name: &str) -> f64 {
 fn a_poured_bed_yields_under_the_board_where_the_monolayer_does_not() {
     let mono = sink_under_board(Layout::HexMonolayer, PLANE, "sink-mono");
     let poured = sink_under_board(Layout::Poured { seed: 1 }, ROUGH, "sink-poured");
+    eprintln!("sinkage under R600: monolayer {mono:e} m, poured on a rough base {poured:e} m");
     // The monolayer only compresses its contacts (a few µm); the poured bed's particles
     // above the voids give way (millimetres).
     assert!(mono < 2e-5, "monolayer sinks {mono:e} m");
@@ -249,5 +254,104 @@ fn beds_that_cannot_hold_or_fit_are_refused_before_any_work() {
     assert!(
         std::fs::read_dir(&dir).unwrap().next().is_none(),
         "nothing written"
+    );
+}
+
+/// R600 released on the bed for `duration` s: (distance down the fall line, m; groove
+/// depth, m; particles moved by more than 1 mm).
+fn slide(layout: Layout, base: Base, duration: f64, name: &str) -> (f64, f64, usize) {
+    let (mut spec, geom) = small(layout, base);
+    if layout == Layout::HexMonolayer {
+        spec.particles = 620;
+    }
+    spec.max_overlap_ratio = 0.6;
+    let dir = temp_dir(name);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/boards/r600.ron");
+    let board = Board::from_file(&root).unwrap();
+    let mut coarse = board.spec.clone();
+    coarse.resolution_m = 0.01;
+    let contact = Board::from_spec(coarse).unwrap();
+    let g = geom.gravity();
+    let mut snow = DemSnow::new(
+        &spec,
+        &geom,
+        g,
+        1e-5,
+        &board,
+        &contact,
+        ContactParams::paper_board(),
+        &dir,
+        &mut quiet,
+    )
+    .unwrap();
+    let body = RigidBody::new(board.mass.mass, board.mass.cog, board.mass.inertia).unwrap();
+    let start = carve_ride::StartState {
+        pose: Pose {
+            origin: DVec3::ZERO,
+            orientation: DQuat::IDENTITY,
+        },
+        velocity: DVec3::ZERO,
+        angular_velocity: DVec3::ZERO,
+        settle: true,
+    };
+    let cfg = carve_ride::RunConfig {
+        dt: 1e-5,
+        duration,
+        output_interval: 1e-3,
+        gravity: g,
+        bounds: carve_ride::SlopeBounds {
+            x_min: -geom.start_from_top_m,
+            x_max: geom.length_m - geom.start_from_top_m,
+            y_min: -geom.width_m / 2.0,
+            y_max: geom.width_m / 2.0,
+        },
+        report_time: duration,
+        attack_min_speed: 0.01,
+        progress_every: 1_000,
+        effects: Default::default(),
+    };
+    let r = carve_ride::run(&body, &mut snow, &start, &cfg, &mut |_| {}).unwrap();
+    let path: Vec<(f64, f64)> = r
+        .samples
+        .iter()
+        .map(|s| (s.state.origin.x, s.state.origin.y))
+        .collect();
+    let p = snow.world().particles();
+    let s = carve_bed::groove::summarize(
+        snow.released_positions(),
+        &p.position,
+        &p.radius,
+        &path,
+        -0.014,
+    );
+    let x = r.samples.last().unwrap().state.origin.x - r.samples[0].state.origin.x;
+    (x, s.groove_depth_m, s.moved_particles)
+}
+
+#[test]
+fn on_a_poured_rough_bed_the_board_ploughs_a_groove_where_it_glides_on_the_monolayer() {
+    let t = 0.2;
+    let (x_mono, d_mono, moved_mono) = slide(Layout::HexMonolayer, PLANE, t, "slide-mono");
+    let (x_poured, d_poured, moved_poured) =
+        slide(Layout::Poured { seed: 1 }, ROUGH, t, "slide-poured");
+    eprintln!(
+        "after {t} s: monolayer x = {x_mono:.4} m, groove {d_mono:e} m, {moved_mono} moved; poured x = {x_poured:.4} m, groove {d_poured:e} m, {moved_poured} moved"
+    );
+    // On the monolayer the board glides at the Coulomb bound of its dynamic friction,
+    // g (sin θ − μ_bd cos θ) t²/2, and nothing moves by a millimetre.
+    let th = 23f64.to_radians();
+    let coulomb = 9.81 * (th.sin() - 0.122 * th.cos()) * t * t / 2.0;
+    assert!(
+        (x_mono - coulomb).abs() < 0.05 * coulomb,
+        "monolayer {x_mono} vs Coulomb {coulomb}"
+    );
+    assert_eq!(moved_mono, 0);
+    // On the poured bed it pushes particles aside and cuts a groove over a millimetre
+    // deep (that it then runs slower shows over 0.8 s: docs/bed-study.md).
+    assert!(moved_poured > 20, "{moved_poured} moved");
+    assert!(d_poured > 1e-3, "groove {d_poured:e} m");
+    assert!(
+        d_poured > 100.0 * d_mono,
+        "groove {d_poured:e} vs {d_mono:e} m"
     );
 }
