@@ -1,4 +1,4 @@
-//! Bad input (issue 7, "Bad input"): recordings too short, too few trials for an
+//! Bad input: recordings too short, too few trials for an
 //! interval, a channel missing that a candidate needs. Each gives a clear statement of
 //! what could not be judged and why, never a guessed verdict; a board mismatch and bad
 //! options are refused with a typed error. Short spring runs on the coarse R600 board.

@@ -1,4 +1,4 @@
-//! The proof on a reduced DEM bed (issue 7: "at least one on a reduced DEM bed"): a
+//! The proof on a reduced DEM bed: a
 //! board–particle friction set wrong is concealed in the truth; diagnose, given the base
 //! DEM scenario and the recordings, must find it, recover it and shrink the error. The
 //! bed is 2,000 Table 2 particles on a 0.4 × 0.9 m strip and the runs last 0.4 s (each

@@ -1,4 +1,4 @@
-//! The proof of `carve diagnose` on the linear spring model (issue 7): for each effect
+//! The proof of `carve diagnose` on the linear spring model: for each effect
 //! of the catalogue, recordings synthesised with that effect concealed in the truth
 //! scenario; diagnose sees only the base scenario and the recordings. It must rank the
 //! effect first, recover its parameter and shrink the trajectory error. Without a

@@ -241,7 +241,7 @@ fn run_model(
             )
             }
             Model::Dem => format!(
-                "{} does not exist yet (the DEM bed scenarios of issue 5 have not landed)",
+                "{} does not exist yet (see docs/dem-bed.md for the DEM bed scenarios)",
                 scenario.display()
             ),
             Model::LinearSpring => {

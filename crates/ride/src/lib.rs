@@ -9,7 +9,7 @@
 //! [`BodyEffects`] (aerodynamic drag, speed-dependent friction; off by default, see
 //! `docs/effects.md`) add a force at the centre of mass to the snow's each step.
 //!
-//! Frames (DESIGN.md section 5, `docs/frames.md`): the slope frame has X down the fall
+//! Frames (`docs/frames.md`): the slope frame has X down the fall
 //! line, Y across the slope, Z out of the snow surface; the board frame has its origin at
 //! the centre of the flat base, X toward the nose, Y across, Z up from the base.
 

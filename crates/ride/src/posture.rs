@@ -1,4 +1,4 @@
-//! Posture quantities (DESIGN.md section 5, `docs/frames.md`): heading, pitch, edge
+//! Posture quantities (`docs/frames.md`): heading, pitch, edge
 //! angle and attack angle, from the board's orientation and the velocity of its centre.
 //!
 //! The orientation is decomposed as q = Rz(heading) · Ry(pitch) · Rx(edge) (intrinsic

@@ -65,7 +65,7 @@ pub fn write_timeseries<W: Write>(out: &mut W, result: &RunResult) -> std::io::R
     Ok(())
 }
 
-/// The run's summary (`summary.json`): the keys of issue 4 and a few more, documented in
+/// The run's summary (`summary.json`): the keys of `docs/outputs.md`, documented in
 /// `docs/outputs.md`. Values at 0.8 s are `null` when the run ended before.
 pub fn summary(prepared: &Prepared, result: &RunResult, wall_s: f64) -> Value {
     let at = result.at_report.as_ref();
