@@ -23,7 +23,10 @@ pub const USAGE: &str = "usage: cargo xtask bed-study [--quick] [--readings A,B,
                       scaled with the bed's area)
           --readings  a comma-separated subset of the readings (default all):
                       monolayer, poured, poured-rough, strip, strip-rough,
-                      poured-rough-roll-milli, poured-rough-roll-free, poured-rough-calibrated
+                      poured-rough-roll-milli, poured-rough-roll-free, poured-rough-calibrated,
+                      strip-rough-calibrated
+          --packing   only settle (or load) each reading's bed and print its first-layer
+                      cover, share above the first layer and depth; no board runs
           --seeds     the pour's seeds (default 1): each poured or strip reading is run on a
                       bed poured from each seed, so the table shows the packing's scatter";
 
@@ -43,7 +46,8 @@ enum Rolling {
 enum Friction {
     /// Table 2's μ_t = 0.12.
     Table2,
-    /// The material `cargo xtask calibrate` wrote (scenarios/calibrated/snow.ron).
+    /// The friction of the material `cargo xtask calibrate` wrote
+    /// (scenarios/calibrated/snow.ron), with the bed's law.
     Calibrated,
 }
 
@@ -112,6 +116,7 @@ fn readings() -> Vec<Reading> {
             Literal,
             Calibrated,
         ),
+        r("strip-rough-calibrated", strip, rough, Literal, Calibrated),
     ]
 }
 
@@ -139,6 +144,12 @@ struct Row {
     moved: usize,
     /// Mean fraction of the mobile particles awake during the run.
     awake_fraction: f64,
+    /// The settled bed: the first layer's cover of the bed's area (projected discs),
+    /// the share of the particles above the first layer, and the bed's depth in
+    /// particle diameters (lowest to highest centre, plus one).
+    cover: f64,
+    upper_share: f64,
+    layers: f64,
     /// Wall time of preparing the run (settling or loading the bed), and of the run, s.
     bed_wall_s: f64,
     run_wall_s: f64,
@@ -157,11 +168,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let mut only: Option<Vec<String>> = None;
     let mut boards = vec!["r600".to_string(), "r1000".into(), "rst".into()];
     let mut seeds = vec![1u64];
+    let mut packing_only = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut value = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
         match a.as_str() {
             "--quick" => quick = true,
+            "--packing" => packing_only = true,
             "--out" => out = Some(PathBuf::from(value("--out")?)),
             "--readings" => only = Some(list(&value("--readings")?)),
             "--boards" => boards = list(&value("--boards")?),
@@ -220,6 +233,22 @@ pub fn run(args: &[String]) -> Result<(), String> {
             Layout::HexMonolayer => runs.push(*r),
             _ => runs.extend(seeds.iter().map(|&s| r.with_seed(s))),
         }
+    }
+    if packing_only {
+        for r in &runs {
+            let (sc, path) = scenario_for(r, "r600", quick)?;
+            match packing(&sc, &path) {
+                Ok((cover, upper, layers)) => println!(
+                    "{} (seed {}): first-layer cover {:.1} %, {:.1} % of the particles above it, {layers:.1} diameters deep",
+                    r.name,
+                    r.seed(),
+                    cover * 100.0,
+                    upper * 100.0
+                ),
+                Err(e) => println!("{} (seed {}): {e}", r.name, r.seed()),
+            }
+        }
+        return Ok(());
     }
     for r in &runs {
         let mut bed_failed: Option<String> = None;
@@ -318,12 +347,23 @@ fn scenario_for(
         Rolling::Free => bed.law.rolling = RollingModel::None,
     }
     if let Friction::Calibrated = reading.friction {
-        *material = Some(PathBuf::from("../calibrated/snow.ron"));
+        // The calibrated friction with the bed's own law: the material file's law (the
+        // spring-only cap) would let particles spin up (docs/dem-bed.md), and its angle
+        // of repose under the total cap is within the seed spread (docs/calibration.md).
+        let file = Path::new("scenarios/calibrated/snow.ron");
+        let m = carve_calibrate::SnowMaterial::load(file).map_err(|e| e.to_string())?;
+        bed.particle_contact.mu_static = m.mu_static;
+        bed.particle_contact.mu_dynamic = m.mu_dynamic;
+        *material = None;
     }
     if !matches!(reading.layout, Layout::HexMonolayer) {
         // A poured bed compacts for a second or two (particles above the first layer's
         // voids wedge it apart and drop); deeper strips take longer.
         bed.settle_max_s = 4.0;
+    }
+    if !matches!(reading.rolling, Rolling::Literal) {
+        // Spheres that roll do not come to rest on a slope; 2 s shows it at half the cost.
+        bed.settle_max_s = 2.0;
     }
     // A board ploughing a loose bed squeezes particles harder than the monolayer does:
     // overlaps near 0.2 r are physical here, not a blow-up (docs/bed-study.md).
@@ -377,6 +417,7 @@ fn run_into(
     let t0 = Instant::now();
     let mut prepared = sc.prepare(&path).map_err(|e| e.to_string())?;
     row.bed_wall_s = t0.elapsed().as_secs_f64();
+    (row.cover, row.upper_share, row.layers) = packing(&sc, &path)?;
     let (mut awake_sum, mut awake_n) = (0.0, 0usize);
     let t1 = Instant::now();
     let result = carve_ride::run(
@@ -445,6 +486,43 @@ fn run_into(
     Ok(())
 }
 
+/// Cover, share above the first layer and depth in diameters of the settled bed of `sc`
+/// (read back from the cache that preparing the run filled).
+fn packing(sc: &Scenario, path: &Path) -> Result<(f64, f64, f64), String> {
+    let SnowModel::Dem { bed, material, .. } = &sc.snow else {
+        return Err("not a DEM scenario".into());
+    };
+    let mut bed = (**bed).clone();
+    let folder = path.parent().unwrap_or(Path::new("."));
+    if let Some(m) = material {
+        carve_scenario::apply_material(&mut bed, &folder.join(m))?;
+    }
+    let geom = carve_bed::SlopeGeometry {
+        angle_deg: sc.slope.angle_deg,
+        width_m: sc.slope.width_m,
+        length_m: sc.slope.length_m,
+        start_from_top_m: sc.slope.start_from_top_m,
+    };
+    let (state, _) =
+        carve_bed::settled_state(&bed, &geom, geom.gravity(), Path::new("."), &mut |_| {})
+            .map_err(|e| e.to_string())?;
+    let r = bed.radius_m;
+    let z: Vec<f64> = state.position[..bed.particles]
+        .iter()
+        .map(|p| p.z)
+        .collect();
+    let lo = z.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    // A particle resting on others sits at least ~1.15 r higher than one beside them.
+    let first = z.iter().filter(|&&z| z < lo + r).count();
+    let area = bed.layout.half_width(geom.width_m) * 2.0 * geom.length_m;
+    Ok((
+        first as f64 * std::f64::consts::PI * r * r / area,
+        1.0 - first as f64 / bed.particles as f64,
+        (hi - lo) / (2.0 * r) + 1.0,
+    ))
+}
+
 /// The fraction in a DEM bed's progress note ("N of M particles awake").
 fn awake_fraction(note: &str) -> Option<f64> {
     let mut w = note.split_whitespace();
@@ -508,9 +586,9 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
     }
     let _ = writeln!(
         md,
-        "\n| reading | seed | board | particles | x (m) | y (mm) | speed (m/s) | max edge (°) | max attack (°) | groove depth (mm) | groove width (mm) | moved | awake | bed (s) | run (s) |\n| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+        "\n| reading | seed | board | particles | x (m) | y (mm) | speed (m/s) | max edge (°) | max attack (°) | groove depth (mm) | groove width (mm) | moved | awake | first-layer cover | above it | depth (diameters) | bed (s) | run (s) |\n| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
     );
-    let mut csv = String::from("reading,seed,board,particles,error,x_m,y_m,speed_m_s,max_edge_deg,max_attack_deg,groove_depth_m,groove_width_m,moved,awake_fraction,bed_wall_s,run_wall_s\n");
+    let mut csv = String::from("reading,seed,board,particles,error,x_m,y_m,speed_m_s,max_edge_deg,max_attack_deg,groove_depth_m,groove_width_m,moved,awake_fraction,cover,upper_share,layers,bed_wall_s,run_wall_s\n");
     for r in rows {
         if let Some(e) = &r.error {
             let _ = writeln!(
@@ -525,7 +603,7 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
         } else {
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {} | {:.4} | {:+.1} | {:.3} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {:.0} % | {:.1} | {:.1} |",
+                "| {} | {} | {} | {} | {:.4} | {:+.1} | {:.3} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {:.0} % | {:.0} % | {:.0} % | {:.1} | {:.1} | {:.1} |",
                 r.reading,
                 r.seed,
                 r.board,
@@ -539,13 +617,16 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
                 r.groove_width_m * 1e3,
                 r.moved,
                 r.awake_fraction * 100.0,
+                r.cover * 100.0,
+                r.upper_share * 100.0,
+                r.layers,
                 r.bed_wall_s,
                 r.run_wall_s
             );
         }
         let _ = writeln!(
             csv,
-            "{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.reading,
             r.seed,
             r.board,
@@ -560,6 +641,9 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
             r.groove_width_m,
             r.moved,
             r.awake_fraction,
+            r.cover,
+            r.upper_share,
+            r.layers,
             r.bed_wall_s,
             r.run_wall_s
         );

@@ -1,12 +1,12 @@
 //! The bed on a reduced slope (so CI stays fast): it settles and stays at rest, is cached
 //! and rebuilt when its inputs change, and a board on it sinks, slides and cuts a groove.
 
-use std::path::{Path, PathBuf};
+mod common;
 
 use carve_bed::{cache, settled_state, BedSpec, DemSnow, Origin, SlopeGeometry};
-use carve_board::Board;
 use carve_dem::ContactParams;
-use carve_ride::{run, Pose, RigidBody, RunConfig, SlopeBounds, Snow, StartState};
+use carve_ride::{run, Pose, RunConfig, SlopeBounds, Snow, StartState};
+use common::{quiet, r600_on, temp_dir};
 use glam::{DQuat, DVec3};
 
 /// A 0.4 m × 0.9 m strip of the paper's slope with about 2,000 particles.
@@ -23,15 +23,6 @@ fn small() -> (BedSpec, SlopeGeometry) {
     };
     (spec, geom)
 }
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("carve-bed-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn quiet(_: &str) {}
 
 #[test]
 fn bed_settles_caches_and_rebuilds_on_changed_inputs() {
@@ -135,26 +126,8 @@ fn settled_bed_stays_at_rest_without_a_board() {
 fn ride(sleep: bool, name: &str) -> (DemSnow, carve_ride::RunResult, Pose) {
     let (mut spec, geom) = small();
     spec.sleep.enabled = sleep;
-    let dir = temp_dir(name);
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/boards/r600.ron");
-    let board = Board::from_file(&root).unwrap();
-    let mut coarse = board.spec.clone();
-    coarse.resolution_m = 0.01;
-    let contact = Board::from_spec(coarse).unwrap();
+    let (mut snow, body) = r600_on(&spec, &geom, name);
     let g = geom.gravity();
-    let mut snow = DemSnow::new(
-        &spec,
-        &geom,
-        g,
-        1e-5,
-        &board,
-        &contact,
-        ContactParams::paper_board(),
-        &dir,
-        &mut quiet,
-    )
-    .unwrap();
-    let body = RigidBody::new(board.mass.mass, board.mass.cog, board.mass.inertia).unwrap();
     let requested = Pose {
         origin: DVec3::ZERO,
         orientation: DQuat::IDENTITY,

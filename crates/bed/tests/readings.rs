@@ -3,12 +3,12 @@
 //! thread count; a poured bed yields under a pressed board where the monolayer does not;
 //! what cannot hold or fit is refused before any work.
 
-use std::path::{Path, PathBuf};
+mod common;
 
-use carve_bed::{settled_state, Base, BedSpec, DemSnow, Layout, Origin, SlopeGeometry};
-use carve_board::Board;
+use carve_bed::{settled_state, Base, BedSpec, Layout, Origin, SlopeGeometry};
 use carve_dem::{ContactParams, Mobility};
-use carve_ride::{Pose, RigidBody, Snow};
+use carve_ride::{Pose, Snow};
+use common::{quiet, r600_on, temp_dir};
 use glam::{DQuat, DVec3};
 
 /// A 0.2 m × 0.6 m piece of the paper's slope (room for the 0.5 m board) at the paper's
@@ -38,15 +38,6 @@ fn tiny(layout: Layout, base: Base) -> (BedSpec, SlopeGeometry) {
     geom.start_from_top_m = 0.15;
     (spec, geom)
 }
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("carve-bed-readings-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn quiet(_: &str) {}
 
 const PLANE: Base = Base::FrictionPlane { mu: 0.5 };
 const ROUGH: Base = Base::RoughParticles { mu: 0.5 };
@@ -168,26 +159,8 @@ fn sink_under_board(layout: Layout, base: Base, name: &str) -> f64 {
         // 636 fit in one layer on this piece of slope (the edges cost a row).
         spec.particles = 620;
     }
-    let dir = temp_dir(name);
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/boards/r600.ron");
-    let board = Board::from_file(&root).unwrap();
-    let mut coarse = board.spec.clone();
-    coarse.resolution_m = 0.01;
-    let contact = Board::from_spec(coarse).unwrap();
+    let (mut snow, body) = r600_on(&spec, &geom, name);
     let g = geom.gravity();
-    let mut snow = DemSnow::new(
-        &spec,
-        &geom,
-        g,
-        1e-5,
-        &board,
-        &contact,
-        ContactParams::paper_board(),
-        &dir,
-        &mut quiet,
-    )
-    .unwrap();
-    let body = RigidBody::new(board.mass.mass, board.mass.cog, board.mass.inertia).unwrap();
     let requested = Pose {
         origin: DVec3::new(0.0, 0.0, 0.0),
         orientation: DQuat::IDENTITY,
@@ -265,26 +238,8 @@ fn slide(layout: Layout, base: Base, duration: f64, name: &str) -> (f64, f64, us
         spec.particles = 620;
     }
     spec.max_overlap_ratio = 0.6;
-    let dir = temp_dir(name);
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/boards/r600.ron");
-    let board = Board::from_file(&root).unwrap();
-    let mut coarse = board.spec.clone();
-    coarse.resolution_m = 0.01;
-    let contact = Board::from_spec(coarse).unwrap();
+    let (mut snow, body) = r600_on(&spec, &geom, name);
     let g = geom.gravity();
-    let mut snow = DemSnow::new(
-        &spec,
-        &geom,
-        g,
-        1e-5,
-        &board,
-        &contact,
-        ContactParams::paper_board(),
-        &dir,
-        &mut quiet,
-    )
-    .unwrap();
-    let body = RigidBody::new(board.mass.mass, board.mass.cog, board.mass.inertia).unwrap();
     let start = carve_ride::StartState {
         pose: Pose {
             origin: DVec3::ZERO,

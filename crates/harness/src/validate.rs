@@ -413,6 +413,21 @@ pub fn report(v: &Validation) -> String {
             }
         }
     }
+    if v.boards.iter().any(|b| {
+        b.models
+            .iter()
+            .any(|(m, r)| *m == Model::Dem && matches!(r, ModelRun::Ran { .. }))
+    }) {
+        let _ = writeln!(
+            s,
+            "\n**The DEM bed.** The shipped DEM scenarios pour Table 2's particles onto a rough \
+             base of fixed particles (`docs/dem-bed.md`). On that bed the boards plough a \
+             groove a few millimetres deep and run slower than on the spring model, but their \
+             lateral motion follows the random packing more than the sidecut: the paper's \
+             turn trend (R600 > R1000 > Rst) is not reproduced. The study of every reading \
+             and its numbers: `docs/bed-study.md`."
+        );
+    }
     let _ = writeln!(s, "\n## Trajectories (Figure 9)\n");
     let _ = writeln!(
         s,
