@@ -346,6 +346,10 @@ fn scenario_for(
         Rolling::Milli => bed.particle_contact.mu_roll *= 1e-3,
         Rolling::Free => bed.law.rolling = RollingModel::None,
     }
+    if let Friction::Table2 = reading.friction {
+        bed.particle_contact.mu_static = 0.12;
+        bed.particle_contact.mu_dynamic = 0.12;
+    }
     if let Friction::Calibrated = reading.friction {
         // The calibrated friction with the bed's own law: the material file's law (the
         // spring-only cap) would let particles spin up (docs/dem-bed.md), and its angle

@@ -353,8 +353,15 @@ fn settle(
             return Ok(());
         }
         if done >= max_steps {
+            let p = world.particles();
+            let spin = (0..p.len())
+                .filter(|&i| !world.is_asleep(i))
+                .map(|i| p.angular_velocity[i].length())
+                .fold(0.0, f64::max);
             return Err(BedError::NotSettled {
                 phase,
+                spin,
+                angular_threshold: spec.sleep.angular_speed,
                 max_s: spec.settle_max_s,
                 speed: stats.max_speed,
                 threshold: spec.settle_speed_m_s,

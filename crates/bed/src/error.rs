@@ -33,10 +33,14 @@ pub enum BedError {
     #[error("DEM solver: {0}")]
     Solver(#[from] carve_dem::DemError),
     /// The bed did not come to rest.
-    #[error("the bed did not settle within `settle_max_s` = {max_s} s of simulated time ({phase}): {}", not_settled_reason(*speed, *threshold, *awake, *quiet_steps, *sleep_speed))]
+    #[error("the bed did not settle within `settle_max_s` = {max_s} s of simulated time ({phase}): {}", not_settled_reason(*speed, *threshold, *awake, *quiet_steps, *sleep_speed, *spin, *angular_threshold))]
     NotSettled {
         /// Which settling phase.
         phase: &'static str,
+        /// Fastest spin of an awake particle at the end, rad/s.
+        spin: f64,
+        /// Spin below which a step counts as quiet, rad/s.
+        angular_threshold: f64,
         /// The time limit, s.
         max_s: f64,
         /// Largest speed in the last step, m/s.
@@ -70,8 +74,12 @@ fn not_settled_reason(
     awake: usize,
     quiet_steps: u32,
     sleep_speed: f64,
+    spin: f64,
+    angular_threshold: f64,
 ) -> String {
-    if speed >= threshold {
+    if speed < threshold && awake > 0 && spin >= angular_threshold {
+        format!("every particle is slower than `settle_speed_m_s` = {threshold:.1e} m/s, but {awake} are still awake because some spin (up to {spin:.3} rad/s, at or above `sleep.angular_speed` = {angular_threshold} rad/s) and wake their neighbours: under the spring-only friction cap (HistorySpringCap) the dashpot can push |r F_s| past the rolling threshold near separation and start a particle turning, and the paper's rolling law then never applies a torque that stops it; use `law.tangential: HistoryTotalCap` or free rolling, or raise `sleep.angular_speed`")
+    } else if speed >= threshold {
         format!("the fastest particle still moves at {speed:.3e} m/s (threshold `settle_speed_m_s` = {threshold:.1e} m/s); raise settle_max_s, or check that the base holds the bed")
     } else {
         format!("every particle is slower than `settle_speed_m_s` = {threshold:.1e} m/s, but {awake} are still awake: a particle sleeps after `sleep.quiet_steps` = {quiet_steps} consecutive steps below `sleep.speed` = {sleep_speed:.1e} m/s, and these keep being woken by a moving neighbour or a creeping contact; raise settle_max_s or let the bed settle without sleeping")

@@ -125,6 +125,71 @@ pub struct GrooveSummary {
     pub groove_depth_m: f64,
 }
 
+/// Drop of the snow surface (m, positive where it is lower now than at release) at the
+/// centre of each cell of a regular grid over [x0, x1] × [y0, y1], row by row from y0:
+/// the groove's depth in top view. Particles are binned by cell first, so each cell
+/// looks only at its neighbourhood.
+pub fn depth_grid(
+    released: &[DVec3],
+    now: &[DVec3],
+    radius: &[f64],
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    cell: f64,
+    floor: f64,
+) -> (usize, usize, Vec<f64>) {
+    let nx = (((x1 - x0) / cell).ceil() as usize).max(1);
+    let ny = (((y1 - y0) / cell).ceil() as usize).max(1);
+    let r_max = radius.iter().copied().fold(0.0, f64::max);
+    let reach = (r_max / cell).ceil() as isize;
+    let surface = |set: &[DVec3]| -> Vec<f64> {
+        let mut bins: Vec<Vec<usize>> = vec![Vec::new(); nx * ny];
+        for (i, p) in set.iter().enumerate() {
+            let (cx, cy) = ((p.x - x0) / cell, (p.y - y0) / cell);
+            if cx >= 0.0 && cy >= 0.0 && cx < nx as f64 && cy < ny as f64 {
+                bins[cy as usize * nx + cx as usize].push(i);
+            }
+        }
+        let mut h = vec![floor; nx * ny];
+        for j in 0..ny {
+            for i in 0..nx {
+                let (x, y) = (x0 + (i as f64 + 0.5) * cell, y0 + (j as f64 + 0.5) * cell);
+                let mut top = floor;
+                for dj in -reach..=reach {
+                    for di in -reach..=reach {
+                        let (bi, bj) = (i as isize + di, j as isize + dj);
+                        if bi < 0 || bj < 0 || bi >= nx as isize || bj >= ny as isize {
+                            continue;
+                        }
+                        for &k in &bins[bj as usize * nx + bi as usize] {
+                            let (p, r) = (set[k], radius[k]);
+                            let d2 = (p.x - x).powi(2) + (p.y - y).powi(2);
+                            if d2 < r * r {
+                                top = top.max(p.z + (r * r - d2).sqrt());
+                            }
+                        }
+                    }
+                }
+                h[j * nx + i] = top;
+            }
+        }
+        h
+    };
+    let (before, after) = (surface(released), surface(now));
+    let depth = before.iter().zip(&after).map(|(b, a)| b - a).collect();
+    (nx, ny, depth)
+}
+
+/// The `q` quantile (0..1) of the nonzero values, 0 when there are none.
+fn percentile(values: impl Iterator<Item = f64>, q: f64) -> f64 {
+    let mut v: Vec<f64> = values.filter(|x| *x > 0.0 && x.is_finite()).collect();
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
 /// Lines parallel to `path` at lateral `offset` (m), left of the direction of travel.
 pub fn offset_path(path: &[(f64, f64)], offset: f64) -> Vec<(f64, f64)> {
     (0..path.len())
@@ -202,6 +267,12 @@ pub fn write_outputs(
     let vtk = dir.join("groove.vtk");
     write_displacement_vtk(&vtk, released, &p.position, &p.radius)?;
     files.push(vtk);
+    // The board's contact mesh at its final pose, to open beside groove.vtk.
+    if let Some(board) = w.bodies().first() {
+        let mesh = dir.join("board.vtk");
+        carve_dem::vtk::write_body(&mesh, board)?;
+        files.push(mesh);
+    }
     let floor = w.walls().first().map_or(-0.014, |b| b.point.z);
     let summary = summarize(released, &p.position, &p.radius, path, floor);
     let json = dir.join("groove.json");
@@ -228,23 +299,54 @@ pub fn write_outputs(
         let cell = 0.01;
         let (nx, ny, g) = displacement_grid(released, &p.position, (x0, x1), (y0, y1), cell);
         let mm: Vec<f64> = g.iter().map(|v| v * 1e3).collect();
+        let (_, _, depth) = depth_grid(
+            released,
+            &p.position,
+            &p.radius,
+            (x0, x1),
+            (y0, y1),
+            cell,
+            floor,
+        );
+        let depth_mm: Vec<f64> = depth.iter().map(|v| v * 1e3).collect();
+        // Colour ranges from the 99th percentile: a few particles flung far (or still in
+        // the air) would otherwise wash the groove out.
+        let span = percentile(depth_mm.iter().map(|d| d.abs()), 0.99).max(0.1);
+        let top_mm = percentile(mm.iter().copied(), 0.99).max(0.1);
+        let xr = (x0, x0 + nx as f64 * cell);
+        let yr = (y0, y0 + ny as f64 * cell);
+        let white = carve_plot::Rgb(255, 255, 255);
         let png = dir.join("groove.png");
-        carve_plot::Figure::single(
-            carve_plot::HeatMap::new(
-                "Particle displacement since release (top view, slope frame)",
-                (x0, x0 + nx as f64 * cell),
-                (y0, y0 + ny as f64 * cell),
-                nx,
-                ny,
-                mm,
-            )
-            .labels("x down the fall line (m)", "y across the slope (m)")
-            .value_label("largest displacement in 10 mm cell (mm)")
-            .polyline(
-                "board centre",
-                path.to_vec(),
-                carve_plot::Rgb(255, 255, 255),
-            ),
+        carve_plot::Figure::grid(
+            vec![
+                carve_plot::HeatMap::new(
+                    "Groove depth: drop of the snow surface since release (top view)",
+                    xr,
+                    yr,
+                    nx,
+                    ny,
+                    depth_mm,
+                )
+                .labels("x down the fall line (m)", "y across the slope (m)")
+                .value_label("surface drop at the 10 mm cell's centre (mm; < 0: heaped)")
+                .value_range(-span, span)
+                .polyline("board centre", path.to_vec(), white)
+                .into(),
+                carve_plot::HeatMap::new(
+                    "Particle displacement since release (top view)",
+                    xr,
+                    yr,
+                    nx,
+                    ny,
+                    mm,
+                )
+                .labels("x down the fall line (m)", "y across the slope (m)")
+                .value_label("largest displacement in 10 mm cell (mm)")
+                .value_range(0.0, top_mm)
+                .polyline("board centre", path.to_vec(), white)
+                .into(),
+            ],
+            1,
         )
         .save_png(&png)?;
         files.push(png);
