@@ -155,7 +155,8 @@ pub fn paper_run(
 
 /// The `carving-bed` case: the settled bed of a DEM scenario (the shipped default
 /// reading, `scenarios/paper/r600-dem.ron`), from the cache or built first (untimed),
-/// every particle woken so the pair pass runs on its touching contacts. With `export`,
+/// every particle integrated (sleeping off) so the pair pass runs on all its touching
+/// contacts. With `export`,
 /// the settled bed is also written as a LAMMPS data file for the peers
 /// (`docs/bench/peers/README.md`).
 pub fn carving_bed(
@@ -177,8 +178,11 @@ pub fn carving_bed(
         eprintln!("{s}")
     })
     .map_err(|e| e.to_string())?;
+    // Every particle integrated every step: the settled bed with sleeping off.
+    let mut awake = (**bed).clone();
+    awake.sleep.enabled = false;
     let (mut world, _) = carve_bed::laid_world(
-        bed,
+        &awake,
         &geom,
         g,
         sc.time_step_s,

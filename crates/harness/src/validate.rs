@@ -420,12 +420,14 @@ pub fn report(v: &Validation) -> String {
     }) {
         let _ = writeln!(
             s,
-            "\n**The DEM bed.** The shipped DEM scenarios pour Table 2's particles onto a rough \
-             base of fixed particles (`docs/dem-bed.md`). On that bed the boards plough a \
-             groove a few millimetres deep and run slower than on the spring model, but their \
-             lateral motion follows the random packing more than the sidecut: the paper's \
-             turn trend (R600 > R1000 > Rst) is not reproduced. The study of every reading \
-             and its numbers: `docs/bed-study.md`."
+            "\n**The DEM bed.** The shipped DEM scenarios pour Table 2's particles, with the \
+             calibrated friction, onto a rough base of fixed particles (`docs/dem-bed.md`). \
+             At paper scale the boards cut a groove about 2 mm deep under the loaded edge and \
+             turn by their sidecut (R600 > R1000 > Rst across the slope at 0.8 s, edge and \
+             attack angles growing as the radius shrinks); R600 and R1000 run slower than on \
+             the spring model, Rst does not. The reduced beds do not show the trend, and it \
+             rests on one pour: the study of every reading and its numbers is \
+             `docs/bed-study.md`."
         );
     }
     let _ = writeln!(s, "\n## Trajectories (Figure 9)\n");
