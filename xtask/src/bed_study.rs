@@ -528,7 +528,7 @@ fn packing(sc: &Scenario, path: &Path) -> Result<(f64, f64, f64), String> {
 }
 
 /// The fraction in a DEM bed's progress note ("N of M particles awake").
-fn awake_fraction(note: &str) -> Option<f64> {
+pub fn awake_fraction(note: &str) -> Option<f64> {
     let mut w = note.split_whitespace();
     let n: f64 = w.next()?.parse().ok()?;
     if w.next()? != "of" {

@@ -111,13 +111,8 @@ pub fn paper_run(
             &prepared.start,
             &prepared.config,
             &mut |p| {
-                if let Some(n) = &p.note {
-                    let mut it = n.split(' ');
-                    if let (Some(a), Some(_), Some(b)) = (it.next(), it.next(), it.next()) {
-                        if let (Ok(a), Ok(b)) = (a.parse::<f64>(), b.parse::<f64>()) {
-                            fractions.push(a / b);
-                        }
-                    }
+                if let Some(f) = p.note.as_deref().and_then(crate::bed_study::awake_fraction) {
+                    fractions.push(f);
                 }
             },
         )
