@@ -501,12 +501,7 @@ fn packing(sc: &Scenario, path: &Path) -> Result<(f64, f64, f64), String> {
     if let Some(m) = material {
         carve_scenario::apply_material(&mut bed, &folder.join(m))?;
     }
-    let geom = carve_bed::SlopeGeometry {
-        angle_deg: sc.slope.angle_deg,
-        width_m: sc.slope.width_m,
-        length_m: sc.slope.length_m,
-        start_from_top_m: sc.slope.start_from_top_m,
-    };
+    let geom = sc.slope.geometry();
     let (state, _) =
         carve_bed::settled_state(&bed, &geom, geom.gravity(), Path::new("."), &mut |_| {})
             .map_err(|e| e.to_string())?;

@@ -162,12 +162,7 @@ pub fn carving_bed(
     let carve_scenario::SnowModel::Dem { bed, .. } = &sc.snow else {
         return Err(format!("{} is not a DEM scenario", scenario.display()));
     };
-    let geom = carve_bed::SlopeGeometry {
-        angle_deg: sc.slope.angle_deg,
-        width_m: sc.slope.width_m,
-        length_m: sc.slope.length_m,
-        start_from_top_m: sc.slope.start_from_top_m,
-    };
+    let geom = sc.slope.geometry();
     let g = geom.gravity();
     let (state, _) = carve_bed::settled_state(bed, &geom, g, std::path::Path::new("."), &mut |s| {
         eprintln!("{s}")

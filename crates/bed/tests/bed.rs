@@ -5,8 +5,8 @@ mod common;
 
 use carve_bed::{cache, settled_state, BedSpec, DemSnow, Origin, SlopeGeometry};
 use carve_dem::ContactParams;
-use carve_ride::{run, Pose, RunConfig, SlopeBounds, Snow, StartState};
-use common::{quiet, r600_on, temp_dir};
+use carve_ride::{run, Pose, Snow, StartState};
+use common::{quiet, r600_on, run_config, temp_dir};
 use glam::{DQuat, DVec3};
 
 /// A 0.4 m × 0.9 m strip of the paper's slope with about 2,000 particles.
@@ -139,22 +139,7 @@ fn ride(sleep: bool, name: &str) -> (DemSnow, carve_ride::RunResult, Pose) {
         angular_velocity: DVec3::ZERO,
         settle: false,
     };
-    let cfg = RunConfig {
-        dt: 1e-5,
-        duration: 0.15,
-        output_interval: 1e-3,
-        gravity: g,
-        bounds: SlopeBounds {
-            x_min: -geom.start_from_top_m,
-            x_max: geom.length_m - geom.start_from_top_m,
-            y_min: -geom.width_m / 2.0,
-            y_max: geom.width_m / 2.0,
-        },
-        report_time: 0.1,
-        attack_min_speed: 0.01,
-        progress_every: 1_000,
-        effects: Default::default(),
-    };
+    let cfg = run_config(&geom, 0.15, 0.1);
     let result = run(&body, &mut snow, &start, &cfg, &mut |_| {}).unwrap();
     (snow, result, placed)
 }

@@ -8,7 +8,7 @@ mod common;
 use carve_bed::{settled_state, Base, BedSpec, Layout, Origin, SlopeGeometry};
 use carve_dem::{ContactParams, Mobility};
 use carve_ride::{Pose, Snow};
-use common::{quiet, r600_on, temp_dir};
+use common::{quiet, r600_on, run_config, temp_dir};
 use glam::{DQuat, DVec3};
 
 /// A 0.2 m × 0.6 m piece of the paper's slope (room for the 0.5 m board) at the paper's
@@ -239,7 +239,6 @@ fn slide(layout: Layout, base: Base, duration: f64, name: &str) -> (f64, f64, us
     }
     spec.max_overlap_ratio = 0.6;
     let (mut snow, body) = r600_on(&spec, &geom, name);
-    let g = geom.gravity();
     let start = carve_ride::StartState {
         pose: Pose {
             origin: DVec3::ZERO,
@@ -249,22 +248,7 @@ fn slide(layout: Layout, base: Base, duration: f64, name: &str) -> (f64, f64, us
         angular_velocity: DVec3::ZERO,
         settle: true,
     };
-    let cfg = carve_ride::RunConfig {
-        dt: 1e-5,
-        duration,
-        output_interval: 1e-3,
-        gravity: g,
-        bounds: carve_ride::SlopeBounds {
-            x_min: -geom.start_from_top_m,
-            x_max: geom.length_m - geom.start_from_top_m,
-            y_min: -geom.width_m / 2.0,
-            y_max: geom.width_m / 2.0,
-        },
-        report_time: duration,
-        attack_min_speed: 0.01,
-        progress_every: 1_000,
-        effects: Default::default(),
-    };
+    let cfg = run_config(&geom, duration, duration);
     let r = carve_ride::run(&body, &mut snow, &start, &cfg, &mut |_| {}).unwrap();
     let path: Vec<(f64, f64)> = r
         .samples

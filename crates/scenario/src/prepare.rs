@@ -149,13 +149,7 @@ impl Scenario {
                     })?;
                 }
                 let bed = &*bed;
-                let s = &self.slope;
-                let geom = carve_bed::SlopeGeometry {
-                    angle_deg: s.angle_deg,
-                    width_m: s.width_m,
-                    length_m: s.length_m,
-                    start_from_top_m: s.start_from_top_m,
-                };
+                let geom = self.slope.geometry();
                 let bed_err = |e: carve_bed::BedError| match e {
                     carve_bed::BedError::Invalid {
                         field,

@@ -92,6 +92,18 @@ pub struct Slope {
     pub start_from_top_m: f64,
 }
 
+impl Slope {
+    /// The slope as the DEM bed takes it (same fields, same units).
+    pub fn geometry(&self) -> carve_bed::SlopeGeometry {
+        carve_bed::SlopeGeometry {
+            angle_deg: self.angle_deg,
+            width_m: self.width_m,
+            length_m: self.length_m,
+            start_from_top_m: self.start_from_top_m,
+        }
+    }
+}
+
 impl Default for Slope {
     fn default() -> Self {
         Self {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use carve_bed::{BedSpec, DemSnow, SlopeGeometry};
 use carve_board::Board;
 use carve_dem::ContactParams;
-use carve_ride::RigidBody;
+use carve_ride::{RigidBody, RunConfig, SlopeBounds};
 
 /// A fresh scratch folder for one test.
 pub fn temp_dir(name: &str) -> PathBuf {
@@ -41,4 +41,25 @@ pub fn r600_on(spec: &BedSpec, geom: &SlopeGeometry, name: &str) -> (DemSnow, Ri
     .unwrap();
     let body = RigidBody::new(board.mass.mass, board.mass.cog, board.mass.inertia).unwrap();
     (snow, body)
+}
+
+/// The run loop's settings for a board on `geom`: 10 µs steps, a sample every ms, the
+/// slope's edges as bounds, the report at `report_time`.
+pub fn run_config(geom: &SlopeGeometry, duration: f64, report_time: f64) -> RunConfig {
+    RunConfig {
+        dt: 1e-5,
+        duration,
+        output_interval: 1e-3,
+        gravity: geom.gravity(),
+        bounds: SlopeBounds {
+            x_min: -geom.start_from_top_m,
+            x_max: geom.length_m - geom.start_from_top_m,
+            y_min: -geom.width_m / 2.0,
+            y_max: geom.width_m / 2.0,
+        },
+        report_time,
+        attack_min_speed: 0.01,
+        progress_every: 1_000,
+        effects: Default::default(),
+    }
 }
