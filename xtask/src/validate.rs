@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use carve_harness::validate::{validate, write_outputs, ModelRun, Options};
+use carve_harness::validate::{validate, write_outputs, Check, ModelRun, Options};
 
 /// Usage of `cargo xtask validate`.
 pub const USAGE: &str = "usage: cargo xtask validate [--recordings DIR] [--quick] [--out DIR]
@@ -16,7 +16,11 @@ pub const USAGE: &str = "usage: cargo xtask validate [--recordings DIR] [--quick
                             (default scenarios/recordings/synthetic-paper: SYNTHETIC)
           --scenarios DIR   model scenarios <board>-spring.ron, <board>-dem.ron
                             (default scenarios/paper)
-          --quick           reduced DEM beds (<board>-dem-quick.ron) so CI can afford it";
+          --quick           reduced DEM beds (<board>-dem-quick.ron) so CI can afford it
+          --ensemble N      seeded runs per model for the like-with-like check
+                            (default 8; 0 = off)
+          --ensemble-seed S seed of the ensemble's draws and noise
+          --ensemble-dem    run the check on the DEM model too (about a minute a run)";
 
 /// Parses the arguments and runs the comparison.
 pub fn run(args: &[String]) -> Result<(), String> {
@@ -33,6 +37,18 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "--scenarios" => opts.scenarios = value("--scenarios")?,
             "--out" => opts.out = value("--out")?,
             "--quick" => opts.quick = true,
+            "--ensemble" | "--ensemble-seed" => {
+                let v = it.next().ok_or(format!("{a} needs a value"))?;
+                let n: u64 = v
+                    .parse()
+                    .map_err(|_| format!("{a}: `{v}` is not a non-negative integer"))?;
+                if a == "--ensemble" {
+                    opts.ensemble.runs = n as usize;
+                } else {
+                    opts.ensemble.seed = n;
+                }
+            }
+            "--ensemble-dem" => opts.ensemble_dem = true,
             "-h" | "--help" => {
                 println!("{USAGE}");
                 return Ok(());
@@ -47,16 +63,24 @@ pub fn run(args: &[String]) -> Result<(), String> {
         for (m, r) in &b.models {
             match r {
                 ModelRun::Ran {
-                    score, wall_s, ..
+                    score,
+                    wall_s,
+                    check,
+                    ..
                 } => eprintln!(
-                    "{} {}: inside band {:.2} (X and Y), {:.2} (path); RMSE x {:.1} mm, y {:.1} mm; run {:.2} s",
+                    "{} {}: inside band {:.2} (X and Y), {:.2} (path); RMSE x {:.1} mm, y {:.1} mm; run {:.2} s; check: {}",
                     b.board,
                     m.label(),
                     score.fraction_xy,
                     score.fraction_path,
                     score.rmse_x_m * 1e3,
                     score.rmse_y_m * 1e3,
-                    wall_s
+                    wall_s,
+                    match check {
+                        Check::Checked(c) if c.passes => "passes".to_string(),
+                        Check::Checked(c) => format!("FAILS ({})", c.failures.join("; ")),
+                        Check::Skipped { reason } => format!("not made ({reason})"),
+                    }
                 ),
                 ModelRun::NotRun { reason, .. } => {
                     eprintln!("{} {}: not run: {reason}", b.board, m.label())

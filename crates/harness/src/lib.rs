@@ -10,12 +10,15 @@
 //! - [`metrics`]: confidence band, fraction inside it, 0.8 s rectangle, RMSE, posture
 //!   maxima against the trials' mean ± CI, and which model is closer.
 //! - [`synth`]: synthetic recording sets from a truth scenario (`carve synth`).
+//! - [`ensemble`]: like with like: a model run as an ensemble with the recordings'
+//!   scatter, read through their rig, against the trials (the validation's check).
 //! - [`validate`]: the three-board comparison (`cargo xtask validate`): report.md,
 //!   summary.json and the Figure 9 and Figure 10 style figures.
 //!
 //! Units: SI inside (m, s, rad); angles in reports and CSVs in degrees where the name
 //! says `_deg`.
 
+pub mod ensemble;
 pub mod error;
 pub mod metrics;
 pub mod recording;

@@ -67,7 +67,44 @@ impl Draw {
         }
     }
 
-    fn to_json(self) -> serde_json::Value {
+    /// A draw as `carve synth` writes it into a set's metadata (`synthetic.draws[i]`);
+    /// the error names the missing or malformed key.
+    pub fn from_json(v: &serde_json::Value) -> Result<Self, String> {
+        let num = |k: &str| {
+            v.get(k)
+                .and_then(serde_json::Value::as_f64)
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("key `{k}` missing or not a finite number"))
+        };
+        let vec3 = |k: &str, scale: f64| -> Result<DVec3, String> {
+            let a = v
+                .get(k)
+                .and_then(serde_json::Value::as_array)
+                .filter(|a| a.len() == 3)
+                .ok_or_else(|| format!("key `{k}` missing or not three numbers"))?;
+            let mut out = [0.0; 3];
+            for (o, x) in out.iter_mut().zip(a) {
+                *o = x
+                    .as_f64()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| format!("key `{k}`: `{x}` is not a finite number"))?
+                    * scale;
+            }
+            Ok(DVec3::from_array(out))
+        };
+        Ok(Self {
+            dx_m: num("start_dx_m")?,
+            dy_m: num("start_dy_m")?,
+            dheading_deg: num("heading_offset_deg")?,
+            ballast_deg: num("ballast_angle_deg")?,
+            angle_bias_rad: vec3("imu_angle_bias_deg", std::f64::consts::PI / 180.0)?,
+            gyro_bias: vec3("gyro_bias_rad_s", 1.0)?,
+            accel_bias: vec3("accel_bias_m_s2", 1.0)?,
+        })
+    }
+
+    /// The draw as written into a set's metadata (`synthetic.draws[i]`).
+    pub fn to_json(self) -> serde_json::Value {
         json!({
             "start_dx_m": self.dx_m,
             "start_dy_m": self.dy_m,
@@ -197,6 +234,40 @@ pub fn observe(
     (camera, imu)
 }
 
+/// What the rig saw of one run: camera frames and sensor samples.
+pub type Seen = (Vec<CameraFrame>, Vec<ImuSample>);
+
+/// One trial as `carve synth` makes it: draws the trial's scatter and biases from
+/// `rng`, runs `scenario` from the drawn start with the drawn ballast, and observes the
+/// run through `sensor` (noise from the same stream, after the draws; the
+/// accelerometer with the scenario's own gravity). Returns the
+/// draw, the run and what the rig saw (camera frames, sensor samples).
+pub fn simulate_trial(
+    scenario: &Path,
+    scatter: &Scatter,
+    sensor: &Sensor,
+    rng: &mut Rng,
+) -> Result<(Draw, RunResult, Seen), HarnessError> {
+    let d = Draw::new(rng, scatter, sensor);
+    let (result, seen) = simulate_draw(scenario, &d, sensor, rng)?;
+    Ok((d, result, seen))
+}
+
+/// Runs `scenario` with the given draw `d` and observes it through `sensor` (noise
+/// from `rng`): [`simulate_trial`] without the drawing.
+pub fn simulate_draw(
+    scenario: &Path,
+    d: &Draw,
+    sensor: &Sensor,
+    rng: &mut Rng,
+) -> Result<(RunResult, Seen), HarnessError> {
+    let mut prepared = carve_scenario::prepare_file(scenario)?;
+    apply_draw(&mut prepared, d)?;
+    let result = run_prepared(&mut prepared)?;
+    let seen = observe(&result, sensor, d, prepared.config.gravity, rng);
+    Ok((result, seen))
+}
+
 /// A synthesised set, as written.
 #[derive(Debug, Clone)]
 pub struct SynthSummary {
@@ -225,7 +296,6 @@ pub fn synthesise(
         .clone()
         .ok_or_else(|| HarnessError::NotTruth(truth.to_path_buf()))?;
     let scatter = first.scenario.scatter.clone().unwrap_or_default();
-    let gravity = first.config.gravity;
     let slope_angle = first.scenario.slope.angle_deg;
     let board = first.board.name.clone();
     let model = first.snow.name().to_string();
@@ -236,17 +306,14 @@ pub fn synthesise(
     let mut entries = Vec::with_capacity(trials);
     let mut end_positions = Vec::with_capacity(trials);
     for k in 0..trials {
-        let d = Draw::new(&mut rng, &scatter, &sensor);
-        let mut prepared = carve_scenario::prepare_file(truth)?;
-        apply_draw(&mut prepared, &d)?;
-        let result = run_prepared(&mut prepared)?;
+        let (d, result, seen) = simulate_trial(truth, &scatter, &sensor, &mut rng)?;
         end_positions.push(
             result
                 .samples
                 .last()
                 .map_or(DVec3::ZERO, |s| s.state.origin),
         );
-        data.push(observe(&result, &sensor, &d, gravity, &mut rng));
+        data.push(seen);
         draws.push(d.to_json());
         entries.push(TrialEntry {
             id: format!("{}", k + 1),

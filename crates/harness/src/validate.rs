@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use carve_plot::{Chart, ErrorPoint, Figure, LegendPos, Marker, Rgb};
 
+use crate::ensemble::{check_scenario, EnsembleCheck, EnsembleOptions};
 use crate::error::HarnessError;
 use crate::metrics::{band, compare, score, Band, Score, Verdict, MARK_TIME_S};
 use crate::recording::{read_set, Kind, Provenance, RecordingSet};
@@ -86,6 +87,13 @@ pub struct Options {
     pub track: TrackOptions,
     /// Spacing of the common times of the band, s. Default 0.01.
     pub band_step_s: f64,
+    /// The ensemble check (`crate::ensemble`): seeded runs with the recordings'
+    /// scatter, observed through their rig, compared like with like. `runs: 0` turns
+    /// it off.
+    pub ensemble: EnsembleOptions,
+    /// Run the ensemble check on the DEM model too (each DEM run takes about a minute
+    /// at paper scale, so it is off by default).
+    pub ensemble_dem: bool,
 }
 
 impl Default for Options {
@@ -98,6 +106,8 @@ impl Default for Options {
             boards: vec!["r600".into(), "r1000".into(), "rst".into()],
             track: TrackOptions::default(),
             band_step_s: 0.01,
+            ensemble: EnsembleOptions::default(),
+            ensemble_dem: false,
         }
     }
 }
@@ -114,8 +124,11 @@ pub enum ModelRun {
         wall_s: f64,
         /// How the run ended (`duration_reached`, `left_slope`).
         end_reason: String,
-        /// The measures.
+        /// The measures of the nominal run.
         score: Box<Score>,
+        /// The like-with-like check: an ensemble with the recordings' scatter, read
+        /// through their rig (the pass/fail of the comparison).
+        check: Check,
         /// The board-centre track (not in summary.json).
         #[serde(skip)]
         track: Track,
@@ -127,6 +140,29 @@ pub enum ModelRun {
         /// Why not.
         reason: String,
     },
+}
+
+/// The ensemble check of one model, or why it was not made.
+#[derive(Debug, Clone, Serialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum Check {
+    /// Made.
+    Checked(Box<EnsembleCheck>),
+    /// Not made, with the reason.
+    Skipped {
+        /// Why not.
+        reason: String,
+    },
+}
+
+impl Check {
+    /// Whether the model passed; `None` when the check was not made.
+    pub fn passes(&self) -> Option<bool> {
+        match self {
+            Check::Checked(c) => Some(c.passes),
+            Check::Skipped { .. } => None,
+        }
+    }
 }
 
 /// Everything for one board.
@@ -254,13 +290,40 @@ fn run_model(
         return Ok(ModelRun::NotRun { scenario, reason });
     }
     match run_against(set, &scenario, &opts.track) {
-        Ok((track, end_reason, wall_s)) => Ok(ModelRun::Ran {
-            score: Box::new(score(b, trials, &track)?),
-            scenario,
-            wall_s,
-            end_reason,
-            track,
-        }),
+        Ok((track, end_reason, wall_s)) => {
+            let check = if opts.ensemble.runs == 0 {
+                Check::Skipped {
+                    reason: "ensemble check off (0 runs)".into(),
+                }
+            } else if model == Model::Dem && !opts.ensemble_dem {
+                Check::Skipped {
+                    reason: "DEM ensemble off (a run takes about a minute; --ensemble-dem)".into(),
+                }
+            } else {
+                match check_scenario(
+                    set,
+                    trials,
+                    &scenario,
+                    &opts.ensemble,
+                    &opts.track,
+                    opts.band_step_s,
+                ) {
+                    Ok(c) => Check::Checked(Box::new(c)),
+                    Err(e) if model == Model::Dem => Check::Skipped {
+                        reason: format!("the ensemble could not be run: {e}"),
+                    },
+                    Err(e) => return Err(e),
+                }
+            };
+            Ok(ModelRun::Ran {
+                score: Box::new(score(b, trials, &track)?),
+                check,
+                scenario,
+                wall_s,
+                end_reason,
+                track,
+            })
+        }
         Err(e @ HarnessError::BoardMismatch { .. }) => Err(e),
         Err(e) if model == Model::Dem => Ok(ModelRun::NotRun {
             scenario,
@@ -430,6 +493,7 @@ pub fn report(v: &Validation) -> String {
              `docs/bed-study.md`."
         );
     }
+    check_section(&mut s, v);
     let _ = writeln!(s, "\n## Trajectories (Figure 9)\n");
     let _ = writeln!(
         s,
@@ -584,6 +648,96 @@ pub fn report(v: &Validation) -> String {
         v.wall_s
     );
     s
+}
+
+/// The pass/fail section: each model's ensemble against the trials.
+fn check_section(s: &mut String, v: &Validation) {
+    let e = &v.options.ensemble;
+    let _ = writeln!(s, "\n## The check: like with like\n");
+    let _ = writeln!(
+        s,
+        "Each model is run as an ensemble: once with each trial's own draws (start \
+         offsets, heading, ballast angle, sensor biases) when the set documents them (a \
+         synthetic set's metadata), otherwise {} times with seeded draws of the scatter \
+         `carve synth` draws (seed {}); every run is observed through the same noisy rig \
+         and read back as the recorded trials are. A single run at the nominal start is not comparable with the trials: \
+         they carry scatter and noise, and the maximum of a noisy signal is biased high. \
+         The ensemble's mean is compared with the trials' by two-sample Student intervals \
+         (pooled variance: under the hypothesis tested both share one scatter) \
+         at {:.4} each (family-wise {} over four measures: X and Y of the mean trajectory, \
+         mean max |edge|, mean max |attack|). A model passes when its mean trajectory is \
+         inside at {:.0} % of the common times or more and both maxima are inside. Rig and \
+         scatter: the set's provenance when synthetic, the defaults of \
+         `docs/recordings.md` when measured. Differences are ensemble − trials.\n",
+        e.runs,
+        e.seed,
+        1.0 - (1.0 - e.level) / crate::ensemble::MEASURES as f64,
+        e.level,
+        100.0 * e.min_fraction
+    );
+    let _ = writeln!(
+        s,
+        "| board | model | runs | rig | inside X and Y | X at 0.8 s (mm) | Y at 0.8 s (mm) | max abs edge (°) | max abs attack (°) | passes |"
+    );
+    let _ = writeln!(
+        s,
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    let diff = |d: Option<crate::ensemble::Difference>, k: f64, p: usize| match d {
+        Some(d) => format!(
+            "{:.p$} vs {:.p$}: {:+.p$} ± {:.p$}",
+            d.ensemble_mean * k,
+            d.trials_mean * k,
+            d.diff * k,
+            d.half_width * k
+        ),
+        None => "n/a".into(),
+    };
+    for b in &v.boards {
+        for (m, r) in &b.models {
+            let line = match r {
+                ModelRun::Ran {
+                    check: Check::Checked(c),
+                    ..
+                } => format!(
+                    "{} {:?} | {:?} | {:.2} | {} | {} | {} | {} | {}",
+                    c.runs,
+                    c.draws,
+                    c.rig,
+                    c.fraction_xy,
+                    diff(c.x_at_0_8, 1e3, 1),
+                    diff(c.y_at_0_8, 1e3, 1),
+                    diff(c.max_edge, 1.0, 3),
+                    diff(c.max_attack, 1.0, 3),
+                    if c.passes { "**yes**" } else { "**no**" }
+                ),
+                ModelRun::Ran {
+                    check: Check::Skipped { reason },
+                    ..
+                } => format!("– | | | | | | | not checked: {reason}"),
+                ModelRun::NotRun { .. } => "– | | | | | | | not run".into(),
+            };
+            let _ = writeln!(s, "| {} | {} | {line} |", b.board, m.label());
+        }
+    }
+    for b in &v.boards {
+        for (m, r) in &b.models {
+            if let ModelRun::Ran {
+                check: Check::Checked(c),
+                ..
+            } = r
+            {
+                for f in &c.failures {
+                    let _ = writeln!(s, "\n- {} {}: {f}", b.board, m.label());
+                }
+            }
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\nThe tables below score the single nominal run against the trials' 95 % band of \
+         the mean, as Figures 9 and 10 do; they read that run, not the check."
+    );
 }
 
 fn yes(b: bool) -> &'static str {
