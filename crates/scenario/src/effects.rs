@@ -5,6 +5,8 @@ use serde::{Deserialize, Serialize};
 
 use carve_ride::BodyEffects;
 
+use crate::friction_law::FrictionLaw;
+
 /// Candidate effects on the board's body. Default: all off, which leaves a run exactly
 /// as without the section.
 ///
@@ -26,6 +28,12 @@ pub struct Effects {
     /// Δμ = k_v |v_t| on the snow's normal force, at the centre of mass. Default None.
     #[serde(default)]
     pub speed_friction: Option<SpeedFriction>,
+    /// Board–snow friction as a function of sliding speed, added to the snow model's
+    /// own coefficient at the centre of mass: a signed slope and a static-to-dynamic
+    /// decay, μ(v) = μ_d + (μ_s − μ_d) exp(−v/v_s) + k v (`crate::FrictionLaw`).
+    /// Default None (the snow model is not wrapped: runs are bit for bit as without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_law: Option<FrictionLaw>,
     /// Shift of the board's centre of gravity from the board file's value, board frame,
     /// m (ballast misplaced). The inertia tensor stays the board file's, taken about the
     /// shifted centre (an approximation, `docs/effects.md`). Default (0, 0, 0). Each
@@ -123,6 +131,32 @@ impl Effects {
                 "s/m",
             )?;
         }
+        if let Some(l) = &self.friction_law {
+            range(
+                "effects.friction_law.slope_per_m_s",
+                l.slope_per_m_s,
+                -1.0,
+                1.0,
+                false,
+                "s/m",
+            )?;
+            range(
+                "effects.friction_law.static_excess",
+                l.static_excess,
+                0.0,
+                1.0,
+                false,
+                "(dimensionless)",
+            )?;
+            range(
+                "effects.friction_law.decay_speed_m_s",
+                l.decay_speed_m_s,
+                0.0,
+                10.0,
+                true,
+                "m/s",
+            )?;
+        }
         for c in self.cog_shift_m {
             range(
                 "effects.cog_shift_m",
@@ -137,9 +171,11 @@ impl Effects {
     }
 
     /// True when no effect is on (no drag or zero drag, no speed friction or zero, no
-    /// shift).
+    /// friction law or one that adds nothing, no shift).
     pub fn is_off(&self) -> bool {
-        self.body_effects().is_off() && self.cog_shift_m == [0.0; 3]
+        self.body_effects().is_off()
+            && self.cog_shift_m == [0.0; 3]
+            && self.friction_law.is_none_or(|l| l.is_off())
     }
 
     /// True when the section equals its default (left out when a scenario is written).

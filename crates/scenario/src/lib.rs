@@ -28,6 +28,7 @@
 
 mod effects;
 mod error;
+mod friction_law;
 pub mod output;
 mod prepare;
 mod spec;
@@ -35,6 +36,7 @@ mod truth;
 
 pub use effects::{Drag, Effects, SpeedFriction};
 pub use error::ScenarioError;
+pub use friction_law::{FrictionLaw, FrictionLawSnow, FRICTION_LAW_SLIP_SPEED_M_S};
 pub use prepare::{apply_material, prepare_file, Prepared, REPORT_TIME_S};
 pub use spec::{load, parse, Scenario, Slope, SnowModel, Start};
 pub use truth::{Scatter, Sensor};

@@ -196,6 +196,18 @@ impl Scenario {
                 )
             }
         };
+        // The friction law wraps the snow model only when it adds something, so a run
+        // without it is bit for bit the unwrapped model's.
+        let snow: Box<dyn Snow> = match self.effects.friction_law.filter(|l| !l.is_off()) {
+            Some(law) => {
+                let mu_base = match &self.snow {
+                    SnowModel::LinearSpring { mu_b, .. } => *mu_b,
+                    SnowModel::Dem { board_contact, .. } => board_contact.mu_dynamic,
+                };
+                Box::new(crate::FrictionLawSnow::new(snow, law, mu_base))
+            }
+            None => snow,
+        };
         let stable = snow.max_stable_step(&body, gravity);
         if self.time_step_s > stable.dt_max {
             return Err(ScenarioError::Invalid {

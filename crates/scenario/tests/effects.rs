@@ -50,6 +50,7 @@ fn section_parses_with_defaults() {
                 cd_area_m2: 0.01
             }),
             speed_friction: Some(SpeedFriction { mu_per_m_s: 0.02 }),
+            friction_law: None,
             cog_shift_m: [0.0, 0.003, 0.0],
         }
     );
