@@ -8,9 +8,21 @@
 
 use serde::Serialize;
 
-use carve_scenario::{Drag, Scenario, SnowModel, SpeedFriction};
+use carve_scenario::{Drag, FrictionLaw, Scenario, SnowModel, SpeedFriction};
 
-use crate::channels::Channel;
+use crate::channels::{Channel, Measurement};
+
+/// The channels a camera sees (positions and what is derived from them).
+const CAMERA_CHANNELS: [Channel; 5] = [
+    Channel::X,
+    Channel::Y,
+    Channel::Z,
+    Channel::Speed,
+    Channel::Attack,
+];
+
+/// The channels of the motion sensor alone (orientation and specific force).
+const SENSOR_CHANNELS: [Channel; 4] = [Channel::Edge, Channel::Pitch, Channel::AccX, Channel::AccZ];
 
 /// One candidate effect.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -18,8 +30,12 @@ use crate::channels::Channel;
 pub enum Effect {
     /// Aerodynamic drag ½ ρ C_d A |v| v on board and rider weight.
     Drag,
-    /// Board–snow friction growing with sliding speed, Δμ = k_v |v|.
+    /// Board–snow friction changing linearly with sliding speed, Δμ = k_v |v|, k_v of
+    /// either sign (negative: friction falling with speed).
     SpeedFriction,
+    /// Static-to-dynamic friction: Δμ = (μ_s − μ_d) exp(−|v|/v_s), high at release and
+    /// decaying as the board speeds up (Stribeck-like).
+    StaticFriction,
     /// Board–snow friction coefficient set wrong (static and dynamic together).
     Friction,
     /// Snow damping set wrong (linear spring: damping per unit area; DEM: the
@@ -36,6 +52,9 @@ pub enum Effect {
     /// Plastic sinkage of the linear spring snow: penetration hardness, the snow keeps a
     /// groove.
     Plastic,
+    /// The marker sits higher or lower on the board than the recordings' metadata says
+    /// (`marker_offset_m` wrong along the board's Z): a measurement effect.
+    MarkerZ,
 }
 
 /// Which snow model a scenario uses, as far as the catalogue cares.
@@ -76,9 +95,10 @@ pub struct Param {
 
 impl Effect {
     /// Every effect, in catalogue order.
-    pub const ALL: [Effect; 9] = [
+    pub const ALL: [Effect; 11] = [
         Effect::Drag,
         Effect::SpeedFriction,
+        Effect::StaticFriction,
         Effect::Friction,
         Effect::Damping,
         Effect::SlopeAngle,
@@ -86,6 +106,7 @@ impl Effect {
         Effect::CogY,
         Effect::TimeOffset,
         Effect::Plastic,
+        Effect::MarkerZ,
     ];
 
     /// The name used on the command line and in reports.
@@ -93,6 +114,7 @@ impl Effect {
         match self {
             Effect::Drag => "drag",
             Effect::SpeedFriction => "speed_friction",
+            Effect::StaticFriction => "static_friction",
             Effect::Friction => "friction",
             Effect::Damping => "damping",
             Effect::SlopeAngle => "slope_angle",
@@ -100,6 +122,7 @@ impl Effect {
             Effect::CogY => "cog_y",
             Effect::TimeOffset => "time_offset",
             Effect::Plastic => "plastic",
+            Effect::MarkerZ => "marker_z",
         }
     }
 
@@ -112,7 +135,8 @@ impl Effect {
     pub fn label(self) -> &'static str {
         match self {
             Effect::Drag => "aerodynamic drag",
-            Effect::SpeedFriction => "speed-dependent board-snow friction",
+            Effect::SpeedFriction => "speed-dependent board-snow friction (linear, either sign)",
+            Effect::StaticFriction => "static-to-dynamic board-snow friction (decay with speed)",
             Effect::Friction => "board-snow friction coefficient",
             Effect::Damping => "snow damping",
             Effect::SlopeAngle => "slope angle",
@@ -120,6 +144,7 @@ impl Effect {
             Effect::CogY => "centre of gravity across the board",
             Effect::TimeOffset => "camera-sensor time offset (measurement)",
             Effect::Plastic => "plastic sinkage (penetration hardness)",
+            Effect::MarkerZ => "marker height on the board (measurement: marker_offset_m)",
         }
     }
 
@@ -134,7 +159,8 @@ impl Effect {
         };
         match (self, model) {
             (Effect::Drag, _) => p("cd_area_m2", "m^2", 0.01, 0.0, 0.5),
-            (Effect::SpeedFriction, _) => p("mu_per_m_s", "s/m", 0.02, 0.0, 0.5),
+            (Effect::SpeedFriction, _) => p("mu_per_m_s", "s/m", 0.02, -0.1, 0.5),
+            (Effect::StaticFriction, _) => p("static_excess", "-", 0.02, 0.0, 0.5),
             (Effect::Friction, _) => p("delta_mu", "-", 0.02, -0.1, 0.3),
             (Effect::Damping, ModelKind::Spring) => {
                 p("damping_n_s_per_m3", "N s/m^3", 500.0, 0.0, 2.0e4)
@@ -145,6 +171,7 @@ impl Effect {
             (Effect::CogY, _) => p("cog_shift_y_m", "m", 0.002, -0.03, 0.03),
             (Effect::TimeOffset, _) => p("camera_time_offset_s", "s", 0.005, -0.1, 0.1),
             (Effect::Plastic, _) => p("softness_per_pa", "1/Pa", 0.002, 0.0, 0.1),
+            (Effect::MarkerZ, _) => p("marker_shift_z_m", "m", 0.002, -0.03, 0.03),
         }
     }
 
@@ -176,7 +203,57 @@ impl Effect {
     /// True for an effect of the measurement, not of the physics: it changes how the
     /// run is observed, not the run.
     pub fn is_measurement(self) -> bool {
-        self == Effect::TimeOffset
+        matches!(self, Effect::TimeOffset | Effect::MarkerZ)
+    }
+
+    /// Adds a measurement effect's change θ to the flaws a run is observed with
+    /// (physical effects leave them unchanged).
+    pub fn measure(self, m: &mut Measurement, theta: f64) {
+        match self {
+            Effect::TimeOffset => m.camera_time_offset_s += theta,
+            Effect::MarkerZ => m.marker_shift_m.z += theta,
+            _ => {}
+        }
+    }
+
+    /// The channels the effect cannot move at all, whatever its size: a measurement
+    /// effect of the camera leaves the motion sensor's channels (edge angle, pitch,
+    /// specific force) untouched. A physical effect changes the motion, which every
+    /// channel sees, so it has none.
+    pub fn cannot_move(self) -> &'static [Channel] {
+        match self {
+            Effect::TimeOffset | Effect::MarkerZ => &SENSOR_CHANNELS,
+            _ => &[],
+        }
+    }
+
+    /// The channels the effect can move: every channel but [`Effect::cannot_move`]
+    /// (for a camera effect: X, Y, sinkage Z, speed, attack angle).
+    pub fn can_move(self) -> Vec<Channel> {
+        if self.is_measurement() {
+            return CAMERA_CHANNELS.to_vec();
+        }
+        Channel::ALL
+            .into_iter()
+            .filter(|c| !self.cannot_move().contains(c))
+            .collect()
+    }
+
+    /// A caveat the report states whenever this effect is fitted, if any.
+    pub fn caveat(self) -> Option<&'static str> {
+        match self {
+            Effect::Plastic => Some(
+                "the plastic term is this model's law (virgin curve p = K d / (1 + K d / H), \
+                 elastic unloading, a groove that only deepens; docs/effects.md): a fitted \
+                 hardness H stands in for whatever law the snow really follows (another \
+                 yield curve, rate dependence, compaction) and is not a measured hardness",
+            ),
+            Effect::StaticFriction => Some(
+                "the decay speed v_s is held at the scenario's value (0.2 m/s unless \
+                 effects.friction_law sets one); only the static excess mu_s - mu_d is fitted",
+            ),
+            _ => None,
+        }
     }
 
     /// The physics, in one sentence.
@@ -184,7 +261,12 @@ impl Effect {
         match self {
             Effect::Drag => "air resistance F = -1/2 rho C_d A |v| v on board and weight",
             Effect::SpeedFriction => {
-                "friction coefficient rising with sliding speed, mu = mu_b + k_v |v|"
+                "friction coefficient changing linearly with sliding speed, mu = mu_b + k_v |v| \
+                 (k_v of either sign)"
+            }
+            Effect::StaticFriction => {
+                "friction high at rest and decaying while sliding, mu = mu_d + (mu_s - mu_d) \
+                 exp(-|v|/v_s)"
             }
             Effect::Friction => "board-snow friction coefficient mu_b (DEM: mu_s and mu_d) off",
             Effect::Damping => "viscous damping of the snow under the board off",
@@ -197,6 +279,10 @@ impl Effect {
             Effect::Plastic => {
                 "the snow yields under the board (penetration hardness H) and keeps a groove"
             }
+            Effect::MarkerZ => {
+                "the marker sphere sits higher or lower on the board than the recordings' \
+                 metadata (marker_offset_m) says"
+            }
         }
     }
 
@@ -208,8 +294,13 @@ impl Effect {
                  force along the board grows with speed squared; posture unchanged"
             }
             Effect::SpeedFriction => {
-                "X falls behind as t^3 (a force growing with speed); the specific force along \
-                 the board grows linearly with speed"
+                "X falls behind (k_v > 0) or runs ahead (k_v < 0) as t^3 (a force growing \
+                 with speed); the specific force along the board changes linearly with speed"
+            }
+            Effect::StaticFriction => {
+                "the specific force along the board departs first, from release, and the \
+                 gap shrinks as the board speeds up; X and speed fall behind early, then \
+                 the gap grows only linearly (a constant speed deficit)"
             }
             Effect::Friction => {
                 "X and speed fall behind as t^2 and t (a constant force); the specific force \
@@ -232,6 +323,10 @@ impl Effect {
                 "deeper sinkage and larger edge angle on the loaded side; the tail rides in \
                  the nose's groove"
             }
+            Effect::MarkerZ => {
+                "a constant sinkage gap from release, with the posture in step; sensor \
+                 channels unchanged"
+            }
         }
     }
 
@@ -243,11 +338,14 @@ impl Effect {
         };
         match self {
             Effect::Drag => s.effects.drag.map(|d| d.cd_area_m2).unwrap_or(0.0),
-            Effect::SpeedFriction => s
-                .effects
-                .speed_friction
-                .map(|f| f.mu_per_m_s)
-                .unwrap_or(0.0),
+            Effect::SpeedFriction => {
+                s.effects
+                    .speed_friction
+                    .map(|f| f.mu_per_m_s)
+                    .unwrap_or(0.0)
+                    + s.effects.friction_law.map_or(0.0, |l| l.slope_per_m_s)
+            }
+            Effect::StaticFriction => s.effects.friction_law.map_or(0.0, |l| l.static_excess),
             Effect::Friction => match &s.snow {
                 SnowModel::LinearSpring { mu_b, .. } => *mu_b,
                 SnowModel::Dem { board_contact, .. } => board_contact.mu_dynamic,
@@ -261,7 +359,7 @@ impl Effect {
             Effect::SlopeAngle => s.slope.angle_deg,
             Effect::CogX => s.effects.cog_shift_m[0],
             Effect::CogY => s.effects.cog_shift_m[1],
-            Effect::TimeOffset => 0.0,
+            Effect::TimeOffset | Effect::MarkerZ => 0.0,
             Effect::Plastic => spring_hardness().map(|h| 1.0 / h).unwrap_or(0.0),
         }
     }
@@ -272,7 +370,9 @@ impl Effect {
         let b = self.base_value(s);
         match self {
             Effect::Drag => ("cd_area_m2", b + theta, "m^2"),
+            Effect::SpeedFriction if b + theta < 0.0 => ("slope_per_m_s", b + theta, "s/m"),
             Effect::SpeedFriction => ("mu_per_m_s", b + theta, "s/m"),
+            Effect::StaticFriction => ("static_excess", b + theta, "-"),
             Effect::Friction => match ModelKind::of(s) {
                 ModelKind::Spring => ("mu_b", b + theta, "-"),
                 ModelKind::Dem => ("board_contact.mu_dynamic", b + theta, "-"),
@@ -285,6 +385,7 @@ impl Effect {
             Effect::CogX => ("cog_shift_m[0]", b + theta, "m"),
             Effect::CogY => ("cog_shift_m[1]", b + theta, "m"),
             Effect::TimeOffset => ("camera_time_offset_s", theta, "s"),
+            Effect::MarkerZ => ("marker_offset_m[2] correction", theta, "m"),
             Effect::Plastic => {
                 let soft = b + theta;
                 let h = if soft > 0.0 {
@@ -306,14 +407,26 @@ impl Effect {
                 s.effects.drag = Some(Drag { ..d });
             }
             Effect::SpeedFriction => {
-                let k = s
-                    .effects
-                    .speed_friction
-                    .map(|f| f.mu_per_m_s)
-                    .unwrap_or(0.0);
-                s.effects.speed_friction = Some(SpeedFriction {
-                    mu_per_m_s: (k + theta).max(0.0),
-                });
+                // A rising slope is the run loop's speed friction; a falling one (which
+                // the run loop's term refuses) is the friction law's signed slope. Both
+                // are Δμ = k |v_t| F_n at the centre of mass with the same
+                // regularisation, so the fit sees one continuous parameter.
+                let k = Effect::SpeedFriction.base_value(s) + theta;
+                let mut law = s.effects.friction_law.unwrap_or_default();
+                if k >= 0.0 {
+                    s.effects.speed_friction = Some(SpeedFriction { mu_per_m_s: k });
+                    law.slope_per_m_s = 0.0;
+                } else {
+                    s.effects.speed_friction = None;
+                    law.slope_per_m_s = k;
+                }
+                s.effects.friction_law =
+                    (!law.is_off() || s.effects.friction_law.is_some()).then_some(law);
+            }
+            Effect::StaticFriction => {
+                let mut law: FrictionLaw = s.effects.friction_law.unwrap_or_default();
+                law.static_excess = (law.static_excess + theta).max(0.0);
+                s.effects.friction_law = Some(law);
             }
             Effect::Friction => match &mut s.snow {
                 SnowModel::LinearSpring { mu_b, .. } => *mu_b = (*mu_b + theta).max(0.0),
@@ -335,7 +448,7 @@ impl Effect {
             Effect::SlopeAngle => s.slope.angle_deg += theta,
             Effect::CogX => s.effects.cog_shift_m[0] += theta,
             Effect::CogY => s.effects.cog_shift_m[1] += theta,
-            Effect::TimeOffset => {}
+            Effect::TimeOffset | Effect::MarkerZ => {}
             Effect::Plastic => {
                 if let SnowModel::LinearSpring { hardness_pa, .. } = &mut s.snow {
                     let soft = hardness_pa.map(|h| 1.0 / h).unwrap_or(0.0) + theta;

@@ -247,14 +247,26 @@ pub fn observe_trial(
     )
 }
 
-/// The channels of a simulated run on `grid`, seen by a noise-free `rig` whose camera
-/// clock runs ahead of the board's by `camera_time_offset_s` (a frame stamped t shows
-/// the board at t − offset, as `carve synth` models it). `gravity` is the slope-frame
-/// gravity of the run (the accelerometer measures acceleration minus gravity).
+/// Flaws of the measurement a run is observed with (all zero: a faithful rig).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Measurement {
+    /// The camera's clock runs ahead of the board's by this much, s: a frame stamped t
+    /// shows the board at t − offset, as `carve synth` models it.
+    pub camera_time_offset_s: f64,
+    /// Where the marker really sits minus where the recordings' metadata
+    /// (`marker_offset_m`) says it sits, board frame, m: the recordings' board centre
+    /// (marker minus the stated offset) is then the true centre plus this vector,
+    /// rotated with the board.
+    pub marker_shift_m: DVec3,
+}
+
+/// The channels of a simulated run on `grid`, seen by a noise-free `rig` with the
+/// flaws `meas`. `gravity` is the slope-frame gravity of the run (the accelerometer
+/// measures acceleration minus gravity).
 pub fn observe_run(
     result: &RunResult,
     gravity: DVec3,
-    camera_time_offset_s: f64,
+    meas: &Measurement,
     rig: &Rig,
     grid: &[f64],
     opts: &ObserveOptions,
@@ -275,8 +287,13 @@ pub fn observe_run(
     let centre = cam_t
         .iter()
         .map(|&t| {
-            let tc = (t - camera_time_offset_s).clamp(0.0, t_last);
-            interp(&ts, &ps, tc).unwrap_or(DVec3::ZERO)
+            let tc = (t - meas.camera_time_offset_s).clamp(0.0, t_last);
+            let p = interp(&ts, &ps, tc).unwrap_or(DVec3::ZERO);
+            if meas.marker_shift_m == DVec3::ZERO {
+                p
+            } else {
+                p + orientation_at(&ts, &qs, tc) * meas.marker_shift_m
+            }
         })
         .collect();
     let imu_t = ticks(rig.imu_rate_hz);

@@ -390,7 +390,9 @@ pub struct Term {
     pub effect: Effect,
     /// Its linearised parameter change θ.
     pub coefficient: f64,
-    /// Share of the residual's norm it explains on its own column (unit-normalised).
+    /// Its unit-column coefficient over the residual's norm: for a kept term the final
+    /// fit's (at or above the threshold), for a dropped one the value that dropped it
+    /// (below the threshold).
     pub share: f64,
     /// True when it survived the thresholding.
     pub kept: bool,
@@ -415,12 +417,23 @@ pub fn stlsq(effects: &[Effect], cols: &[Vec<f64>], r: &[f64], threshold: f64) -
         .collect();
     let mut active: Vec<usize> = (0..cols.len()).filter(|&i| norms[i] > 0.0).collect();
     let mut xi = vec![0.0; cols.len()];
-    for _ in 0..10 {
+    // Each term's share when it was last in the regression: a dropped term keeps the
+    // share that had it dropped (below the threshold), so the table applies the
+    // threshold it prints.
+    let mut share = vec![0.0; cols.len()];
+    let solve = |active: &[usize], ridge: f64| -> Vec<f64> {
         let c: Vec<&[f64]> = active.iter().map(|&i| unit[i].as_slice()).collect();
-        let sol = lstsq(&c, r, STLSQ_RIDGE).unwrap_or_else(|| vec![0.0; c.len()]);
-        xi = vec![0.0; cols.len()];
+        let sol = lstsq(&c, r, ridge).unwrap_or_else(|| vec![0.0; c.len()]);
+        let mut x = vec![0.0; cols.len()];
         for (a, v) in active.iter().zip(&sol) {
-            xi[*a] = *v;
+            x[*a] = *v;
+        }
+        x
+    };
+    for _ in 0..10 {
+        xi = solve(&active, STLSQ_RIDGE);
+        for &i in &active {
+            share[i] = xi[i].abs() / rn;
         }
         let next: Vec<usize> = active
             .iter()
@@ -433,13 +446,23 @@ pub fn stlsq(effects: &[Effect], cols: &[Vec<f64>], r: &[f64], threshold: f64) -
         active = next;
     }
     // The ridge chose the terms; the kept terms' coefficients are refitted without it
-    // (it shrinks them by 1/(1 + ridge) on orthogonal columns).
-    let c: Vec<&[f64]> = active.iter().map(|&i| unit[i].as_slice()).collect();
-    if let Some(sol) = lstsq(&c, r, 1e-9) {
-        xi = vec![0.0; cols.len()];
-        for (a, v) in active.iter().zip(&sol) {
-            xi[*a] = *v;
+    // (it shrinks them by 1/(1 + ridge) on orthogonal columns). A term that the refit
+    // leaves below the threshold is dropped too, and the rest refitted, until every
+    // kept term is at or above it.
+    loop {
+        xi = solve(&active, 1e-9);
+        for &i in &active {
+            share[i] = xi[i].abs() / rn;
         }
+        let next: Vec<usize> = active
+            .iter()
+            .copied()
+            .filter(|&i| share[i] >= threshold)
+            .collect();
+        if next == active {
+            break;
+        }
+        active = next;
     }
     effects
         .iter()
@@ -451,7 +474,7 @@ pub fn stlsq(effects: &[Effect], cols: &[Vec<f64>], r: &[f64], threshold: f64) -
             } else {
                 0.0
             },
-            share: xi[i].abs() / rn,
+            share: share[i],
             kept: active.contains(&i),
         })
         .collect()
@@ -498,6 +521,31 @@ mod tests {
             "{terms:?}"
         );
         assert!((terms[1].coefficient - 3.0).abs() < 0.05);
+    }
+
+    #[test]
+    fn stlsq_table_applies_its_threshold() {
+        // A residual of three columns with shares 0.7, 0.25 and 0.12: at a threshold of
+        // 0.2 the third must go, and every kept term's printed share is at or above it.
+        let n = 300;
+        let c: Vec<Vec<f64>> = (0..3)
+            .map(|j| {
+                (0..n)
+                    .map(|i| ((i * (j + 2)) as f64 * 0.05).sin())
+                    .collect()
+            })
+            .collect();
+        let r: Vec<f64> = (0..n)
+            .map(|i| 1.0 * c[0][i] + 0.35 * c[1][i] + 0.17 * c[2][i])
+            .collect();
+        let e = [Effect::Drag, Effect::Friction, Effect::CogY];
+        for th in [0.05, 0.2, 0.5] {
+            let terms = stlsq(&e, &c, &r, th);
+            for t in &terms {
+                assert_eq!(t.kept, t.share >= th, "threshold {th}: {terms:?}");
+            }
+        }
+        assert!(stlsq(&e, &c, &r, 0.2).iter().filter(|t| t.kept).count() < 3);
     }
 
     #[test]

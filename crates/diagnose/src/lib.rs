@@ -302,8 +302,11 @@ pub fn diagnose(
         })
         .collect();
     let mut candidates = Vec::new();
+    let mut refined_sets: Vec<Refined> = Vec::new();
     for r in singles {
-        candidates.push(scorer.candidate(r?));
+        let r = r?;
+        refined_sets.push(r.clone());
+        candidates.push(scorer.candidate(r));
     }
     candidates.sort_by(|a, b| a.score.total_cmp(&b.score));
 
@@ -334,9 +337,154 @@ pub fn diagnose(
         })
         .collect();
     for r in refined {
-        candidates.push(scorer.candidate(r?));
+        let r = r?;
+        refined_sets.push(r.clone());
+        candidates.push(scorer.candidate(r));
+    }
+    // Forward selection on the residual: from the best single that nothing rules out,
+    // add the identifiable effect that best explains what its refit leaves (linearised
+    // with the base sensitivities, jointly with the current set's own), refine the
+    // larger set by forward simulation, and keep it while the score improves. This
+    // finds effects that show in other channels than the best single's, which pairs
+    // of the best singles miss (docs/diagnosis.md).
+    let start = candidates
+        .iter()
+        .find(|c| c.ruled_out.is_none() && c.flags.is_empty() && c.score < n_eff * base_mean)
+        .map(|c| (c.effects.clone(), c.score));
+    if let Some((mut set, mut score)) = start {
+        let mut visited: Vec<Vec<Effect>> = vec![set.clone()];
+        progress(&format!(
+            "diagnose: forward selection from {} ({} simulations so far)",
+            set.iter().map(|e| e.key()).collect::<Vec<_>>().join("+"),
+            sim.runs()
+        ));
+        while set.len() < opts.max_effects {
+            let Some(cur) = refined_sets
+                .iter()
+                .find(|r| same_set(&r.effects, &set))
+                .cloned()
+            else {
+                break;
+            };
+            let res: Vec<f64> = problem
+                .f_mean
+                .iter()
+                .zip(&cur.flat)
+                .map(|(a, b)| a - b)
+                .collect();
+            let own: Vec<&[f64]> = cur.jac.iter().map(|c| c.as_slice()).collect();
+            let base_cost = data::dist2(&problem.f_mean, &cur.flat);
+            let pick = identifiable
+                .iter()
+                .map(|&i| (i, probe_effects[i]))
+                .filter(|(_, e)| !set.contains(e))
+                .filter_map(|(i, e)| {
+                    let mut cols = own.clone();
+                    cols.push(j0[i].as_slice());
+                    let x = fit::lstsq(&cols, &res, 1e-6)?;
+                    let mut pred = res.clone();
+                    for (c, xi) in cols.iter().zip(&x) {
+                        for (p, v) in pred.iter_mut().zip(c.iter()) {
+                            *p -= xi * v;
+                        }
+                    }
+                    let gain = base_cost - data::norm(&pred).powi(2);
+                    Some((gain, e, x))
+                })
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            let Some((gain, e, x)) = pick else { break };
+            if gain <= 0.0 {
+                break;
+            }
+            let mut next = set.clone();
+            next.push(e);
+            let r = match refined_sets.iter().find(|r| same_set(&r.effects, &next)) {
+                Some(r) => r.clone(),
+                None => {
+                    let theta: Vec<f64> = cur
+                        .theta
+                        .iter()
+                        .zip(&x)
+                        .map(|(t, d)| t + d)
+                        .chain(std::iter::once(x[x.len() - 1]))
+                        .collect();
+                    let r = problem.refine(&next, &theta, None)?;
+                    refined_sets.push(r.clone());
+                    candidates.push(scorer.candidate(r.clone()));
+                    r
+                }
+            };
+            if !visited.iter().any(|v| same_set(v, &next)) {
+                visited.push(next.clone());
+            } else {
+                break;
+            }
+            let c = candidates
+                .iter()
+                .find(|c| same_set(&c.effects, &r.effects))
+                .cloned();
+            let Some(c) = c else { break };
+            if c.ruled_out.is_none() && c.flags.is_empty() && c.score < score {
+                set = next;
+                score = c.score;
+                continue;
+            }
+            // A backward step: the larger set may hold a term the added one made
+            // redundant (its change zero within 2 s.e.): drop those and refine the rest.
+            let zero: Vec<Effect> = c
+                .parameters
+                .iter()
+                .filter(|p| p.change.abs() <= 2.0 * p.change_se)
+                .map(|p| p.effect)
+                .collect();
+            if zero.is_empty() || zero.len() >= next.len() {
+                break;
+            }
+            let reduced: Vec<Effect> = next.iter().copied().filter(|e| !zero.contains(e)).collect();
+            if visited.iter().any(|v| same_set(v, &reduced)) {
+                break;
+            }
+            visited.push(reduced.clone());
+            if !refined_sets.iter().any(|r| same_set(&r.effects, &reduced)) {
+                let theta: Vec<f64> = reduced
+                    .iter()
+                    .map(|e| {
+                        c.parameters
+                            .iter()
+                            .find(|p| p.effect == *e)
+                            .map_or(0.0, |p| p.change)
+                    })
+                    .collect();
+                let r = problem.refine(&reduced, &theta, None)?;
+                refined_sets.push(r.clone());
+                candidates.push(scorer.candidate(r));
+            }
+            match candidates.iter().find(|c| same_set(&c.effects, &reduced)) {
+                Some(c) if c.ruled_out.is_none() && c.flags.is_empty() && c.score < score => {
+                    score = c.score;
+                    set = reduced;
+                }
+                _ => break,
+            }
+        }
     }
     candidates.sort_by(|a, b| a.score.total_cmp(&b.score));
+    // Candidates the evidence contradicts, or whose parameters are flagged, are listed
+    // after the others: they are never the answer (docs/diagnosis.md).
+    let set_aside = |c: &Candidate| c.ruled_out.is_some() || !c.flags.is_empty();
+    let better_set_aside: Vec<String> = candidates
+        .iter()
+        .take_while(|c| set_aside(c))
+        .map(|c| match &c.ruled_out {
+            Some(why) => format!("{} is ruled out: {why}", c.name()),
+            None => format!("{} is flagged: {}", c.name(), c.flags.join("; ")),
+        })
+        .collect();
+    candidates.sort_by(|a, b| {
+        set_aside(a)
+            .cmp(&set_aside(b))
+            .then(a.score.total_cmp(&b.score))
+    });
     rank::mark_confounded(&mut candidates);
     diag.candidates = candidates;
     diag.simulations = sim.runs();
@@ -346,7 +494,7 @@ pub fn diagnose(
     match diag.candidates.first() {
         Some(best) if best.significant => {
             diag.verdict = Verdict::MissingPhysics;
-            diag.verdict_text = found_words(best, base_mean);
+            diag.verdict_text = found_words(best, base_mean, &diag.channels);
             if best.heldout_loss > opts.mismatch_loss {
                 diag.residual_mismatch = true;
                 diag.verdict_text.push_str(&format!(
@@ -412,6 +560,19 @@ pub fn diagnose(
             }
         }
     }
+    if !better_set_aside.is_empty() {
+        diag.verdict_text.push_str(&format!(
+            " Scored better but not the answer: {}.",
+            better_set_aside.join("; ")
+        ));
+    }
+    if let Some(best) = diag.found() {
+        let caveats: Vec<&str> = best.effects.iter().filter_map(|e| e.caveat()).collect();
+        if !caveats.is_empty() {
+            let text = format!(" Caveat: {}.", caveats.join("; "));
+            diag.verdict_text.push_str(&text);
+        }
+    }
     for nj in &diag.not_judged {
         if let (Some(e), Some(best)) = (nj.effect, diag.found()) {
             let i = probe_effects.iter().position(|x| *x == e);
@@ -435,6 +596,10 @@ pub fn diagnose(
     Ok(diag)
 }
 
+fn same_set(a: &[Effect], b: &[Effect]) -> bool {
+    a.len() == b.len() && a.iter().all(|e| b.contains(e))
+}
+
 fn trials_words(n: usize) -> String {
     if n == 1 {
         "1 trial".into()
@@ -443,7 +608,7 @@ fn trials_words(n: usize) -> String {
     }
 }
 
-fn found_words(best: &Candidate, base_loss: f64) -> String {
+fn found_words(best: &Candidate, base_loss: f64, channels: &[Channel]) -> String {
     let params: Vec<String> = best
         .parameters
         .iter()
@@ -460,20 +625,36 @@ fn found_words(best: &Candidate, base_loss: f64) -> String {
         })
         .collect();
     let mut s = format!(
-        "Missing physics: {}. Refitted, it lowers the held-out loss from {:.3} to {:.3} \
-         (p = {:.2e}) and the board-centre RMSE from {:.2} mm to {:.2} mm.",
+        "Missing physics: {}. Refitted, it lowers the held-out loss over all {} judged \
+         channels ({}) from {:.3} to {:.3} (p = {:.2e}); beside it, the board-centre RMSE \
+         goes from {:.2} mm to {:.2} mm.",
         params.join("; "),
+        channels.len(),
+        channels
+            .iter()
+            .map(|c| c.key())
+            .collect::<Vec<_>>()
+            .join(", "),
         base_loss,
         best.heldout_loss,
         best.p_value,
         best.rmse_before * 1e3,
         best.rmse_after * 1e3
     );
-    if best.effects.iter().any(|e| e.is_measurement()) {
+    if best.effects.contains(&Effect::TimeOffset) {
         s.push_str(
             " The camera-sensor time offset is an effect of the measurement, not of the \
-             physics: correct the recordings' camera times; the refitted scenario carries \
-             only the physical effects.",
+             physics (the motion sensor's channels agree without it): correct the \
+             recordings' camera times; the refitted scenario carries only the physical \
+             effects.",
+        );
+    }
+    if best.effects.contains(&Effect::MarkerZ) {
+        s.push_str(
+            " The marker height is an effect of the measurement, not of the physics (the \
+             motion sensor's channels agree without it): correct the recordings' \
+             metadata `marker_offset_m[2]` by the fitted change; the refitted scenario \
+             carries only the physical effects.",
         );
     }
     if !best.confounded_with.is_empty() {

@@ -40,6 +40,30 @@ pub struct Located {
     pub words: String,
 }
 
+/// RMS over the channel's compared points of (run − trials' mean) / band half-width:
+/// above 1, the run lies outside the 95 % band of the mean on average (a correct model
+/// scores about 1/t(0.975, n − 1), 0.36 with five trials). NaN without compared points.
+pub fn band_rms(data: &Data, sim: &Series, c: Channel) -> f64 {
+    let ci = c.index();
+    let (mut sum, mut n) = (0.0, 0usize);
+    for k in 0..data.grid.len() {
+        if !data.mask[ci][k] {
+            continue;
+        }
+        let g = sim.values[ci][k] - data.mean.values[ci][k];
+        let h = data.half_width(c, k);
+        if g.is_finite() && h > 0.0 {
+            sum += (g / h).powi(2);
+            n += 1;
+        }
+    }
+    if n == 0 {
+        f64::NAN
+    } else {
+        (sum / n as f64).sqrt()
+    }
+}
+
 /// Locates every compared channel's departure from the band, for the run `sim`.
 pub fn locate(data: &Data, sim: &Series) -> Vec<Located> {
     data.active_channels()

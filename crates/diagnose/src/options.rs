@@ -46,6 +46,8 @@ pub struct Options {
     pub max_iterations: usize,
     /// Pairs are formed from this many best single candidates. Default 3.
     pub pairs_from_top: usize,
+    /// Largest number of effects forward selection combines. Default 3.
+    pub max_effects: usize,
 }
 
 impl Options {
@@ -70,6 +72,7 @@ impl Options {
             confound_correlation: 0.9,
             max_iterations: 6,
             pairs_from_top: 3,
+            max_effects: 3,
         }
     }
 

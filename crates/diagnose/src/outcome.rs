@@ -39,8 +39,12 @@ pub struct ParamValue {
     pub name: &'static str,
     /// The fitted change θ from the base scenario.
     pub change: f64,
-    /// Its jackknife standard error over trials.
+    /// Its standard error: the jackknife's over trials, inflated by √max(1, L) with L
+    /// the candidate's mean held-out loss (a misfit beyond the trials' scatter widens
+    /// it).
     pub change_se: f64,
+    /// The jackknife standard error over trials before the inflation.
+    pub change_se_jackknife: f64,
     /// Unit of the change.
     pub unit: &'static str,
     /// The scenario field the refit sets.
@@ -78,7 +82,8 @@ pub struct Candidate {
     pub p_value: f64,
     /// Share of the baseline's held-out loss it removes.
     pub improvement: f64,
-    /// True when p < alpha and improvement ≥ materiality.
+    /// True when p < alpha, improvement ≥ materiality, nothing rules it out and no
+    /// parameter is flagged.
     pub significant: bool,
     /// RMS distance of the board centre from the trials' mean, base scenario, m.
     pub rmse_before: f64,
@@ -88,6 +93,17 @@ pub struct Candidate {
     /// it nor are beaten by it on the held-out trials (paired tests, p > 0.05 both
     /// ways): the recordings cannot tell them apart from it. Empty for the others.
     pub confounded_with: Vec<Effect>,
+    /// Per compared channel, the refit's RMS distance from the trials' mean in units of
+    /// the band's half-width (`locate::band_rms`; above 1: outside the band).
+    pub band_rms: BTreeMap<String, f64>,
+    /// Why the candidate is not called the answer although it may score well: its fit
+    /// leaves outside the band a channel none of its effects can move, or it advises a
+    /// measurement correction while the physics channels (those the correction cannot
+    /// move) still disagree. `None` when nothing contradicts it.
+    pub ruled_out: Option<String>,
+    /// Parameters whose fitted change is zero or at its bound within 2 standard
+    /// errors, in words; such a candidate is flagged, not significant.
+    pub flags: Vec<String>,
     /// Gauss–Newton iterations.
     pub iterations: usize,
     /// Whether the refinement converged.

@@ -2,10 +2,15 @@
 //! significance test of each refined candidate, the combinations worth refining, and
 //! which candidates the recordings cannot tell apart (`docs/diagnosis.md`, "Score").
 
+use std::collections::BTreeMap;
+
 use carve_scenario::Scenario;
 
 use crate::catalogue::{Effect, ModelKind};
+use crate::channels::{Channel, Series};
+use crate::data::Data;
 use crate::fit::{paired_p, Problem, Refined};
+use crate::locate::band_rms;
 use crate::outcome::{Candidate, ParamValue};
 
 /// What scoring a candidate needs: the problem and the baseline's scores.
@@ -32,8 +37,13 @@ impl Scorer<'_> {
     /// Scores a refined candidate on the held-out trials.
     pub fn candidate(&self, r: Refined) -> Candidate {
         let ho = self.problem.held_out(&r);
-        let se = ho.jackknife_se();
+        let se_jack = ho.jackknife_se();
         let mean = ho.losses.iter().sum::<f64>() / self.base_losses.len() as f64;
+        // The jackknife sees only the trials' scatter; a refit that leaves a held-out
+        // loss L above the scatter's (about 1) misfits by a model-form error the
+        // scatter does not cover: the standard errors are inflated by √max(1, L).
+        let inflation = mean.max(1.0).sqrt();
+        let se: Vec<f64> = se_jack.iter().map(|s| s * inflation).collect();
         let k = r.effects.len() as f64;
         let p_value = paired_p(&self.base_losses, &ho.losses);
         let improvement = if self.base_mean > 0.0 {
@@ -45,8 +55,8 @@ impl Scorer<'_> {
             .effects
             .iter()
             .zip(&r.theta)
-            .zip(&se)
-            .map(|((&e, &th), &se)| {
+            .zip(se.iter().zip(&se_jack))
+            .map(|((&e, &th), (&se, &se_jack))| {
                 let p = e.param(ModelKind::of(self.base));
                 let (field, value, field_unit) = e.physical(self.base, th);
                 // H = 1/softness: s.e.(H) = s.e.(softness) H².
@@ -60,6 +70,7 @@ impl Scorer<'_> {
                     name: p.name,
                     change: th,
                     change_se: se,
+                    change_se_jackknife: se_jack,
                     unit: p.unit,
                     field,
                     value,
@@ -68,6 +79,41 @@ impl Scorer<'_> {
                 }
             })
             .collect();
+        let data = self.problem.data;
+        let band_rms: BTreeMap<String, f64> = data
+            .active_channels()
+            .into_iter()
+            .map(|c| (c.key().to_string(), band_rms(data, &r.run, c)))
+            .collect();
+        let ruled_out = ruled_out(&r.effects, data, &r.run);
+        let flags: Vec<String> = parameters
+            .iter()
+            .filter_map(|p| {
+                let par = p.effect.param(ModelKind::of(self.base));
+                let tol = (2.0 * p.change_se).max(1e-9 * par.scale);
+                if p.change.abs() <= tol {
+                    Some(format!(
+                        "{}: the fitted change {} is zero within 2 s.e.",
+                        p.effect.key(),
+                        crate::report::plus_minus(p.change, p.change_se)
+                    ))
+                } else if p.change - par.lo <= tol || par.hi - p.change <= tol {
+                    Some(format!(
+                        "{}: the fitted change {} is at its bound [{}, {}] within 2 s.e.",
+                        p.effect.key(),
+                        crate::report::plus_minus(p.change, p.change_se),
+                        par.lo,
+                        par.hi
+                    ))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let significant = p_value < self.alpha
+            && improvement >= self.materiality
+            && ruled_out.is_none()
+            && flags.is_empty();
         Candidate {
             effect: r
                 .effects
@@ -90,7 +136,10 @@ impl Scorer<'_> {
             heldout_losses: ho.losses,
             p_value,
             improvement,
-            significant: p_value < self.alpha && improvement >= self.materiality,
+            significant,
+            band_rms,
+            ruled_out,
+            flags,
             rmse_before: self.baseline_rmse,
             rmse_after: self.problem.data.rmse_xy(&r.run),
             confounded_with: Vec::new(),
@@ -99,6 +148,53 @@ impl Scorer<'_> {
             run: r.run,
         }
     }
+}
+
+/// Why a refitted candidate of `effects` (run `run`) cannot be the answer, if it cannot
+/// (`docs/diagnosis.md`, "Evidence that rules a candidate out"): a channel outside the
+/// band after the fit (band RMS above 1) that none of its effects can move; or, for a
+/// measurement effect, one of the channels it cannot move (the physics channels) still
+/// outside the band: a measurement correction is advised only when the physics agrees
+/// without it.
+pub(crate) fn ruled_out(effects: &[Effect], data: &Data, run: &Series) -> Option<String> {
+    let out: Vec<(Channel, f64)> = data
+        .active_channels()
+        .into_iter()
+        .map(|c| (c, band_rms(data, run, c)))
+        .filter(|(_, b)| *b > 1.0)
+        .collect();
+    let names = |es: &[Effect]| es.iter().map(|e| e.key()).collect::<Vec<_>>().join(" + ");
+    let untouchable: Vec<String> = out
+        .iter()
+        .filter(|(c, _)| effects.iter().all(|e| e.cannot_move().contains(c)))
+        .map(|(c, b)| format!("{} ({b:.1} band half-widths RMS)", c.label()))
+        .collect();
+    if !untouchable.is_empty() {
+        return Some(format!(
+            "its fit leaves {} outside the band, which {} cannot move",
+            untouchable.join(", "),
+            names(effects)
+        ));
+    }
+    let meas: Vec<Effect> = effects
+        .iter()
+        .copied()
+        .filter(|e| e.is_measurement())
+        .collect();
+    let physics_out: Vec<String> = out
+        .iter()
+        .filter(|(c, _)| meas.iter().any(|e| e.cannot_move().contains(c)))
+        .map(|(c, b)| format!("{} ({b:.1} band half-widths RMS)", c.label()))
+        .collect();
+    if !physics_out.is_empty() {
+        return Some(format!(
+            "it advises a measurement correction ({}) while the physics channels disagree \
+             after the fit: {} outside the band, which the correction cannot move",
+            names(&meas),
+            physics_out.join(", ")
+        ));
+    }
+    None
 }
 
 /// The combinations worth refining: every pair of the `top` best singles that beat the

@@ -92,7 +92,7 @@ pub fn markdown(d: &Diagnosis) -> String {
         );
         let _ = writeln!(
             s,
-            "| rank | candidate | parameters (± jackknife s.e.) | score | held-out loss | p | removes | RMSE before → after | confounded with |"
+            "| rank | candidate | parameters (± s.e.: jackknife × √max(1, held-out loss)) | score | held-out loss | p | removes | RMSE before → after | confounded with |"
         );
         let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
         for (i, c) in d.candidates.iter().enumerate() {
@@ -113,10 +113,11 @@ pub fn markdown(d: &Diagnosis) -> String {
                 "| {} | {}{} | {} | {:.1} | {:.3} | {:.2e} | {:.0}% | {:.2} → {:.2} mm | {} |",
                 i + 1,
                 c.name(),
-                if c.significant {
-                    " **(significant)**"
-                } else {
-                    ""
+                match (&c.ruled_out, c.flags.is_empty(), c.significant) {
+                    (Some(why), _, _) => format!(" (ruled out: {why})"),
+                    (None, false, _) => format!(" (flagged: {})", c.flags.join("; ")),
+                    (None, true, true) => " **(significant)**".to_string(),
+                    (None, true, false) => String::new(),
                 },
                 params.join("; "),
                 c.score,
@@ -188,10 +189,22 @@ pub fn markdown(d: &Diagnosis) -> String {
         s.push('\n');
     }
     let _ = writeln!(s, "## The catalogue\n");
-    let _ = writeln!(s, "| effect | physics | signature |");
-    let _ = writeln!(s, "| --- | --- | --- |");
+    let _ = writeln!(s, "| effect | physics | signature | cannot move |");
+    let _ = writeln!(s, "| --- | --- | --- | --- |");
     for e in &d.options.effects {
-        let _ = writeln!(s, "| {} | {} | {} |", e.key(), e.physics(), e.signature());
+        let cannot: Vec<&str> = e.cannot_move().iter().map(|c| c.label()).collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            e.key(),
+            e.physics(),
+            e.signature(),
+            if cannot.is_empty() {
+                "– (a change of the motion reaches every channel)".to_string()
+            } else {
+                cannot.join(", ")
+            }
+        );
     }
     s.push('\n');
     if d.verdict == Verdict::MissingPhysics {

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use carve_scenario::Scenario;
 
 use crate::catalogue::Effect;
-use crate::channels::{observe_run, ObserveOptions, Rig, Series};
+use crate::channels::{observe_run, Measurement, ObserveOptions, Rig, Series};
 use crate::error::DiagnoseError;
 
 /// A set of effect changes θ, one per effect.
@@ -128,10 +128,11 @@ impl Simulator {
                     .iter()
                     .map(|(e, t)| format!("{} {:+.4e}", e.key(), t))
                     .collect();
-                self.failures
-                    .lock()
-                    .map_err(poisoned)?
-                    .push(format!("{}: {e}", what.join(", ")));
+                self.failures.lock().map_err(poisoned)?.push(format!(
+                    "{}: {}",
+                    what.join(", "),
+                    fitter_words(&e)
+                ));
                 None
             }
         };
@@ -155,15 +156,14 @@ impl Simulator {
         let mut prepared = scenario.prepare(&self.path)?;
         let result = carve_harness::synth::run_prepared(&mut prepared)?;
         self.runs.fetch_add(1, Ordering::Relaxed);
-        let offset = setting
-            .iter()
-            .filter(|(e, _)| e.is_measurement())
-            .map(|(_, t)| *t)
-            .sum::<f64>();
+        let mut meas = Measurement::default();
+        for &(e, t) in setting {
+            e.measure(&mut meas, t);
+        }
         Ok(observe_run(
             &result,
             prepared.config.gravity,
-            offset,
+            &meas,
             &self.rig,
             &self.grid,
             &self.opts,
@@ -181,6 +181,53 @@ impl Simulator {
     }
 }
 
+/// A candidate run's failure in words. A setting that lowers the model's stable step
+/// below the scenario's `time_step_s` is the fitter's step, not a flaw of the user's
+/// scenario file: it is said so, without the file's line.
+pub fn fitter_words(e: &DiagnoseError) -> String {
+    match e {
+        DiagnoseError::Scenario(carve_scenario::ScenarioError::Invalid {
+            field,
+            value,
+            reason,
+            ..
+        }) if field == "time_step_s" => format!(
+            "the fitter's step took the model past its stable step: with this setting the \
+             scenario's time_step_s = {value} s is {reason}; the setting is treated as \
+             infeasible (the scenario file itself is fine)"
+        ),
+        other => other.to_string(),
+    }
+}
+
 fn poisoned<T>(_: T) -> DiagnoseError {
     DiagnoseError::Internal("a simulation thread panicked while holding the run cache".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_step_past_the_stable_limit_is_the_fitters() {
+        let e = DiagnoseError::Scenario(carve_scenario::ScenarioError::Invalid {
+            path: PathBuf::from("/home/user/r600.ron"),
+            line: Some(31),
+            field: "time_step_s".into(),
+            value: "0.0001".into(),
+            reason: "above the stable limit 9.1e-5 s".into(),
+        });
+        let w = fitter_words(&e);
+        assert!(w.contains("the fitter's step"), "{w}");
+        assert!(w.contains("9.1e-5") && !w.contains("r600.ron"), "{w}");
+        // Any other failure keeps its own words (file and line included).
+        let e = DiagnoseError::Scenario(carve_scenario::ScenarioError::Invalid {
+            path: PathBuf::from("/home/user/r600.ron"),
+            line: Some(12),
+            field: "snow.mu_b".into(),
+            value: "-1".into(),
+            reason: "negative".into(),
+        });
+        assert!(fitter_words(&e).contains("r600.ron"));
+    }
 }
