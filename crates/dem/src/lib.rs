@@ -36,6 +36,8 @@ pub mod contact;
 pub mod error;
 pub mod lammps;
 pub mod lattice;
+#[cfg(test)]
+mod list_tests;
 pub mod material;
 pub mod mesh;
 pub mod neighbor;

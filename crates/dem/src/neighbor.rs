@@ -166,7 +166,16 @@ pub struct NeighborList {
     pub builds: u64,
     /// Set when the list must be rebuilt before the next force evaluation.
     pub stale: bool,
+    /// Set when the next build must search every particle again (radii, mobility or
+    /// walls changed by hand, a state imported), not only those that moved.
+    pub full_next: bool,
+    /// Builds so far that searched only the particles that had moved.
+    pub partial_builds: u64,
 }
+
+/// A partial build searches only the particles that moved since the last build; past
+/// this fraction of moved particles a full build is cheaper.
+const PARTIAL_MAX_MOVED: f64 = 0.125;
 
 impl NeighborList {
     /// An empty list that will be built on first use.
@@ -174,6 +183,7 @@ impl NeighborList {
         Self {
             skin,
             stale: true,
+            full_next: true,
             ..Self::default()
         }
     }
@@ -213,6 +223,223 @@ impl NeighborList {
             .map(|p| r.start + p)
     }
 
+    /// The particles within listing reach of particle `i` (centres closer than
+    /// r_i + r_j + skin), on one side (`above`: j > i only) or both, in grid order.
+    #[allow(clippy::too_many_arguments)]
+    fn search(
+        grid: &CellGrid,
+        pos: &[DVec3],
+        radius: &[f64],
+        skin: f64,
+        i: usize,
+        above: bool,
+        pair_allowed: &(impl Fn(usize, usize) -> bool + Sync),
+        out: &mut Vec<u32>,
+    ) {
+        let xi = pos[i];
+        let ri = radius[i];
+        let c = grid.coords(xi);
+        let lo = [
+            c[0].saturating_sub(1),
+            c[1].saturating_sub(1),
+            c[2].saturating_sub(1),
+        ];
+        let hi = [
+            (c[0] + 1).min(grid.dims[0] - 1),
+            (c[1] + 1).min(grid.dims[1] - 1),
+            (c[2] + 1).min(grid.dims[2] - 1),
+        ];
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                let row = (z * grid.dims[1] + y) * grid.dims[0];
+                let s = grid.start[row + lo[0]] as usize;
+                let e = grid.start[row + hi[0] + 1] as usize;
+                for &j in &grid.sorted[s..e] {
+                    let j_us = j as usize;
+                    if j_us == i || above && j_us < i {
+                        continue;
+                    }
+                    let reach = ri + radius[j_us] + skin;
+                    let d2 = (pos[j_us] - xi).length_squared();
+                    if d2 < reach * reach && pair_allowed(i, j_us) {
+                        out.push(j);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Brings the list up to date for `pos`, searching again only around the particles
+    /// that moved since the last build (a bed that mostly sleeps moves a few hundred of
+    /// tens of thousands). The result has the partners, histories and transposed index a
+    /// full [`rebuild`](Self::rebuild) would give, entry for entry: an owner none of whose
+    /// pairs involves a moved particle keeps the partners of its last search, made at the
+    /// same positions. Its smallest gap is kept too; it may be the −∞ of a contact that
+    /// has since opened, which only means the owner is scanned, never skipped wrongly.
+    /// Falls back to the full build when `full_next` is set or more than an eighth of
+    /// the particles moved.
+    pub fn update(
+        &mut self,
+        pos: &[DVec3],
+        radius: &[f64],
+        pair_allowed: impl Fn(usize, usize) -> bool + Sync,
+    ) {
+        let n = pos.len();
+        if self.full_next || self.reference.len() != n || self.offsets.len() != n + 1 {
+            return self.rebuild(pos, radius, pair_allowed);
+        }
+        let reference = &self.reference;
+        let moved: Vec<u32> = (0..n as u32)
+            .into_par_iter()
+            .filter(|&i| pos[i as usize] != reference[i as usize])
+            .collect();
+        if moved.len() as f64 > PARTIAL_MAX_MOVED * n as f64 {
+            return self.rebuild(pos, radius, pair_allowed);
+        }
+        let r_max = radius.iter().copied().fold(0.0, f64::max);
+        let grid = CellGrid::build(pos, 2.0 * r_max + self.skin);
+        let skin = self.skin;
+        let mut is_moved = vec![false; n];
+        for &i in &moved {
+            is_moved[i as usize] = true;
+        }
+        // Pairs with a moved particle, as (owner, partner), from a search on both sides.
+        let mut fresh: Vec<(u32, u32)> = moved
+            .par_iter()
+            .with_min_len(16)
+            .flat_map_iter(|&i| {
+                let mut js = Vec::new();
+                Self::search(
+                    &grid,
+                    pos,
+                    radius,
+                    skin,
+                    i as usize,
+                    false,
+                    &pair_allowed,
+                    &mut js,
+                );
+                js.into_iter().map(move |j| (i.min(j), i.max(j)))
+            })
+            .collect();
+        fresh.sort_unstable();
+        fresh.dedup();
+        // Owners whose entries change: the moved ones, and every owner of a pair with a
+        // moved partner, before (the transposed index) or now (the fresh pairs).
+        let mut affected = is_moved.clone();
+        for &j in &moved {
+            for &o in &self.rev_owner[self.rev_range(j as usize)] {
+                affected[o as usize] = true;
+            }
+        }
+        for &(o, _) in &fresh {
+            affected[o as usize] = true;
+        }
+        let owners: Vec<u32> = (0..n as u32).filter(|&i| affected[i as usize]).collect();
+        let old = &*self;
+        let lists: Vec<OwnerList> = owners
+            .par_iter()
+            .with_min_len(64)
+            .map(|&i| {
+                let i = i as usize;
+                let old_range = old.range(i);
+                let old_partner = &old.partner[old_range.clone()];
+                // Pairs of two particles that kept still stay as they were; the others
+                // come from the search.
+                let kept = old_partner
+                    .iter()
+                    .copied()
+                    .filter(|&j| !is_moved[i] && !is_moved[j as usize]);
+                let start = fresh.partition_point(|&(o, _)| (o as usize) < i);
+                let end = start + fresh[start..].partition_point(|&(o, _)| o as usize == i);
+                let mut js: Vec<u32> = kept.chain(fresh[start..end].iter().map(|p| p.1)).collect();
+                js.sort_unstable();
+                Self::owner_entries(
+                    i,
+                    js,
+                    pos,
+                    radius,
+                    Some((
+                        old_partner,
+                        &old.history[old_range.clone()],
+                        &old.touching[old_range],
+                    )),
+                )
+            })
+            .collect();
+        let total: usize = self.partner.len() + lists.iter().map(|l| l.0.len()).sum::<usize>()
+            - owners
+                .iter()
+                .map(|&i| self.range(i as usize).len())
+                .sum::<usize>();
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut partner = Vec::with_capacity(total);
+        let mut history = Vec::with_capacity(total);
+        let mut touching = Vec::with_capacity(total);
+        let mut min_gap = Vec::with_capacity(n);
+        offsets.push(0u32);
+        let mut next = owners.iter().zip(lists).peekable();
+        for i in 0..n {
+            if next.peek().is_some_and(|(&o, _)| o as usize == i) {
+                let (_, (js, hist, touch, gap)) = next.next().expect("peeked");
+                min_gap.push(gap);
+                partner.extend_from_slice(&js);
+                history.extend_from_slice(&hist);
+                touching.extend_from_slice(&touch);
+            } else {
+                let r = self.range(i);
+                min_gap.push(self.min_gap[i]);
+                partner.extend_from_slice(&self.partner[r.clone()]);
+                history.extend_from_slice(&self.history[r.clone()]);
+                touching.extend_from_slice(&self.touching[r]);
+            }
+            offsets.push(partner.len() as u32);
+        }
+        self.finish(
+            pos, r_max, grid, offsets, partner, history, touching, min_gap,
+        );
+        self.partial_builds += 1;
+    }
+
+    /// One owner's entries for its sorted partners `js`: the history of the pairs that
+    /// were listed before (`old`: the owner's previous partners, history and touching),
+    /// and the smallest gap at `pos`.
+    fn owner_entries(
+        i: usize,
+        js: Vec<u32>,
+        pos: &[DVec3],
+        radius: &[f64],
+        old: Option<(&[u32], &[TangentialState], &[bool])>,
+    ) -> OwnerList {
+        let xi = pos[i];
+        let ri = radius[i];
+        let mut gap = js.iter().fold(f64::INFINITY, |g, &j| {
+            let j = j as usize;
+            g.min((pos[j] - xi).length_squared().sqrt() - (ri + radius[j]))
+        });
+        let mut hist = vec![TangentialState::default(); js.len()];
+        let mut touch = vec![false; js.len()];
+        if let Some((old, old_history, old_touching)) = old {
+            // Both lists ascending: carry the history of pairs that stay listed.
+            let mut a = 0;
+            for (b, &j) in js.iter().enumerate() {
+                while a < old.len() && old[a] < j {
+                    a += 1;
+                }
+                if a < old.len() && old[a] == j {
+                    hist[b] = old_history[a];
+                    touch[b] = old_touching[a];
+                    if touch[b] {
+                        // Its history must be dropped at the first step it is found
+                        // apart: the scan may not be skipped.
+                        gap = f64::NEG_INFINITY;
+                    }
+                }
+            }
+        }
+        (js, hist, touch, gap)
+    }
+
     /// Rebuilds the list for `pos`/`radius`, keeping the history of pairs listed before.
     /// `pair_allowed(i, j)` may exclude pairs (e.g. two fixed particles); it must be
     /// symmetric.
@@ -226,73 +453,24 @@ impl NeighborList {
         let r_max = radius.iter().copied().fold(0.0, f64::max);
         let grid = CellGrid::build(pos, 2.0 * r_max + self.skin);
         let skin = self.skin;
-        let old_offsets = &self.offsets;
-        let old_partner = &self.partner;
-        let old_history = &self.history;
-        let old_touching = &self.touching;
-        let have_old = old_offsets.len() == n + 1;
+        let have_old = self.offsets.len() == n + 1;
+        let old = &*self;
         let lists: Vec<OwnerList> = (0..n)
             .into_par_iter()
             .with_min_len(256)
             .map(|i| {
-                let xi = pos[i];
-                let ri = radius[i];
                 let mut js: Vec<u32> = Vec::new();
-                let mut gap = f64::INFINITY;
-                let c = grid.coords(xi);
-                let lo = [
-                    c[0].saturating_sub(1),
-                    c[1].saturating_sub(1),
-                    c[2].saturating_sub(1),
-                ];
-                let hi = [
-                    (c[0] + 1).min(grid.dims[0] - 1),
-                    (c[1] + 1).min(grid.dims[1] - 1),
-                    (c[2] + 1).min(grid.dims[2] - 1),
-                ];
-                for z in lo[2]..=hi[2] {
-                    for y in lo[1]..=hi[1] {
-                        let row = (z * grid.dims[1] + y) * grid.dims[0];
-                        let s = grid.start[row + lo[0]] as usize;
-                        let e = grid.start[row + hi[0] + 1] as usize;
-                        for &j in &grid.sorted[s..e] {
-                            let j_us = j as usize;
-                            if j_us <= i {
-                                continue;
-                            }
-                            let reach = ri + radius[j_us] + skin;
-                            let d2 = (pos[j_us] - xi).length_squared();
-                            if d2 < reach * reach && pair_allowed(i, j_us) {
-                                js.push(j);
-                                gap = gap.min(d2.sqrt() - (ri + radius[j_us]));
-                            }
-                        }
-                    }
-                }
+                Self::search(&grid, pos, radius, skin, i, true, &pair_allowed, &mut js);
                 js.sort_unstable();
-                let mut hist = vec![TangentialState::default(); js.len()];
-                let mut touch = vec![false; js.len()];
-                if have_old {
-                    // Both lists ascending: carry the history of pairs that stay listed.
-                    let (s, e) = (old_offsets[i] as usize, old_offsets[i + 1] as usize);
-                    let old = &old_partner[s..e];
-                    let mut a = 0;
-                    for (b, &j) in js.iter().enumerate() {
-                        while a < old.len() && old[a] < j {
-                            a += 1;
-                        }
-                        if a < old.len() && old[a] == j {
-                            hist[b] = old_history[s + a];
-                            touch[b] = old_touching[s + a];
-                            if touch[b] {
-                                // Its history must be dropped at the first step it is
-                                // found apart: the scan may not be skipped.
-                                gap = f64::NEG_INFINITY;
-                            }
-                        }
-                    }
-                }
-                (js, hist, touch, gap)
+                let prev = have_old.then(|| {
+                    let r = old.range(i);
+                    (
+                        &old.partner[r.clone()],
+                        &old.history[r.clone()],
+                        &old.touching[r],
+                    )
+                });
+                Self::owner_entries(i, js, pos, radius, prev)
             })
             .collect();
         let total: usize = lists.iter().map(|l| l.0.len()).sum();
@@ -309,6 +487,28 @@ impl NeighborList {
             touching.extend_from_slice(&touch);
             offsets.push(partner.len() as u32);
         }
+        self.finish(
+            pos, r_max, grid, offsets, partner, history, touching, min_gap,
+        );
+        self.full_next = false;
+    }
+
+    /// Installs a new list and builds what derives from it: the transposed index, the
+    /// reference positions, the round-off allowance.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &mut self,
+        pos: &[DVec3],
+        r_max: f64,
+        grid: CellGrid,
+        offsets: Vec<u32>,
+        partner: Vec<u32>,
+        history: Vec<TangentialState>,
+        touching: Vec<bool>,
+        min_gap: Vec<f64>,
+    ) {
+        let n = pos.len();
+        let total = partner.len();
         // The transposed index: counting sort by partner, filled in owner order.
         let mut rev_offsets = vec![0u32; n + 1];
         for &j in &partner {
@@ -337,7 +537,8 @@ impl NeighborList {
         self.rev_offsets = rev_offsets;
         self.rev_entry = rev_entry;
         self.rev_owner = rev_owner;
-        self.reference = pos.to_vec();
+        self.reference.clear();
+        self.reference.extend_from_slice(pos);
         self.min_gap = min_gap;
         // Coordinates carry a relative round-off of ~1e-16 and so do the distances made
         // from them: 1e-12 of the largest coordinate (plus 1e-9 of the radius) is far
@@ -357,17 +558,133 @@ impl NeighborList {
             .collect()
     }
 
-    /// For each chunk of `chunk` owners, the last chunk that holds one of their partners
-    /// (at least the chunk itself).
-    pub fn partner_chunk_reach(&self, chunk: usize) -> Vec<u32> {
+    /// For each chunk of `chunk` owners, the other chunks that hold one of their
+    /// partners, ascending, in CSR form: `(offsets, chunks)`, chunk c's being
+    /// `chunks[offsets[c]..offsets[c + 1]]`. A set, not a range: a bed whose fixed base
+    /// sits at the end of the arrays gives every bottom chunk partners far above it, and
+    /// a range would then take in every chunk between.
+    pub fn partner_chunks(&self, chunk: usize) -> (Vec<u32>, Vec<u32>) {
         let n = self.offsets.len().saturating_sub(1);
-        (0..n.div_ceil(chunk))
-            .map(|c| {
-                let (lo, hi) = (c * chunk, ((c + 1) * chunk).min(n));
-                let (s, e) = (self.offsets[lo] as usize, self.offsets[hi] as usize);
-                let top = self.partner[s..e].iter().copied().max().unwrap_or(0) as usize;
-                (top / chunk).max(c) as u32
+        let mut offsets = Vec::with_capacity(n.div_ceil(chunk) + 1);
+        let mut chunks = Vec::new();
+        let mut seen: Vec<u32> = Vec::new();
+        offsets.push(0u32);
+        for c in 0..n.div_ceil(chunk) {
+            let (lo, hi) = (c * chunk, ((c + 1) * chunk).min(n));
+            let (s, e) = (self.offsets[lo] as usize, self.offsets[hi] as usize);
+            seen.clear();
+            seen.extend(
+                self.partner[s..e]
+                    .iter()
+                    .map(|&j| j / chunk as u32)
+                    .filter(|&d| d != c as u32),
+            );
+            seen.sort_unstable();
+            seen.dedup();
+            chunks.extend_from_slice(&seen);
+            offsets.push(chunks.len() as u32);
+        }
+        (offsets, chunks)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator for the test's positions.
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn same_list(a: &NeighborList, b: &NeighborList) {
+        assert_eq!(a.offsets, b.offsets);
+        assert_eq!(a.partner, b.partner);
+        assert_eq!(a.history, b.history);
+        assert_eq!(a.touching, b.touching);
+        assert_eq!(a.rev_offsets, b.rev_offsets);
+        assert_eq!(a.rev_entry, b.rev_entry);
+        assert_eq!(a.rev_owner, b.rev_owner);
+        assert_eq!(a.reference, b.reference);
+        // The gaps may differ only where the update keeps the −∞ of an entry that
+        // touched just before an earlier search (it then never skips that owner, as a
+        // touching entry makes both do), or where both are ≤ 0: the owner is never
+        // skipped by either. An update never skips what the full build scans.
+        for (i, (&ga, &gb)) in a.min_gap.iter().zip(&b.min_gap).enumerate() {
+            assert!(
+                ga == gb || ga == f64::NEG_INFINITY || ga <= 0.0 && gb <= 0.0,
+                "owner {i}: gap {ga} against {gb}"
+            );
+        }
+    }
+
+    /// A partial update gives the list a full rebuild gives, history included, over
+    /// several rounds of a few particles moving (some of them far, past the skin), with
+    /// fixed-fixed pairs excluded.
+    #[test]
+    fn partial_update_equals_full_rebuild() {
+        let n = 3000;
+        let r = 0.5e-3;
+        let mut seed = 7u64;
+        let mut pos: Vec<DVec3> = (0..n)
+            .map(|_| {
+                DVec3::new(
+                    lcg(&mut seed) * 0.03,
+                    lcg(&mut seed) * 0.03,
+                    lcg(&mut seed) * 0.01,
+                )
             })
-            .collect()
+            .collect();
+        let radius = vec![r; n];
+        let fixed: Vec<bool> = (0..n).map(|i| i >= n - 400).collect();
+        let allowed = |i: usize, j: usize| !(fixed[i] && fixed[j]);
+        let mut list = NeighborList::new(0.2e-3);
+        list.update(&pos, &radius, allowed);
+        assert_eq!((list.builds, list.partial_builds), (1, 0));
+        let mut partial_rounds = 0;
+        for round in 0..12 {
+            // Live history on the entries that touch, as the pair pass leaves it.
+            for i in 0..n {
+                for k in list.range(i) {
+                    let j = list.partner[k] as usize;
+                    list.touching[k] = (pos[i] - pos[j]).length() < 2.0 * r;
+                    list.history[k].xi = if list.touching[k] {
+                        DVec3::new(k as f64, round as f64, 1.0)
+                    } else {
+                        DVec3::ZERO
+                    };
+                }
+            }
+            // A few particles move (none in round 5: an update with nothing moved).
+            let movers = if round == 5 { 0 } else { 40 + round * 7 };
+            for _ in 0..movers {
+                let i = (lcg(&mut seed) * n as f64) as usize;
+                let far = if lcg(&mut seed) < 0.2 { 5e-3 } else { 0.3e-3 };
+                pos[i] += DVec3::new(
+                    (lcg(&mut seed) - 0.5) * far,
+                    (lcg(&mut seed) - 0.5) * far,
+                    (lcg(&mut seed) - 0.5) * far,
+                );
+            }
+            let mut full = list.clone();
+            full.rebuild(&pos, &radius, allowed);
+            list.update(&pos, &radius, allowed);
+            same_list(&list, &full);
+            partial_rounds += 1;
+        }
+        assert_eq!(list.partial_builds, partial_rounds);
+        // Many movers: the update falls back to the full build.
+        for p in pos.iter_mut() {
+            p.x += 1e-5;
+        }
+        let before = list.partial_builds;
+        let mut full = list.clone();
+        full.rebuild(&pos, &radius, allowed);
+        list.update(&pos, &radius, allowed);
+        same_list(&list, &full);
+        assert_eq!(list.partial_builds, before);
     }
 }

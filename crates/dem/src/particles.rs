@@ -68,7 +68,9 @@ pub struct Particles {
     pub material: Vec<MaterialId>,
     /// Free or fixed.
     pub mobility: Vec<Mobility>,
-    /// Total contact force of the last step, gravity excluded (N).
+    /// Total contact force of the last step, gravity excluded (N). With sleeping on, a
+    /// sleeping particle's, and a fixed particle's whose chunk of 512 sleeps, is the one of
+    /// the last step it was evaluated.
     pub force: Vec<DVec3>,
     /// Total contact torque of the last step (N·m).
     pub torque: Vec<DVec3>,

@@ -114,6 +114,7 @@ impl World {
         self.particles
             .angular_velocity
             .clone_from(&s.angular_velocity);
+        self.list.full_next = true;
         self.rebuild_list();
         self.list
             .history

@@ -308,10 +308,15 @@ impl World {
         let closing = 2.0 * self.disp_bound2.sqrt() * (1.0 + 1e-9) + self.list.gap_margin;
         // A chunk of owners is skipped when none of its gaps can have closed, or when it
         // and every chunk holding a partner of it idle.
+        let (cp_off, cp) = (&self.chunk_partners.0, &self.chunk_partners.1);
         let skip: Vec<bool> = (0..n_chunks)
             .map(|c| {
                 self.chunk_gap[c] > closing
-                    || sleep_on && (c..=self.chunk_reach[c] as usize).all(|d| self.chunk_idle(d))
+                    || sleep_on
+                        && self.chunk_idle(c)
+                        && cp[cp_off[c] as usize..cp_off[c + 1] as usize]
+                            .iter()
+                            .all(|&d| self.chunk_idle(d as usize))
             })
             .collect();
         if skip.iter().all(|&s| s) {
@@ -353,7 +358,11 @@ impl World {
             &p.material[..],
         );
         let (sleep, wake_now, pair_flag) = (&self.sleep, &self.wake_now, &self.pair_flag);
-        let awake = |i: usize| !sleep[i].asleep || wake_now[i].load(Relaxed);
+        let mobility = &p.mobility[..];
+        // A fixed particle never moves: a pair of it and a sleeping particle is frozen.
+        let awake = |i: usize| {
+            mobility[i] == Mobility::Free && (!sleep[i].asleep || wake_now[i].load(Relaxed))
+        };
         parts
             .into_par_iter()
             .enumerate()
@@ -731,11 +740,14 @@ impl ParticleCtx<'_> {
                     }
                 } else {
                     sl.quiet = 0;
-                    // A moving particle wakes its listed neighbours next step.
+                    // A moving particle wakes its listed free neighbours next step (a
+                    // fixed one has nothing to do when woken).
                     let lower = &list.rev_owner[list.rev_range(i)];
                     for &j in lower.iter().chain(&list.partner[own()]) {
-                        self.wake_next[j as usize].store(true, Relaxed);
-                        self.chunk_wake_next[j as usize / CHUNK].store(true, Relaxed);
+                        if self.mobility[j as usize] == Mobility::Free {
+                            self.wake_next[j as usize].store(true, Relaxed);
+                            self.chunk_wake_next[j as usize / CHUNK].store(true, Relaxed);
+                        }
                     }
                 }
             }

@@ -121,8 +121,9 @@ pub struct World {
     pub(crate) pair_out: Vec<crate::step::PairForce>,
     /// Set during the pair pass on both particles of every touching pair.
     pub(crate) pair_flag: Vec<std::sync::atomic::AtomicBool>,
-    /// Per chunk of owners, the last chunk that holds one of their partners.
-    pub(crate) chunk_reach: Vec<u32>,
+    /// Per chunk of owners, the other chunks that hold one of their partners
+    /// (`NeighborList::partner_chunks`, CSR: offsets, then chunks).
+    pub(crate) chunk_partners: (Vec<u32>, Vec<u32>),
     /// Per chunk of owners, the smallest gap of the list (`NeighborList::min_gap`).
     pub(crate) chunk_gap: Vec<f64>,
     /// `wall_stride` entries per particle, laid out by chunk of the particle pass, then
@@ -347,7 +348,7 @@ impl World {
             pair_flag: (0..n)
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
-            chunk_reach: Vec::new(),
+            chunk_partners: (Vec::new(), Vec::new()),
             chunk_gap: Vec::new(),
             wall_history: vec![
                 TangentialState::default();
@@ -405,6 +406,8 @@ impl World {
     /// next step (history of pairs that stay within reach is kept).
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.list.stale = true;
+        // Radii and mobility may change too: every particle is searched again.
+        self.list.full_next = true;
         self.wake_all();
         &mut self.particles
     }
@@ -418,6 +421,7 @@ impl World {
     pub fn walls_mut(&mut self) -> &mut [PlaneWall] {
         // A wall moved by hand may come within reach of other particles.
         self.list.stale = true;
+        self.list.full_next = true;
         &mut self.walls
     }
 
@@ -473,12 +477,12 @@ impl World {
     pub(crate) fn rebuild_list(&mut self) {
         let mobility = &self.particles.mobility;
         self.list
-            .rebuild(&self.particles.position, &self.particles.radius, |i, j| {
+            .update(&self.particles.position, &self.particles.radius, |i, j| {
                 !(mobility[i] == Mobility::Fixed && mobility[j] == Mobility::Fixed)
             });
         self.r_max = self.particles.max_radius();
         self.disp_bound2 = 0.0;
-        self.chunk_reach = self.list.partner_chunk_reach(crate::step::CHUNK);
+        self.chunk_partners = self.list.partner_chunks(crate::step::CHUNK);
         self.chunk_gap = self.list.chunk_min_gap(crate::step::CHUNK);
         // Walls a particle can reach before the next build (it moves less than half the
         // skin meanwhile); moving walls are always checked.
@@ -627,7 +631,7 @@ impl Clone for World {
             list: self.list.clone(),
             pair_out: self.pair_out.clone(),
             pair_flag: copy(&self.pair_flag),
-            chunk_reach: self.chunk_reach.clone(),
+            chunk_partners: self.chunk_partners.clone(),
             chunk_gap: self.chunk_gap.clone(),
             wall_history: self.wall_history.clone(),
             wall_stride: self.wall_stride,

@@ -1,0 +1,105 @@
+//! The neighbour list's partial builds inside a running world: a sleeping bed on a rough
+//! base of fixed particles, ploughed by a block, gives the same bits whether each build
+//! searches only the particles that moved or every particle.
+
+use std::sync::Arc;
+
+use glam::{DQuat, DVec3};
+
+use crate::lattice::{hex_cover, pour_cloud};
+use crate::mesh::box_mesh;
+use crate::{
+    ContactParams, MaterialTable, MeshShape, Mobility, ParticleSpec, Particles, RigidBody,
+    SleepConfig, World, WorldConfig,
+};
+
+const R: f64 = 7e-3;
+const M: f64 = 1.1e-4;
+const MOBILE: usize = 500;
+const SETTLE: usize = 20_000;
+
+fn rough_bed() -> World {
+    let cfg = WorldConfig {
+        gravity: DVec3::new(0.0, 0.0, -9.81),
+        sleep: SleepConfig {
+            enabled: true,
+            ..SleepConfig::default()
+        },
+        ..WorldConfig::default()
+    };
+    let mut m = MaterialTable::new();
+    let snow = m.add("snow");
+    let steel = m.add("steel");
+    m.set_pair(
+        snow,
+        snow,
+        ContactParams::paper_particle().with_friction(0.5),
+    )
+    .unwrap();
+    m.set_pair(snow, steel, ContactParams::paper_board())
+        .unwrap();
+    let (lx, ly) = (0.3, 0.3);
+    let mut ps = Particles::new();
+    let (cloud, _) = pour_cloud(MOBILE, R, (0.0, lx), (0.0, ly), 2.2 * R, 0.5, 3).unwrap();
+    for x in cloud {
+        ps.push(ParticleSpec::at_rest(x, R, M, snow)).unwrap();
+    }
+    for x in hex_cover(R, 0.0, lx, 0.0, ly, 0.0) {
+        let mut s = ParticleSpec::at_rest(x, R, M, snow);
+        s.mobility = Mobility::Fixed;
+        ps.push(s).unwrap();
+    }
+    let (v, t) = box_mesh(DVec3::new(0.02, 0.012, 0.01));
+    let shape = Arc::new(MeshShape::new(v, t, "block").unwrap());
+    let block = RigidBody::kinematic(shape, steel, DVec3::new(0.1, 0.1, 0.5), DQuat::IDENTITY);
+    World::new(cfg, m, ps, vec![], vec![block]).unwrap()
+}
+
+/// Settles, then drags the block through the bed; `full` forces a full search at every
+/// build.
+fn plough(full: bool) -> World {
+    let mut w = rough_bed();
+    let step = |w: &mut World| {
+        if full {
+            w.list.full_next = true;
+        }
+        w.step().unwrap();
+    };
+    for _ in 0..SETTLE {
+        step(&mut w);
+    }
+    {
+        let b = w.body_mut(0).unwrap();
+        // From upstream of the bed, its base 1 mm below the first mobile layer's top
+        // (centres about 1.63 R above the base's).
+        b.position = DVec3::new(-0.025, 0.15, 2.63 * R - 1e-3 + 0.01);
+        b.velocity = DVec3::new(0.4, 0.0, 0.0);
+    }
+    for _ in 0..3_000 {
+        step(&mut w);
+    }
+    w
+}
+
+#[test]
+fn partial_builds_give_the_bits_of_full_builds() {
+    let (partial, full) = (plough(false), plough(true));
+    assert!(
+        partial.list.partial_builds > 5,
+        "the test must exercise partial builds: {} of {}",
+        partial.list.partial_builds,
+        partial.list.builds
+    );
+    assert_eq!(full.list.partial_builds, 0);
+    assert_eq!(partial.list.builds, full.list.builds);
+    let (a, b) = (partial.particles(), full.particles());
+    assert_eq!(a.position, b.position);
+    assert_eq!(a.velocity, b.velocity);
+    assert_eq!(a.angular_velocity, b.angular_velocity);
+    // The block moved particles: the comparison is not of a bed at rest.
+    let moved = (0..MOBILE)
+        .filter(|&i| (a.position[i] - rough_bed().particles().position[i]).length() > 2e-3)
+        .count();
+    assert!(moved > 10, "particles moved by the block: {moved}");
+    assert_eq!(partial.list.history, full.list.history);
+}
