@@ -36,6 +36,9 @@ pub enum Effect {
     /// Static-to-dynamic friction: Δμ = (μ_s − μ_d) exp(−|v|/v_s), high at release and
     /// decaying as the board speeds up (Stribeck-like).
     StaticFriction,
+    /// The decay speed v_s of the static-to-dynamic friction: fitted only together with
+    /// [`Effect::StaticFriction`] (it means nothing while the static excess is 0).
+    StaticDecay,
     /// Board–snow friction coefficient set wrong (static and dynamic together).
     Friction,
     /// Snow damping set wrong (linear spring: damping per unit area; DEM: the
@@ -95,10 +98,11 @@ pub struct Param {
 
 impl Effect {
     /// Every effect, in catalogue order.
-    pub const ALL: [Effect; 11] = [
+    pub const ALL: [Effect; 12] = [
         Effect::Drag,
         Effect::SpeedFriction,
         Effect::StaticFriction,
+        Effect::StaticDecay,
         Effect::Friction,
         Effect::Damping,
         Effect::SlopeAngle,
@@ -115,6 +119,7 @@ impl Effect {
             Effect::Drag => "drag",
             Effect::SpeedFriction => "speed_friction",
             Effect::StaticFriction => "static_friction",
+            Effect::StaticDecay => "static_decay",
             Effect::Friction => "friction",
             Effect::Damping => "damping",
             Effect::SlopeAngle => "slope_angle",
@@ -137,6 +142,7 @@ impl Effect {
             Effect::Drag => "aerodynamic drag",
             Effect::SpeedFriction => "speed-dependent board-snow friction (linear, either sign)",
             Effect::StaticFriction => "static-to-dynamic board-snow friction (decay with speed)",
+            Effect::StaticDecay => "decay speed of the static-to-dynamic friction",
             Effect::Friction => "board-snow friction coefficient",
             Effect::Damping => "snow damping",
             Effect::SlopeAngle => "slope angle",
@@ -161,6 +167,7 @@ impl Effect {
             (Effect::Drag, _) => p("cd_area_m2", "m^2", 0.01, 0.0, 0.5),
             (Effect::SpeedFriction, _) => p("mu_per_m_s", "s/m", 0.02, -0.1, 0.5),
             (Effect::StaticFriction, _) => p("static_excess", "-", 0.02, 0.0, 0.5),
+            (Effect::StaticDecay, _) => p("delta_decay_speed_m_s", "m/s", 0.1, -0.15, 2.0),
             (Effect::Friction, _) => p("delta_mu", "-", 0.02, -0.1, 0.3),
             (Effect::Damping, ModelKind::Spring) => {
                 p("damping_n_s_per_m3", "N s/m^3", 500.0, 0.0, 2.0e4)
@@ -239,6 +246,16 @@ impl Effect {
             .collect()
     }
 
+    /// The effect this one is fitted with, if it means nothing alone: the decay speed
+    /// needs a static excess. Forward selection offers it once the other is in a
+    /// candidate.
+    pub fn companion_of(self) -> Option<Effect> {
+        match self {
+            Effect::StaticDecay => Some(Effect::StaticFriction),
+            _ => None,
+        }
+    }
+
     /// A caveat the report states whenever this effect is fitted, if any.
     pub fn caveat(self) -> Option<&'static str> {
         match self {
@@ -249,8 +266,9 @@ impl Effect {
                  yield curve, rate dependence, compaction) and is not a measured hardness",
             ),
             Effect::StaticFriction => Some(
-                "the decay speed v_s is held at the scenario's value (0.2 m/s unless \
-                 effects.friction_law sets one); only the static excess mu_s - mu_d is fitted",
+                "without static_decay in the candidate, the decay speed v_s is held at the \
+                 scenario's value (0.2 m/s unless effects.friction_law sets one); only the \
+                 static excess mu_s - mu_d is fitted",
             ),
             _ => None,
         }
@@ -267,6 +285,10 @@ impl Effect {
             Effect::StaticFriction => {
                 "friction high at rest and decaying while sliding, mu = mu_d + (mu_s - mu_d) \
                  exp(-|v|/v_s)"
+            }
+            Effect::StaticDecay => {
+                "the speed v_s over which the static friction excess decays (with \
+                 static_friction)"
             }
             Effect::Friction => "board-snow friction coefficient mu_b (DEM: mu_s and mu_d) off",
             Effect::Damping => "viscous damping of the snow under the board off",
@@ -301,6 +323,10 @@ impl Effect {
                 "the specific force along the board departs first, from release, and the \
                  gap shrinks as the board speeds up; X and speed fall behind early, then \
                  the gap grows only linearly (a constant speed deficit)"
+            }
+            Effect::StaticDecay => {
+                "with a static excess: how long after release the specific force along the \
+                 board stays apart"
             }
             Effect::Friction => {
                 "X and speed fall behind as t^2 and t (a constant force); the specific force \
@@ -346,6 +372,7 @@ impl Effect {
                     + s.effects.friction_law.map_or(0.0, |l| l.slope_per_m_s)
             }
             Effect::StaticFriction => s.effects.friction_law.map_or(0.0, |l| l.static_excess),
+            Effect::StaticDecay => s.effects.friction_law.unwrap_or_default().decay_speed_m_s,
             Effect::Friction => match &s.snow {
                 SnowModel::LinearSpring { mu_b, .. } => *mu_b,
                 SnowModel::Dem { board_contact, .. } => board_contact.mu_dynamic,
@@ -373,6 +400,7 @@ impl Effect {
             Effect::SpeedFriction if b + theta < 0.0 => ("slope_per_m_s", b + theta, "s/m"),
             Effect::SpeedFriction => ("mu_per_m_s", b + theta, "s/m"),
             Effect::StaticFriction => ("static_excess", b + theta, "-"),
+            Effect::StaticDecay => ("decay_speed_m_s", b + theta, "m/s"),
             Effect::Friction => match ModelKind::of(s) {
                 ModelKind::Spring => ("mu_b", b + theta, "-"),
                 ModelKind::Dem => ("board_contact.mu_dynamic", b + theta, "-"),
@@ -426,6 +454,11 @@ impl Effect {
             Effect::StaticFriction => {
                 let mut law: FrictionLaw = s.effects.friction_law.unwrap_or_default();
                 law.static_excess = (law.static_excess + theta).max(0.0);
+                s.effects.friction_law = Some(law);
+            }
+            Effect::StaticDecay => {
+                let mut law: FrictionLaw = s.effects.friction_law.unwrap_or_default();
+                law.decay_speed_m_s = (law.decay_speed_m_s + theta).max(0.01);
                 s.effects.friction_law = Some(law);
             }
             Effect::Friction => match &mut s.snow {

@@ -196,6 +196,7 @@ pub fn diagnose(
     // The catalogue on this model and these channels.
     let mut fit_effects = Vec::new();
     let mut probe_effects = Vec::new();
+    let mut companions = Vec::new();
     for &e in &opts.effects {
         if let Some(why) = e.unsupported(model) {
             diag.not_judged.push(NotJudged {
@@ -203,6 +204,24 @@ pub fn diagnose(
                 reason: why.into(),
             });
             continue;
+        }
+        match e.companion_of() {
+            Some(parent) if parent.base_value(&scenario) == 0.0 => {
+                diag.not_judged.push(NotJudged {
+                    effect: Some(e),
+                    reason: format!(
+                        "not judged alone: it means nothing while {} is 0 in the base \
+                         scenario; forward selection fits it once {} is in a candidate",
+                        parent.key(),
+                        parent.key()
+                    ),
+                });
+                if opts.effects.contains(&parent) {
+                    companions.push(e);
+                }
+                continue;
+            }
+            _ => {}
         }
         probe_effects.push(e);
         match e.needs() {
@@ -374,13 +393,33 @@ pub fn diagnose(
                 .collect();
             let own: Vec<&[f64]> = cur.jac.iter().map(|c| c.as_slice()).collect();
             let base_cost = data::dist2(&problem.f_mean, &cur.flat);
-            let pick = identifiable
+            // The pool: every identifiable effect not in the set, with its base column,
+            // and each companion whose partner is in the set, with its column at the
+            // set's refit (one more run each).
+            let mut pool: Vec<(Effect, Vec<f64>)> = identifiable
                 .iter()
-                .map(|&i| (i, probe_effects[i]))
-                .filter(|(_, e)| !set.contains(e))
-                .filter_map(|(i, e)| {
+                .map(|&i| (probe_effects[i], j0[i].clone()))
+                .filter(|(e, _)| !set.contains(e))
+                .collect();
+            for &c in &companions {
+                if set.contains(&c) || !c.companion_of().is_some_and(|p| set.contains(&p)) {
+                    continue;
+                }
+                let mut ext = set.clone();
+                ext.push(c);
+                let mut th = cur.theta.clone();
+                th.push(0.0);
+                let cols = problem.jacobian(&ext, &th, &cur.flat)?;
+                if let Some(col) = cols.last() {
+                    pool.push((c, col.clone()));
+                }
+            }
+            let pick = pool
+                .iter()
+                .filter_map(|(e, col)| {
+                    let e = *e;
                     let mut cols = own.clone();
-                    cols.push(j0[i].as_slice());
+                    cols.push(col.as_slice());
                     let x = fit::lstsq(&cols, &res, 1e-6)?;
                     let mut pred = res.clone();
                     for (c, xi) in cols.iter().zip(&x) {
@@ -567,7 +606,14 @@ pub fn diagnose(
         ));
     }
     if let Some(best) = diag.found() {
-        let caveats: Vec<&str> = best.effects.iter().filter_map(|e| e.caveat()).collect();
+        let caveats: Vec<&str> = best
+            .effects
+            .iter()
+            .filter(|e| {
+                !(**e == Effect::StaticFriction && best.effects.contains(&Effect::StaticDecay))
+            })
+            .filter_map(|e| e.caveat())
+            .collect();
         if !caveats.is_empty() {
             let text = format!(" Caveat: {}.", caveats.join("; "));
             diag.verdict_text.push_str(&text);

@@ -25,15 +25,7 @@ fn a_pair_in_different_channel_groups_is_found_as_the_top_pair() {
     let (b, set) = case("pair-groups", &dir, &truth, &base, 5, 11);
     let d = diagnose(&b, &set, None);
     show(&d);
-    let best = d.found().unwrap_or_else(|| panic!("{}", d.verdict_text));
-    let mut got = best.effects.clone();
-    got.sort();
-    assert_eq!(
-        got,
-        vec![Effect::Friction, Effect::Plastic],
-        "{}",
-        best.name()
-    );
+    let best = found_set(&d, &[Effect::Friction, Effect::Plastic]);
     for p in &best.parameters {
         let truth = match p.effect {
             Effect::Friction => 0.02,

@@ -139,3 +139,37 @@ fn wrong_marker_offset_is_found_as_the_marker_term() {
     plain.board = refit.board.clone();
     assert_eq!(refit, &plain, "a measurement term changes no physics");
 }
+
+/// Static-to-dynamic friction with a decay speed other than the default: μ_s − μ_d =
+/// 0.05 over v_s = 0.4 m/s (the base's law would hold 0.2). Forward selection adds the
+/// decay speed to the static excess. Tolerances: 15 % on the excess, 20 % on v_s.
+#[test]
+fn static_friction_with_its_decay_speed_is_found() {
+    let dir = temp("static-decay");
+    let base = truth_template(&dir, DURATION);
+    let mut truth = base.clone();
+    truth.effects.friction_law = Some(FrictionLaw {
+        slope_per_m_s: 0.0,
+        static_excess: 0.05,
+        decay_speed_m_s: 0.4,
+    });
+    let (b, set) = case("static-decay", &dir, &truth, &base, 5, 11);
+    let d = diagnose(&b, &set, None);
+    show(&d);
+    let best = found_set(&d, &[Effect::StaticFriction, Effect::StaticDecay]);
+    for p in &best.parameters {
+        let (truth, tol) = match p.effect {
+            Effect::StaticFriction => (0.05, 0.15),
+            _ => (0.4, 0.2),
+        };
+        assert!(
+            (p.value - truth).abs() <= tol * truth,
+            "{}: {} against {truth}",
+            p.field,
+            p.value
+        );
+    }
+    assert!(!d.verdict_text.contains("is held at"), "{}", d.verdict_text);
+    let law = d.refitted.as_ref().unwrap().effects.friction_law.unwrap();
+    assert!((law.decay_speed_m_s - 0.4).abs() <= 0.08, "{law:?}");
+}

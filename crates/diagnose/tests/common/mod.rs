@@ -143,3 +143,16 @@ pub fn assert_found(
     );
     assert!(d.refitted.is_some());
 }
+
+/// The verdict's candidate, asserted to be exactly the effects `want` (in any order).
+pub fn found_set<'a>(d: &'a Diagnosis, want: &[Effect]) -> &'a carve_diagnose::Candidate {
+    let best = d
+        .found()
+        .unwrap_or_else(|| panic!("no missing physics found: {}", d.verdict_text));
+    let mut got = best.effects.clone();
+    got.sort();
+    let mut want = want.to_vec();
+    want.sort();
+    assert_eq!(got, want, "ranked first: {}", best.name());
+    best
+}
