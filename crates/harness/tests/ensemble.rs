@@ -66,6 +66,20 @@ fn board_case(dir: &Path, key: &str, mu: f64, seed: u64) {
     );
 }
 
+/// The check of `scenario` against `set` with 8 seeded draws instead of the set's own
+/// (what a measured set gets).
+fn seeded_check(
+    set: &carve_harness::RecordingSet,
+    trials: &[carve_harness::Track],
+    scenario: &Path,
+) -> carve_harness::ensemble::EnsembleCheck {
+    let opts = EnsembleOptions {
+        recorded_draws: false,
+        ..EnsembleOptions::default()
+    };
+    check_scenario(set, trials, scenario, &opts, &TrackOptions::default(), 0.01).unwrap()
+}
+
 #[test]
 fn spring_made_sets_pass_the_spring_model_for_all_three_boards() {
     let dir = common::temp("ensemble-pass");
@@ -113,19 +127,11 @@ fn spring_made_sets_pass_the_spring_model_for_all_three_boards() {
         assert!(c.fraction_xy >= 0.9, "{}", c.fraction_xy);
         // Seeded draws of the same scatter (what a measured set gets) pass as well.
         let set = read_set(&b.recordings).unwrap();
-        let track = TrackOptions::default();
-        let seeded = check_scenario(
+        let seeded = seeded_check(
             &set,
-            &set_tracks(&set, &track),
+            &set_tracks(&set, &TrackOptions::default()),
             &opts.scenarios.join(format!("{}-spring.ron", b.key)),
-            &EnsembleOptions {
-                recorded_draws: false,
-                ..EnsembleOptions::default()
-            },
-            &track,
-            0.01,
-        )
-        .unwrap();
+        );
         eprintln!(
             "{}: seeded ensemble inside {:.2}, Y at 0.8 s {:?}",
             b.board,
@@ -178,18 +184,7 @@ fn a_set_made_with_other_friction_fails() {
     )
     .unwrap();
     assert_eq!(c.draws, DrawSource::Recorded);
-    let seeded = check_scenario(
-        &set,
-        &trials,
-        &scenario,
-        &EnsembleOptions {
-            recorded_draws: false,
-            ..EnsembleOptions::default()
-        },
-        &track,
-        0.01,
-    )
-    .unwrap();
+    let seeded = seeded_check(&set, &trials, &scenario);
     eprintln!(
         "seeded: inside {:.2}, {:?}",
         seeded.fraction_xy, seeded.failures
