@@ -164,11 +164,14 @@ pub(crate) fn ruled_out(effects: &[Effect], data: &Data, run: &Series) -> Option
         .filter(|(_, b)| *b > 1.0)
         .collect();
     let names = |es: &[Effect]| es.iter().map(|e| e.key()).collect::<Vec<_>>().join(" + ");
-    let untouchable: Vec<String> = out
-        .iter()
-        .filter(|(c, _)| effects.iter().all(|e| e.cannot_move().contains(c)))
-        .map(|(c, b)| format!("{} ({b:.1} band half-widths RMS)", c.label()))
-        .collect();
+    // The channels outside the band that `pred` selects, in words.
+    let listed = |pred: &dyn Fn(&Channel) -> bool| -> Vec<String> {
+        out.iter()
+            .filter(|(c, _)| pred(c))
+            .map(|(c, b)| format!("{} ({b:.1} band half-widths RMS)", c.label()))
+            .collect()
+    };
+    let untouchable = listed(&|c| effects.iter().all(|e| e.cannot_move().contains(c)));
     if !untouchable.is_empty() {
         return Some(format!(
             "its fit leaves {} outside the band, which {} cannot move",
@@ -181,11 +184,7 @@ pub(crate) fn ruled_out(effects: &[Effect], data: &Data, run: &Series) -> Option
         .copied()
         .filter(|e| e.is_measurement())
         .collect();
-    let physics_out: Vec<String> = out
-        .iter()
-        .filter(|(c, _)| meas.iter().any(|e| e.cannot_move().contains(c)))
-        .map(|(c, b)| format!("{} ({b:.1} band half-widths RMS)", c.label()))
-        .collect();
+    let physics_out = listed(&|c| meas.iter().any(|e| e.cannot_move().contains(c)));
     if !physics_out.is_empty() {
         return Some(format!(
             "it advises a measurement correction ({}) while the physics channels disagree \

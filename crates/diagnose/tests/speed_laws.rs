@@ -19,14 +19,20 @@ fn law(slope: f64, excess: f64) -> Option<FrictionLaw> {
     })
 }
 
+/// A case (5 trials, seed 11) whose truth has the friction law `l`; returns the base
+/// scenario and the set.
+fn law_case(name: &str, l: Option<FrictionLaw>) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = temp(name);
+    let base = truth_template(&dir, DURATION);
+    let mut truth = base.clone();
+    truth.effects.friction_law = l;
+    case(name, &dir, &truth, &base, 5, 11)
+}
+
 /// Tolerance 15 % of the truth; RMSE at least halved.
 #[test]
 fn friction_falling_linearly_with_speed_is_found() {
-    let dir = temp("falling-slope");
-    let base = truth_template(&dir, DURATION);
-    let mut truth = base.clone();
-    truth.effects.friction_law = law(-0.02, 0.0);
-    let (b, set) = case("falling-slope", &dir, &truth, &base, 5, 11);
+    let (b, set) = law_case("falling-slope", law(-0.02, 0.0));
     let d = diagnose(&b, &set, None);
     assert_found(&d, Effect::SpeedFriction, -0.02, 0.15, 2.0);
     let best = d.found().unwrap();
@@ -39,11 +45,7 @@ fn friction_falling_linearly_with_speed_is_found() {
 /// at least halved; never a time offset.
 #[test]
 fn static_to_dynamic_friction_is_found() {
-    let dir = temp("static");
-    let base = truth_template(&dir, DURATION);
-    let mut truth = base.clone();
-    truth.effects.friction_law = law(0.0, 0.05);
-    let (b, set) = case("static", &dir, &truth, &base, 5, 11);
+    let (b, set) = law_case("static", law(0.0, 0.05));
     let d = diagnose(&b, &set, None);
     assert_found(&d, Effect::StaticFriction, 0.05, 0.15, 2.0);
     assert!(
@@ -54,18 +56,14 @@ fn static_to_dynamic_friction_is_found() {
     assert!(d.verdict_text.contains("Caveat"), "{}", d.verdict_text);
 }
 
-/// The failure: a friction falling with speed (static-to-dynamic), diagnosed
+/// The failure this guards against: a friction falling with speed (static-to-dynamic), diagnosed
 /// with a catalogue that has no friction law to offer (drag, friction, slope, cog,
 /// time offset). Whatever wins, no candidate with the camera time offset may be
 /// significant: the accelerometer's specific force, which no camera clock moves,
 /// disagrees with every such fit.
 #[test]
 fn falling_friction_is_never_explained_by_a_time_offset() {
-    let dir = temp("static-no-law");
-    let base = truth_template(&dir, DURATION);
-    let mut truth = base.clone();
-    truth.effects.friction_law = law(0.0, 0.05);
-    let (b, set) = case("static-no-law", &dir, &truth, &base, 5, 11);
+    let (b, set) = law_case("static-no-law", law(0.0, 0.05));
     let effects = [
         Effect::Drag,
         Effect::Friction,
@@ -145,15 +143,13 @@ fn wrong_marker_offset_is_found_as_the_marker_term() {
 /// decay speed to the static excess. Tolerances: 15 % on the excess, 20 % on v_s.
 #[test]
 fn static_friction_with_its_decay_speed_is_found() {
-    let dir = temp("static-decay");
-    let base = truth_template(&dir, DURATION);
-    let mut truth = base.clone();
-    truth.effects.friction_law = Some(FrictionLaw {
-        slope_per_m_s: 0.0,
-        static_excess: 0.05,
-        decay_speed_m_s: 0.4,
-    });
-    let (b, set) = case("static-decay", &dir, &truth, &base, 5, 11);
+    let (b, set) = law_case(
+        "static-decay",
+        Some(FrictionLaw {
+            decay_speed_m_s: 0.4,
+            ..law(0.0, 0.05).unwrap()
+        }),
+    );
     let d = diagnose(&b, &set, None);
     show(&d);
     let best = found_set(&d, &[Effect::StaticFriction, Effect::StaticDecay]);
