@@ -17,14 +17,7 @@ use crate::stats::Rng;
 
 /// Runs a prepared scenario to the end (no progress output).
 pub fn run_prepared(prepared: &mut Prepared) -> Result<RunResult, HarnessError> {
-    carve_ride::run(
-        &prepared.body,
-        prepared.snow.as_mut(),
-        &prepared.start,
-        &prepared.config,
-        &mut |_| {},
-    )
-    .map_err(|source| HarnessError::Run {
+    prepared.run_quiet().map_err(|source| HarnessError::Run {
         path: prepared.scenario_path.clone(),
         source,
     })

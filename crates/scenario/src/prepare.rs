@@ -37,6 +37,19 @@ pub struct Prepared {
     pub start: StartState,
 }
 
+impl Prepared {
+    /// Runs the prepared scenario to its end without progress output.
+    pub fn run_quiet(&mut self) -> Result<carve_ride::RunResult, carve_ride::RideError> {
+        carve_ride::run(
+            &self.body,
+            self.snow.as_mut(),
+            &self.start,
+            &self.config,
+            &mut |_| {},
+        )
+    }
+}
+
 impl std::fmt::Debug for Prepared {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Prepared")

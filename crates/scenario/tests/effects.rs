@@ -183,14 +183,7 @@ fn prepare_applies_effects_and_summary_records_them() {
     // A short run: the summary records the effects used.
     let mut fx = fx;
     fx.config.duration = 0.01;
-    let res = carve_ride::run(
-        &fx.body,
-        fx.snow.as_mut(),
-        &fx.start,
-        &fx.config,
-        &mut |_| {},
-    )
-    .unwrap();
+    let res = fx.run_quiet().unwrap();
     let sum = carve_scenario::output::summary(&fx, &res, 0.0);
     assert_eq!(sum["effects"]["drag_kg_per_m"], 0.01);
     assert_eq!(sum["effects"]["speed_friction_s_per_m"], 0.05);
@@ -252,14 +245,7 @@ fn spring_terms_default_validate_and_apply() {
     let sink = |path: &Path| {
         let mut prep = carve_scenario::prepare_file(path).unwrap();
         prep.config.duration = 0.01;
-        let res = carve_ride::run(
-            &prep.body,
-            prep.snow.as_mut(),
-            &prep.start,
-            &prep.config,
-            &mut |_| {},
-        )
-        .unwrap();
+        let res = prep.run_quiet().unwrap();
         let sum = carve_scenario::output::summary(&prep, &res, 0.0);
         (-res.start_pose.origin.z, sum)
     };

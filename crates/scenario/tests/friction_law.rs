@@ -45,14 +45,7 @@ fn run(text: &str) -> (DVec3, DVec3, f64) {
     std::fs::write(&p, text).unwrap();
     let s = parse(text, &p).unwrap();
     let mut prep = s.prepare(&p).unwrap();
-    let r = carve_ride::run(
-        &prep.body,
-        prep.snow.as_mut(),
-        &prep.start,
-        &prep.config,
-        &mut |_| {},
-    )
-    .unwrap();
+    let r = prep.run_quiet().unwrap();
     let last = r.samples.last().unwrap();
     let at = r.samples.iter().find(|s| s.t >= 0.1 - 1e-9).unwrap();
     (last.state.origin, last.centre_velocity, at.state.origin.x)
