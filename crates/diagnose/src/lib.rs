@@ -304,6 +304,7 @@ pub fn diagnose(
         baseline_rmse,
         alpha: opts.alpha,
         materiality: opts.materiality,
+        mismatch_loss: opts.mismatch_loss,
     };
 
     progress(&format!(
@@ -511,9 +512,12 @@ pub fn diagnose(
     // Candidates the evidence contradicts, or whose parameters are flagged, are listed
     // after the others: they are never the answer (docs/diagnosis.md).
     let set_aside = |c: &Candidate| c.ruled_out.is_some() || !c.flags.is_empty();
+    // Those that scored better than the first eligible one and would have passed the
+    // test and the materiality: the verdict names them with the reason.
     let better_set_aside: Vec<String> = candidates
         .iter()
         .take_while(|c| set_aside(c))
+        .filter(|c| c.p_value < opts.alpha && c.improvement >= opts.materiality)
         .map(|c| match &c.ruled_out {
             Some(why) => format!("{} is ruled out: {why}", c.name()),
             None => format!("{} is flagged: {}", c.name(), c.flags.join("; ")),

@@ -31,6 +31,8 @@ pub(crate) struct Scorer<'a> {
     pub alpha: f64,
     /// Smallest share of the baseline's loss a significant candidate removes.
     pub materiality: f64,
+    /// A baseline held-out loss at or below this is within the recordings' scatter.
+    pub mismatch_loss: f64,
 }
 
 impl Scorer<'_> {
@@ -104,6 +106,22 @@ impl Scorer<'_> {
                         crate::report::plus_minus(p.change, p.change_se),
                         par.lo,
                         par.hi
+                    ))
+                } else if self.base_mean <= self.mismatch_loss && p.change.abs() < 0.25 * par.scale
+                {
+                    // The base is already within about the scatter, and the change is
+                    // below the catalogue's resolution for the effect (its sensitivity
+                    // step): a model-form residue fitted, not a missing effect.
+                    Some(format!(
+                        "{}: the fitted change {} is below a quarter of its typical size \
+                         ({} {}) while the base scenario is within the recordings' scatter \
+                         (held-out loss {:.3} <= {})",
+                        p.effect.key(),
+                        crate::report::plus_minus(p.change, p.change_se),
+                        par.scale,
+                        par.unit,
+                        self.base_mean,
+                        self.mismatch_loss
                     ))
                 } else {
                     None
