@@ -18,11 +18,11 @@ const M: f64 = 1.1e-4;
 const MOBILE: usize = 500;
 const SETTLE: usize = 20_000;
 
-fn rough_bed() -> World {
+fn rough_bed(sleep: bool) -> World {
     let cfg = WorldConfig {
         gravity: DVec3::new(0.0, 0.0, -9.81),
         sleep: SleepConfig {
-            enabled: true,
+            enabled: sleep,
             ..SleepConfig::default()
         },
         ..WorldConfig::default()
@@ -57,8 +57,11 @@ fn rough_bed() -> World {
 
 /// Settles, then drags the block through the bed; `full` forces a full search at every
 /// build.
-fn plough(full: bool) -> World {
-    let mut w = rough_bed();
+fn plough(sleep: bool, full: bool) -> World {
+    plough_world(rough_bed(sleep), full)
+}
+
+fn plough_world(mut w: World, full: bool) -> World {
     let step = |w: &mut World| {
         if full {
             w.list.full_next = true;
@@ -83,7 +86,7 @@ fn plough(full: bool) -> World {
 
 #[test]
 fn partial_builds_give_the_bits_of_full_builds() {
-    let (partial, full) = (plough(false), plough(true));
+    let (partial, full) = (plough(true, false), plough(true, true));
     assert!(
         partial.list.partial_builds > 5,
         "the test must exercise partial builds: {} of {}",
@@ -98,8 +101,27 @@ fn partial_builds_give_the_bits_of_full_builds() {
     assert_eq!(a.angular_velocity, b.angular_velocity);
     // The block moved particles: the comparison is not of a bed at rest.
     let moved = (0..MOBILE)
-        .filter(|&i| (a.position[i] - rough_bed().particles().position[i]).length() > 2e-3)
+        .filter(|&i| (a.position[i] - rough_bed(true).particles().position[i]).length() > 2e-3)
         .count();
     assert!(moved > 10, "particles moved by the block: {moved}");
     assert_eq!(partial.list.history, full.list.history);
+}
+
+/// With sleeping, the pair pass scans only the owners near movers: the bits are those of
+/// scanning every owner and testing each pair (a pair is frozen when neither particle can
+/// move: both sleep, or one sleeps and the other is fixed).
+#[test]
+fn the_scan_set_gives_the_bits_of_scanning_every_owner() {
+    let scanned = plough(true, false);
+    let mut all = rough_bed(true);
+    all.scan_all = true;
+    let all = plough_world(all, false);
+    assert!(
+        scanned.awake_count() < MOBILE / 4,
+        "most of the bed sleeps: {} awake",
+        scanned.awake_count()
+    );
+    assert_eq!(scanned.particles().position, all.particles().position);
+    assert_eq!(scanned.particles().velocity, all.particles().velocity);
+    assert_eq!(scanned.list.history, all.list.history);
 }

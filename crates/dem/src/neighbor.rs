@@ -557,35 +557,6 @@ impl NeighborList {
             .map(|g| g.iter().copied().fold(f64::INFINITY, f64::min))
             .collect()
     }
-
-    /// For each chunk of `chunk` owners, the other chunks that hold one of their
-    /// partners, ascending, in CSR form: `(offsets, chunks)`, chunk c's being
-    /// `chunks[offsets[c]..offsets[c + 1]]`. A set, not a range: a bed whose fixed base
-    /// sits at the end of the arrays gives every bottom chunk partners far above it, and
-    /// a range would then take in every chunk between.
-    pub fn partner_chunks(&self, chunk: usize) -> (Vec<u32>, Vec<u32>) {
-        let n = self.offsets.len().saturating_sub(1);
-        let mut offsets = Vec::with_capacity(n.div_ceil(chunk) + 1);
-        let mut chunks = Vec::new();
-        let mut seen: Vec<u32> = Vec::new();
-        offsets.push(0u32);
-        for c in 0..n.div_ceil(chunk) {
-            let (lo, hi) = (c * chunk, ((c + 1) * chunk).min(n));
-            let (s, e) = (self.offsets[lo] as usize, self.offsets[hi] as usize);
-            seen.clear();
-            seen.extend(
-                self.partner[s..e]
-                    .iter()
-                    .map(|&j| j / chunk as u32)
-                    .filter(|&d| d != c as u32),
-            );
-            seen.sort_unstable();
-            seen.dedup();
-            chunks.extend_from_slice(&seen);
-            offsets.push(chunks.len() as u32);
-        }
-        (offsets, chunks)
-    }
 }
 
 #[cfg(test)]

@@ -306,18 +306,46 @@ impl World {
         // Two particles have closed their gap by at most twice the largest displacement
         // since the build: an owner whose smallest gap is wider has nothing touching.
         let closing = 2.0 * self.disp_bound2.sqrt() * (1.0 + 1e-9) + self.list.gap_margin;
-        // A chunk of owners is skipped when none of its gaps can have closed, or when it
-        // and every chunk holding a partner of it idle.
-        let (cp_off, cp) = (&self.chunk_partners.0, &self.chunk_partners.1);
+        // With sleeping, an owner is scanned only when it or one of its partners can move
+        // (free, and awake or woken): the rest of its pairs are frozen. The owners to scan
+        // are the movers and their lower partners (the transposed index), found from the
+        // chunks that are not idle.
+        let list = &self.list;
+        let mut chunk_scan = vec![!sleep_on; n_chunks];
+        if sleep_on {
+            let idle: Vec<bool> = (0..n_chunks).map(|c| self.chunk_idle(c)).collect();
+            let p = &self.particles;
+            let (active, scan) = (&mut self.pair_active, &mut self.pair_scan);
+            active.clear();
+            active.resize(n, false);
+            scan.clear();
+            scan.resize(n, false);
+            for c in 0..n_chunks {
+                if idle[c] && !self.scan_all {
+                    continue; // nothing in it can move
+                }
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    // (Tests set `scan_all` to check the scan set against scanning all.)
+                    let moves = p.mobility[i] == Mobility::Free
+                        && (!self.sleep[i].asleep || self.wake_now[i].load(Relaxed));
+                    if moves {
+                        active[i] = true;
+                    }
+                    if moves || self.scan_all {
+                        scan[i] = true;
+                        chunk_scan[c] = true;
+                        for &o in &list.rev_owner[list.rev_range(i)] {
+                            scan[o as usize] = true;
+                            chunk_scan[o as usize / CHUNK] = true;
+                        }
+                    }
+                }
+            }
+        }
+        // A chunk of owners is skipped when none of its gaps can have closed, or when none
+        // of its owners is to be scanned.
         let skip: Vec<bool> = (0..n_chunks)
-            .map(|c| {
-                self.chunk_gap[c] > closing
-                    || sleep_on
-                        && self.chunk_idle(c)
-                        && cp[cp_off[c] as usize..cp_off[c + 1] as usize]
-                            .iter()
-                            .all(|&d| self.chunk_idle(d as usize))
-            })
+            .map(|c| self.chunk_gap[c] > closing || !chunk_scan[c])
             .collect();
         if skip.iter().all(|&s| s) {
             // Nothing to compute (a bed at rest): no parallel pass at all.
@@ -357,12 +385,8 @@ impl World {
             &p.radius[..],
             &p.material[..],
         );
-        let (sleep, wake_now, pair_flag) = (&self.sleep, &self.wake_now, &self.pair_flag);
-        let mobility = &p.mobility[..];
-        // A fixed particle never moves: a pair of it and a sleeping particle is frozen.
-        let awake = |i: usize| {
-            mobility[i] == Mobility::Free && (!sleep[i].asleep || wake_now[i].load(Relaxed))
-        };
+        let pair_flag = &self.pair_flag;
+        let (active, scan) = (&self.pair_active[..], &self.pair_scan[..]);
         parts
             .into_par_iter()
             .enumerate()
@@ -383,14 +407,17 @@ impl World {
                     if gap > closing {
                         continue; // nothing can touch yet (and nothing touched: gap < 0)
                     }
+                    if sleep_on && !scan[i] {
+                        continue; // neither it nor a partner moves
+                    }
                     let x = pos[i];
                     let r = radius[i];
-                    let awake_i = !sleep_on || awake(i);
+                    let awake_i = !sleep_on || active[i];
                     for (k, &j) in (k0..k1).zip(&partner[k0..k1]) {
                         let kl = k - entry0;
                         let j = j as usize;
-                        if !awake_i && !awake(j) {
-                            continue; // both asleep: the pair is frozen
+                        if !awake_i && !active[j] {
+                            continue; // neither moves: the pair is frozen
                         }
                         let d = x - pos[j];
                         let rsum = r + radius[j];

@@ -121,9 +121,14 @@ pub struct World {
     pub(crate) pair_out: Vec<crate::step::PairForce>,
     /// Set during the pair pass on both particles of every touching pair.
     pub(crate) pair_flag: Vec<std::sync::atomic::AtomicBool>,
-    /// Per chunk of owners, the other chunks that hold one of their partners
-    /// (`NeighborList::partner_chunks`, CSR: offsets, then chunks).
-    pub(crate) chunk_partners: (Vec<u32>, Vec<u32>),
+    /// Per particle, with sleeping on, set at the start of the pair pass: whether it can
+    /// move this step (free, and awake or woken) ...
+    pub(crate) pair_active: Vec<bool>,
+    /// ... and whether its own entries are scanned (it or a partner can move).
+    pub(crate) pair_scan: Vec<bool>,
+    /// Scan every owner's entries, checking each pair (tests compare it with the scan
+    /// set). Always false outside the crate's tests.
+    pub(crate) scan_all: bool,
     /// Per chunk of owners, the smallest gap of the list (`NeighborList::min_gap`).
     pub(crate) chunk_gap: Vec<f64>,
     /// `wall_stride` entries per particle, laid out by chunk of the particle pass, then
@@ -348,7 +353,9 @@ impl World {
             pair_flag: (0..n)
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
-            chunk_partners: (Vec::new(), Vec::new()),
+            pair_active: Vec::new(),
+            pair_scan: Vec::new(),
+            scan_all: false,
             chunk_gap: Vec::new(),
             wall_history: vec![
                 TangentialState::default();
@@ -482,7 +489,6 @@ impl World {
             });
         self.r_max = self.particles.max_radius();
         self.disp_bound2 = 0.0;
-        self.chunk_partners = self.list.partner_chunks(crate::step::CHUNK);
         self.chunk_gap = self.list.chunk_min_gap(crate::step::CHUNK);
         // Walls a particle can reach before the next build (it moves less than half the
         // skin meanwhile); moving walls are always checked.
@@ -631,7 +637,9 @@ impl Clone for World {
             list: self.list.clone(),
             pair_out: self.pair_out.clone(),
             pair_flag: copy(&self.pair_flag),
-            chunk_partners: self.chunk_partners.clone(),
+            pair_active: self.pair_active.clone(),
+            pair_scan: self.pair_scan.clone(),
+            scan_all: self.scan_all,
             chunk_gap: self.chunk_gap.clone(),
             wall_history: self.wall_history.clone(),
             wall_stride: self.wall_stride,
