@@ -9,7 +9,9 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use carve_harness::ensemble::{check_scenario, DrawSource, EnsembleOptions};
+use carve_harness::ensemble::{
+    check, check_scenario, rig_for, run_ensemble, DrawSource, EnsembleOptions, RigSource,
+};
 use carve_harness::metrics::{band, score};
 use carve_harness::validate::{run_against, set_tracks, validate, Check, ModelRun, Options};
 use carve_harness::{read_set, TrackOptions};
@@ -277,5 +279,51 @@ fn shipped_sets_pass_the_shipped_spring_scenarios() {
             }
         }
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The check's calibration: "trials" and ensembles both drawn from the spring model
+/// itself (five and eight seeded runs through the rig, independent seeds), twelve
+/// times. The family-wise level is 0.95, so about one failure in twenty is expected;
+/// the stated limit is at most 2 of 12 (a check that fails its own model more often is
+/// miscalibrated). R600 at 10 mm, 0.85 s.
+#[test]
+fn the_check_fails_its_own_model_rarely() {
+    let dir = common::temp("ensemble-calibration");
+    board_case(&dir, "r600", 0.122, 3);
+    let set = read_set(&dir.join("recordings/r600")).unwrap();
+    let scenario = dir.join("scenarios/r600-spring.ron");
+    let rig = rig_for(&set).unwrap();
+    let track = TrackOptions::default();
+    let seeded = |runs: usize, seed: u64| {
+        let opts = EnsembleOptions {
+            recorded_draws: false,
+            runs,
+            seed,
+            ..EnsembleOptions::default()
+        };
+        run_ensemble(&set, &scenario, &rig, &opts, &track).unwrap()
+    };
+    let mut failed = Vec::new();
+    for k in 0..12u64 {
+        let trials = seeded(5, 1000 + k);
+        let ensemble = seeded(8, 2000 + k);
+        let c = check(
+            &trials,
+            &ensemble,
+            0.01,
+            &EnsembleOptions::default(),
+            RigSource::Provenance,
+            DrawSource::Seeded,
+            2000 + k,
+        )
+        .unwrap();
+        eprintln!("pair {k}: inside {:.2}, passes {}", c.fraction_xy, c.passes);
+        if !c.passes {
+            failed.push((k, c.failures));
+        }
+    }
+    eprintln!("failed {} of 12: {failed:?}", failed.len());
+    assert!(failed.len() <= 2, "{failed:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
