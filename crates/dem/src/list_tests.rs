@@ -9,8 +9,8 @@ use glam::{DQuat, DVec3};
 use crate::lattice::{hex_cover, pour_cloud};
 use crate::mesh::box_mesh;
 use crate::{
-    ContactParams, MaterialTable, MeshShape, Mobility, ParticleSpec, Particles, RigidBody,
-    SleepConfig, World, WorldConfig,
+    ContactParams, MaterialTable, MeshShape, Mobility, ParticleSpec, Particles, PlaneWall,
+    RigidBody, SleepConfig, World, WorldConfig,
 };
 
 const R: f64 = 7e-3;
@@ -40,7 +40,7 @@ fn rough_bed(sleep: bool) -> World {
         .unwrap();
     let (lx, ly) = (0.3, 0.3);
     let mut ps = Particles::new();
-    let (cloud, _) = pour_cloud(MOBILE, R, (0.0, lx), (0.0, ly), 2.2 * R, 0.5, 3).unwrap();
+    let (cloud, _) = pour_cloud(MOBILE, R, (0.0, lx), (R, ly), 2.2 * R, 0.5, 3).unwrap();
     for x in cloud {
         ps.push(ParticleSpec::at_rest(x, R, M, snow)).unwrap();
     }
@@ -52,7 +52,10 @@ fn rough_bed(sleep: bool) -> World {
     let (v, t) = box_mesh(DVec3::new(0.02, 0.012, 0.01));
     let shape = Arc::new(MeshShape::new(v, t, "block").unwrap());
     let block = RigidBody::kinematic(shape, steel, DVec3::new(0.1, 0.1, 0.5), DQuat::IDENTITY);
-    World::new(cfg, m, ps, vec![], vec![block]).unwrap()
+    // A side wall beside the block's path: particles it pushes sideways come within the
+    // wall's reach between builds.
+    let wall = PlaneWall::new(DVec3::ZERO, DVec3::Y, snow).unwrap();
+    World::new(cfg, m, ps, vec![wall], vec![block]).unwrap()
 }
 
 /// Settles, then drags the block through the bed; `full` forces a full search at every
@@ -75,7 +78,7 @@ fn plough_world(mut w: World, full: bool) -> World {
         let b = w.body_mut(0).unwrap();
         // From upstream of the bed, its base 1 mm below the first mobile layer's top
         // (centres about 1.63 R above the base's).
-        b.position = DVec3::new(-0.025, 0.15, 2.63 * R - 1e-3 + 0.01);
+        b.position = DVec3::new(-0.025, 0.022, 2.63 * R - 1e-3 + 0.01);
         b.velocity = DVec3::new(0.4, 0.0, 0.0);
     }
     for _ in 0..3_000 {
@@ -124,4 +127,54 @@ fn the_scan_set_gives_the_bits_of_scanning_every_owner() {
     assert_eq!(scanned.particles().position, all.particles().position);
     assert_eq!(scanned.particles().velocity, all.particles().velocity);
     assert_eq!(scanned.list.history, all.list.history);
+}
+
+/// A particle crossing a still field of particles towards a wall, without gravity: every
+/// build is partial (one particle moves), and the wall it comes within reach of after
+/// the first build still stops it, as with full builds.
+#[test]
+fn a_partial_build_finds_the_walls_a_moved_particle_reaches() {
+    let run = |full: bool| {
+        let mut m = MaterialTable::new();
+        let snow = m.add("snow");
+        m.set_pair(snow, snow, ContactParams::paper_particle())
+            .unwrap();
+        let mut ps = Particles::new();
+        for a in 0..10 {
+            for b in 0..10 {
+                let x = DVec3::new(0.1 + 3.0 * R * a as f64, 0.05 + 3.0 * R * b as f64, 0.0);
+                ps.push(ParticleSpec::at_rest(x, R, M, snow)).unwrap();
+            }
+        }
+        let mut mover = ParticleSpec::at_rest(DVec3::new(0.0, 0.2, 0.0), R, M, snow);
+        mover.velocity = DVec3::new(0.0, -1.0, 0.0);
+        ps.push(mover).unwrap();
+        let wall = PlaneWall::new(DVec3::ZERO, DVec3::Y, snow).unwrap();
+        let cfg = WorldConfig {
+            gravity: DVec3::ZERO,
+            ..WorldConfig::default()
+        };
+        let mut w = World::new(cfg, m, ps, vec![wall], vec![]).unwrap();
+        for _ in 0..25_000 {
+            if full {
+                w.list.full_next = true;
+            }
+            w.step().unwrap();
+        }
+        w
+    };
+    let (partial, full) = (run(false), run(true));
+    assert!(
+        partial.list.partial_builds > 100,
+        "{}",
+        partial.list.partial_builds
+    );
+    // It ends at the wall (the dashpot takes most of its energy), not through it.
+    let y = partial.particles().position[100].y;
+    assert!(
+        y > 0.9 * R && y < 0.05,
+        "the wall stopped the mover: y = {y}"
+    );
+    assert_eq!(partial.particles().position, full.particles().position);
+    assert_eq!(partial.particles().velocity, full.particles().velocity);
 }

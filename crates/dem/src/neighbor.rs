@@ -123,6 +123,56 @@ impl CellGrid {
 /// One owner's entries while a list is built: partners, history, touching, smallest gap.
 type OwnerList = (Vec<u32>, Vec<TangentialState>, Vec<bool>, f64);
 
+/// A list's CSR arrays while a build assembles them, owner after owner.
+struct Assembly {
+    offsets: Vec<u32>,
+    partner: Vec<u32>,
+    history: Vec<TangentialState>,
+    touching: Vec<bool>,
+    min_gap: Vec<f64>,
+}
+
+impl Assembly {
+    fn with_capacity(owners: usize, entries: usize) -> Self {
+        let mut offsets = Vec::with_capacity(owners + 1);
+        offsets.push(0);
+        Self {
+            offsets,
+            partner: Vec::with_capacity(entries),
+            history: Vec::with_capacity(entries),
+            touching: Vec::with_capacity(entries),
+            min_gap: Vec::with_capacity(owners),
+        }
+    }
+
+    /// The next owner's entries.
+    fn push(&mut self, (js, hist, touch, gap): OwnerList) {
+        self.partner.extend_from_slice(&js);
+        self.history.extend_from_slice(&hist);
+        self.touching.extend_from_slice(&touch);
+        self.min_gap.push(gap);
+        self.offsets.push(self.partner.len() as u32);
+    }
+
+    /// Owners `from..to` of `old`, unchanged: copied as one run, offsets shifted.
+    fn copy_run(&mut self, old: &NeighborList, from: usize, to: usize) {
+        if from == to {
+            return;
+        }
+        let (s, e) = (old.offsets[from] as usize, old.offsets[to] as usize);
+        let base = self.partner.len() as u32;
+        self.offsets.extend(
+            old.offsets[from + 1..=to]
+                .iter()
+                .map(|&o| o - s as u32 + base),
+        );
+        self.partner.extend_from_slice(&old.partner[s..e]);
+        self.history.extend_from_slice(&old.history[s..e]);
+        self.touching.extend_from_slice(&old.touching[s..e]);
+        self.min_gap.extend_from_slice(&old.min_gap[from..to]);
+    }
+}
+
 /// Half Verlet list in CSR form: each pair appears once, under its lower-indexed particle
 /// (the *owner*), partners ascending, with a transposed index (`rev_*`) that gives every
 /// particle the entries in which it is the partner, owners ascending. A step computes
@@ -171,6 +221,10 @@ pub struct NeighborList {
     pub full_next: bool,
     /// Builds so far that searched only the particles that had moved.
     pub partial_builds: u64,
+    /// The particles that had moved, when the last build was partial (`None` after a
+    /// full one): what else was computed per particle at a build needs redoing only
+    /// for them.
+    pub last_moved: Option<Vec<u32>>,
 }
 
 /// A partial build searches only the particles that moved since the last build; past
@@ -372,33 +426,18 @@ impl NeighborList {
                 .iter()
                 .map(|&i| self.range(i as usize).len())
                 .sum::<usize>();
-        let mut offsets = Vec::with_capacity(n + 1);
-        let mut partner = Vec::with_capacity(total);
-        let mut history = Vec::with_capacity(total);
-        let mut touching = Vec::with_capacity(total);
-        let mut min_gap = Vec::with_capacity(n);
-        offsets.push(0u32);
-        let mut next = owners.iter().zip(lists).peekable();
-        for i in 0..n {
-            if next.peek().is_some_and(|(&o, _)| o as usize == i) {
-                let (_, (js, hist, touch, gap)) = next.next().expect("peeked");
-                min_gap.push(gap);
-                partner.extend_from_slice(&js);
-                history.extend_from_slice(&hist);
-                touching.extend_from_slice(&touch);
-            } else {
-                let r = self.range(i);
-                min_gap.push(self.min_gap[i]);
-                partner.extend_from_slice(&self.partner[r.clone()]);
-                history.extend_from_slice(&self.history[r.clone()]);
-                touching.extend_from_slice(&self.touching[r]);
-            }
-            offsets.push(partner.len() as u32);
+        let mut out = Assembly::with_capacity(n, total);
+        let mut done = 0;
+        for (&o, owned) in owners.iter().zip(lists) {
+            let o = o as usize;
+            out.copy_run(self, done, o);
+            out.push(owned);
+            done = o + 1;
         }
-        self.finish(
-            pos, r_max, grid, offsets, partner, history, touching, min_gap,
-        );
+        out.copy_run(self, done, n);
+        self.finish(pos, r_max, grid, out);
         self.partial_builds += 1;
+        self.last_moved = Some(moved);
     }
 
     /// One owner's entries for its sorted partners `js`: the history of the pairs that
@@ -474,39 +513,25 @@ impl NeighborList {
             })
             .collect();
         let total: usize = lists.iter().map(|l| l.0.len()).sum();
-        let mut offsets = Vec::with_capacity(n + 1);
-        let mut partner = Vec::with_capacity(total);
-        let mut history = Vec::with_capacity(total);
-        let mut touching = Vec::with_capacity(total);
-        let mut min_gap = Vec::with_capacity(n);
-        offsets.push(0u32);
-        for (js, hist, touch, gap) in lists {
-            min_gap.push(gap);
-            partner.extend_from_slice(&js);
-            history.extend_from_slice(&hist);
-            touching.extend_from_slice(&touch);
-            offsets.push(partner.len() as u32);
+        let mut out = Assembly::with_capacity(n, total);
+        for owned in lists {
+            out.push(owned);
         }
-        self.finish(
-            pos, r_max, grid, offsets, partner, history, touching, min_gap,
-        );
+        self.finish(pos, r_max, grid, out);
         self.full_next = false;
+        self.last_moved = None;
     }
 
     /// Installs a new list and builds what derives from it: the transposed index, the
     /// reference positions, the round-off allowance.
-    #[allow(clippy::too_many_arguments)]
-    fn finish(
-        &mut self,
-        pos: &[DVec3],
-        r_max: f64,
-        grid: CellGrid,
-        offsets: Vec<u32>,
-        partner: Vec<u32>,
-        history: Vec<TangentialState>,
-        touching: Vec<bool>,
-        min_gap: Vec<f64>,
-    ) {
+    fn finish(&mut self, pos: &[DVec3], r_max: f64, grid: CellGrid, out: Assembly) {
+        let Assembly {
+            offsets,
+            partner,
+            history,
+            touching,
+            min_gap,
+        } = out;
         let n = pos.len();
         let total = partner.len();
         // The transposed index: counting sort by partner, filled in owner order.

@@ -495,8 +495,7 @@ impl World {
         let skin = self.config.skin;
         let p = &self.particles;
         let walls = &self.walls;
-        self.wall_near.resize(p.len(), 0);
-        for (i, near) in self.wall_near.iter_mut().enumerate() {
+        let near = |i: usize| {
             let mut m = 0u64;
             for (w, wall) in walls.iter().enumerate() {
                 if wall.velocity != DVec3::ZERO || wall.distance(p.position[i]) < p.radius[i] + skin
@@ -504,7 +503,22 @@ impl World {
                     m |= 1 << w;
                 }
             }
-            *near = m;
+            m
+        };
+        match &self.list.last_moved {
+            // After a partial build only the particles that moved can have come nearer a
+            // wall (walls changed by hand force a full one).
+            Some(moved) if self.wall_near.len() == p.len() => {
+                for &i in moved {
+                    self.wall_near[i as usize] = near(i as usize);
+                }
+            }
+            _ => {
+                self.wall_near.resize(p.len(), 0);
+                for (i, m) in self.wall_near.iter_mut().enumerate() {
+                    *m = near(i);
+                }
+            }
         }
     }
 
