@@ -15,7 +15,7 @@ use crate::error::BedError;
 use crate::spec::{Base, BedSpec, Layout, SlopeGeometry};
 
 /// Bumped whenever the meaning of a cached bed changes.
-const BED_FORMAT: &str = "carve-bed v3 / carve-dem 0.1";
+const BED_FORMAT: &str = "carve-bed v4 / carve-dem 0.1";
 
 /// Material ids of a bed world.
 #[derive(Clone, Copy, Debug)]

@@ -485,12 +485,12 @@ pub fn report(v: &Validation) -> String {
             s,
             "\n**The DEM bed.** The shipped DEM scenarios pour Table 2's particles, with the \
              calibrated friction, onto a rough base of fixed particles (`docs/dem-bed.md`). \
-             At paper scale the boards cut a groove about 2 mm deep under the loaded edge and \
-             turn by their sidecut (R600 > R1000 > Rst across the slope at 0.8 s, edge and \
-             attack angles growing as the radius shrinks); R600 and R1000 run slower than on \
-             the spring model, Rst does not. The reduced beds do not show the trend, and it \
-             rests on one pour: the study of every reading and its numbers is \
-             `docs/bed-study.md`."
+             Over three pours at paper scale the boards cut a groove 1.1-2.6 mm deep under \
+             the loaded edge, edge and attack angles grow as the sidecut radius shrinks on \
+             every pour, and the DEM boards run slower than on the spring model (Rst not on \
+             one pour); the turn order R600 > R1000 > Rst holds in the mean but on one pour \
+             of three, and the reduced beds do not show it: the study of every reading and \
+             its numbers is `docs/bed-study.md`."
         );
     }
     check_section(&mut s, v);
