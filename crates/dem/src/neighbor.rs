@@ -609,12 +609,23 @@ mod tests {
         // touched just before an earlier search (it then never skips that owner, as a
         // touching entry makes both do), or where both are ≤ 0: the owner is never
         // skipped by either. An update never skips what the full build scans.
+        let (mut open, mut kept_closed) = (0, 0);
         for (i, (&ga, &gb)) in a.min_gap.iter().zip(&b.min_gap).enumerate() {
             assert!(
                 ga == gb || ga == f64::NEG_INFINITY || ga <= 0.0 && gb <= 0.0,
                 "owner {i}: gap {ga} against {gb}"
             );
+            if gb > 0.0 {
+                open += 1;
+                kept_closed += usize::from(ga != gb);
+            }
         }
+        // ... and that conservative −∞ stays rare: of the owners the full build could
+        // skip, the update scans needlessly at most 5 % (here up to 24 of about 1,720).
+        assert!(
+            kept_closed * 20 <= open,
+            "{kept_closed} of {open} skippable owners kept as never skipped"
+        );
     }
 
     /// A partial update gives the list a full rebuild gives, history included, over

@@ -299,33 +299,35 @@ impl World {
         }
     }
 
-    fn pass_pairs_with<L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
+    /// Which owners and chunks the pair pass scans this step, into the reused buffers
+    /// `pair_active`, `pair_scan` and `pair_skip`. With sleeping, an owner is scanned only
+    /// when it or one of its partners can move (free, and awake or woken): the rest of its
+    /// pairs are frozen. The owners to scan are the movers and their lower partners (the
+    /// transposed index), found from the chunks that are not idle. A chunk of owners is
+    /// skipped when none of its gaps can have closed (`closing`), or when none of its
+    /// owners is to be scanned.
+    fn mark_pair_scan(&mut self, closing: f64) {
         let n = self.particles.len();
         let n_chunks = n.div_ceil(CHUNK);
         let sleep_on = self.config.sleep.enabled;
-        // Two particles have closed their gap by at most twice the largest displacement
-        // since the build: an owner whose smallest gap is wider has nothing touching.
-        let closing = 2.0 * self.disp_bound2.sqrt() * (1.0 + 1e-9) + self.list.gap_margin;
-        // With sleeping, an owner is scanned only when it or one of its partners can move
-        // (free, and awake or woken): the rest of its pairs are frozen. The owners to scan
-        // are the movers and their lower partners (the transposed index), found from the
-        // chunks that are not idle.
-        let list = &self.list;
-        let mut chunk_scan = vec![!sleep_on; n_chunks];
+        let mut active = std::mem::take(&mut self.pair_active);
+        let mut scan = std::mem::take(&mut self.pair_scan);
+        // Whether a chunk has an owner to scan, then (below) whether it is skipped.
+        let mut chunk = std::mem::take(&mut self.pair_skip);
+        chunk.clear();
+        chunk.resize(n_chunks, !sleep_on);
         if sleep_on {
-            let idle: Vec<bool> = (0..n_chunks).map(|c| self.chunk_idle(c)).collect();
-            let p = &self.particles;
-            let (active, scan) = (&mut self.pair_active, &mut self.pair_scan);
             active.clear();
             active.resize(n, false);
             scan.clear();
             scan.resize(n, false);
+            let (p, list) = (&self.particles, &self.list);
             for c in 0..n_chunks {
-                if idle[c] && !self.scan_all {
+                // (Tests set `scan_all` to check the scan set against scanning all.)
+                if self.chunk_idle(c) && !self.scan_all {
                     continue; // nothing in it can move
                 }
                 for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                    // (Tests set `scan_all` to check the scan set against scanning all.)
                     let moves = p.mobility[i] == Mobility::Free
                         && (!self.sleep[i].asleep || self.wake_now[i].load(Relaxed));
                     if moves {
@@ -333,20 +335,32 @@ impl World {
                     }
                     if moves || self.scan_all {
                         scan[i] = true;
-                        chunk_scan[c] = true;
+                        chunk[c] = true;
                         for &o in &list.rev_owner[list.rev_range(i)] {
                             scan[o as usize] = true;
-                            chunk_scan[o as usize / CHUNK] = true;
+                            chunk[o as usize / CHUNK] = true;
                         }
                     }
                 }
             }
         }
-        // A chunk of owners is skipped when none of its gaps can have closed, or when none
-        // of its owners is to be scanned.
-        let skip: Vec<bool> = (0..n_chunks)
-            .map(|c| self.chunk_gap[c] > closing || !chunk_scan[c])
-            .collect();
+        for (c, flag) in chunk.iter_mut().enumerate() {
+            *flag = self.chunk_gap[c] > closing || !*flag;
+        }
+        self.pair_active = active;
+        self.pair_scan = scan;
+        self.pair_skip = chunk;
+    }
+
+    fn pass_pairs_with<L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
+        let n = self.particles.len();
+        let n_chunks = n.div_ceil(CHUNK);
+        let sleep_on = self.config.sleep.enabled;
+        // Two particles have closed their gap by at most twice the largest displacement
+        // since the build: an owner whose smallest gap is wider has nothing touching.
+        let closing = 2.0 * self.disp_bound2.sqrt() * (1.0 + 1e-9) + self.list.gap_margin;
+        self.mark_pair_scan(closing);
+        let skip = &self.pair_skip[..];
         if skip.iter().all(|&s| s) {
             // Nothing to compute (a bed at rest): no parallel pass at all.
             return vec![PairStats::default(); n_chunks];

@@ -126,6 +126,8 @@ pub struct World {
     pub(crate) pair_active: Vec<bool>,
     /// ... and whether its own entries are scanned (it or a partner can move).
     pub(crate) pair_scan: Vec<bool>,
+    /// Per chunk of owners: whether the pair pass skips it this step.
+    pub(crate) pair_skip: Vec<bool>,
     /// Scan every owner's entries, checking each pair (tests compare it with the scan
     /// set). Always false outside the crate's tests.
     pub(crate) scan_all: bool,
@@ -355,6 +357,7 @@ impl World {
                 .collect(),
             pair_active: Vec::new(),
             pair_scan: Vec::new(),
+            pair_skip: Vec::new(),
             scan_all: false,
             chunk_gap: Vec::new(),
             wall_history: vec![
@@ -653,6 +656,7 @@ impl Clone for World {
             pair_flag: copy(&self.pair_flag),
             pair_active: self.pair_active.clone(),
             pair_scan: self.pair_scan.clone(),
+            pair_skip: self.pair_skip.clone(),
             scan_all: self.scan_all,
             chunk_gap: self.chunk_gap.clone(),
             wall_history: self.wall_history.clone(),
