@@ -1,5 +1,5 @@
 //! Atomic file output: every file goes to a temporary name in its own directory
-//! (`.NAME.tmp-PID`), is synced, and is renamed onto its final name only when complete.
+//! (`.NAME.tmp-PID-N`), is synced, and is renamed onto its final name only when complete.
 //! A reader therefore sees the old file, no file, or the whole new one; never a
 //! truncated one. A failed or abandoned write removes its temporary file.
 //!
@@ -13,6 +13,7 @@ use std::fmt;
 use std::fs::File;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The step of an atomic write that failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,14 +86,31 @@ fn cause(e: &io::Error) -> &'static str {
     }
 }
 
-/// The temporary name used for `path`: `.NAME.tmp-PID` in the same directory, so the
-/// rename never crosses a file system.
-pub fn temp_path(path: &Path) -> PathBuf {
+/// A fresh temporary name for `path`: `.NAME.tmp-PID-N` in the same directory (so the
+/// rename never crosses a file system), `N` counting this process's writes, so two
+/// threads writing the same file at once (two sweep points settling one bed) never
+/// share a temporary file; the last rename wins with a whole file either way.
+fn temp_path(path: &Path) -> PathBuf {
+    static WRITES: AtomicU64 = AtomicU64::new(0);
+    let n = WRITES.fetch_add(1, Ordering::Relaxed);
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    path.with_file_name(format!(".{name}.tmp-{}-{n}", std::process::id()))
+}
+
+/// True for a name [`AtomicFile`] gives its temporary files (`.NAME.tmp-PID-N`): what a
+/// killed process leaves behind, never a finished output.
+pub fn is_temp_name(name: &str) -> bool {
+    name.starts_with('.')
+        && name.rsplit_once(".tmp-").is_some_and(|(_, tail)| {
+            let mut parts = tail.split('-');
+            let ok = |p: Option<&str>| {
+                p.is_some_and(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()))
+            };
+            ok(parts.next()) && ok(parts.next()) && parts.next().is_none()
+        })
 }
 
 /// Writes `bytes` to `path` atomically: temporary file, `fsync`, rename. On error the
@@ -137,11 +155,16 @@ impl AtomicFile {
     pub fn create(path: impl AsRef<Path>) -> Result<AtomicFile, WriteError> {
         let path = path.as_ref().to_path_buf();
         let tmp = temp_path(&path);
-        let file = File::create(&tmp).map_err(|source| WriteError {
-            path: path.clone(),
-            step: Step::Create,
-            source,
-        })?;
+        // create_new: never truncate a file this name already has.
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+            .map_err(|source| WriteError {
+                path: path.clone(),
+                step: Step::Create,
+                source,
+            })?;
         Ok(AtomicFile {
             path,
             tmp,
@@ -263,13 +286,42 @@ mod tests {
     #[test]
     fn failed_create_names_the_file_and_leaves_nothing() {
         let d = scratch("blocked");
-        let p = d.join("summary.json");
-        // A directory where the temporary file would go: creating it fails.
-        std::fs::create_dir(temp_path(&p)).unwrap();
+        // The "directory" is a plain file: the temporary file cannot be created in it.
+        std::fs::write(d.join("out"), b"not a dir").unwrap();
+        let p = d.join("out").join("summary.json");
         let e = write_atomic(&p, b"{}").unwrap_err();
         assert_eq!(e.step, Step::Create);
-        assert!(e.to_string().contains("summary.json"), "{e}");
-        assert!(!p.exists());
+        assert!(e.to_string().contains("out/summary.json"), "{e}");
+        assert_eq!(entries(&d), vec!["out"]);
+    }
+
+    #[test]
+    fn temporary_names_are_fresh_and_recognised() {
+        let p = Path::new("/x/timeseries.csv");
+        let (a, b) = (temp_path(p), temp_path(p));
+        assert_ne!(a, b);
+        let name = a.file_name().unwrap().to_str().unwrap();
+        assert!(name.starts_with(".timeseries.csv.tmp-"), "{name}");
+        assert!(is_temp_name(name), "{name}");
+        assert!(!is_temp_name("timeseries.csv"));
+        assert!(!is_temp_name(".timeseries.csv.tmp-12"));
+        assert!(!is_temp_name(".a.tmp-1-x"));
+    }
+
+    #[test]
+    fn concurrent_writers_of_one_file_each_leave_a_whole_file() {
+        let d = scratch("threads");
+        let p = d.join("bed.bin");
+        std::thread::scope(|s| {
+            for i in 0..8u8 {
+                let p = &p;
+                s.spawn(move || write_atomic(p, vec![i; 1 << 16]).unwrap());
+            }
+        });
+        let got = std::fs::read(&p).unwrap();
+        assert_eq!(got.len(), 1 << 16);
+        assert!(got.iter().all(|&b| b == got[0]));
+        assert_eq!(entries(&d), vec!["bed.bin"]);
     }
 
     #[test]
@@ -283,7 +335,6 @@ mod tests {
         assert_eq!(e.step, Step::Rename);
         assert!(e.to_string().contains("out.csv"), "{e}");
         assert!(p.join("keep").is_file());
-        assert!(!temp_path(&p).exists());
         assert_eq!(entries(&d), vec!["out.csv"]);
     }
 
