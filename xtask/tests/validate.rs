@@ -1,0 +1,141 @@
+//! `cargo xtask validate --quick` writes the same summary.json as the library job that
+//! `carve validate --quick` calls with the same arguments (crates/cli/tests/jobs_cmd.rs
+//! checks the carve binary against the same call); each task's `--help` works.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use clap::Parser;
+
+fn xtask() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("xtask-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A scenarios folder holding only R600 on the linear spring model (its board path made
+/// absolute): the DEM model is reported as not run, so the comparison takes seconds.
+fn spring_only(dir: &Path) -> PathBuf {
+    let sc = dir.join("scenarios");
+    std::fs::create_dir_all(&sc).unwrap();
+    let board = std::fs::canonicalize(root().join("scenarios/boards/r600.ron")).unwrap();
+    let text = std::fs::read_to_string(root().join("scenarios/paper/r600-spring.ron"))
+        .unwrap()
+        .replace(
+            "\"../boards/r600.ron\"",
+            &format!("{:?}", board.display().to_string()),
+        );
+    std::fs::write(sc.join("r600-spring.ron"), text).unwrap();
+    sc
+}
+
+/// summary.json without wall times and the output folder.
+fn normalised(path: &Path) -> serde_json::Value {
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.remove("wall_s");
+                m.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    strip(&mut v);
+    v["options"]
+        .as_object_mut()
+        .expect("summary.json has options")
+        .remove("out");
+    v
+}
+
+#[derive(Parser)]
+struct Carve {
+    #[command(flatten)]
+    args: carve_jobs::validate::ValidateArgs,
+}
+
+#[test]
+fn validate_quick_is_the_library_job() {
+    let dir = temp("validate");
+    let sc = spring_only(&dir);
+    let flags = |out: &Path| -> Vec<String> {
+        [
+            "--quick",
+            "--boards",
+            "r600",
+            "--ensemble",
+            "2",
+            "--scenarios",
+            &sc.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let a = dir.join("xtask");
+    let o = xtask()
+        .arg("validate")
+        .args(flags(&a))
+        .args(["--threads", "2"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let b = dir.join("library");
+    let args = Carve::try_parse_from(std::iter::once("validate".to_string()).chain(flags(&b)))
+        .unwrap()
+        .args;
+    carve_jobs::validate::run(&args).unwrap();
+    let (va, vb) = (
+        normalised(&a.join("summary.json")),
+        normalised(&b.join("summary.json")),
+    );
+    assert_eq!(va["boards"][0]["key"], "r600");
+    assert_eq!(va["options"]["ensemble"]["runs"], 2);
+    assert!(
+        va == vb,
+        "cargo xtask validate and the library job wrote different summaries"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn each_task_has_help() {
+    for (task, needle) in [
+        ("validate", "--ensemble-dem"),
+        ("calibrate", "--target-angle"),
+        ("bench", "--export-lammps"),
+        ("diagnose", "concealed-drag"),
+        ("bed-study", "--readings"),
+    ] {
+        let o = xtask().args([task, "--help"]).output().unwrap();
+        assert!(
+            o.status.success(),
+            "xtask {task} --help: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let help = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            help.contains(needle),
+            "xtask {task} --help lacks {needle}:\n{help}"
+        );
+    }
+    let o = xtask()
+        .args(["diagnose", "--threads", "0"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success(), "a zero thread count is refused");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--threads"));
+}
