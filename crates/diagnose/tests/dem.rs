@@ -1,8 +1,16 @@
-//! The proof on a reduced DEM bed: a
-//! board–particle friction set wrong is concealed in the truth; diagnose, given the base
-//! DEM scenario and the recordings, must find it, recover it and shrink the error. The
-//! bed is 2,000 Table 2 particles on a 0.4 × 0.9 m strip and the runs last 0.4 s (each
-//! about 10 s on this machine), so the candidates are limited to two.
+//! The proof on a reduced DEM bed: a board–particle friction set wrong is concealed in
+//! the truth; diagnose, given the base DEM scenario and the recordings, must find it
+//! against drag, recover it and shrink the error.
+//!
+//! What a DEM run costs is its steps times the awake particles near the board (the
+//! others sleep): a shorter run alone barely helps. So the bed is a monolayer of 660
+//! particles of 10 mm radius (mass scaled with r³ from Table 2's 7 mm, 1.1e-4 kg; about
+//! half as many under the board) on a 0.3 × 0.85 m strip, which allows a step of 2e-5 s
+//! instead of 1e-5 s (the particle–particle tangential limit grows with √m); the board
+//! meets the bed through a 20 mm contact mesh and the runs last 0.3 s. A run takes
+//! about 3 s instead of 8–19 s. Forward selection is off (one effect at most) and two
+//! candidates compete: 16 DEM runs in all (4 synthesised trials, the base, 11 of the
+//! diagnosis).
 
 mod common;
 
@@ -10,24 +18,41 @@ use carve_diagnose::{Effect, Options};
 use carve_scenario::SnowModel;
 use common::*;
 
+/// The concealed change of the board–particle friction (static and dynamic).
+const TRUTH_DELTA_MU: f64 = 0.03;
+/// Stated tolerance: the recovered change within 10 % of the truth.
+const REL_TOL: f64 = 0.10;
+/// Stated tolerance: the board-centre RMSE falls at least this many times.
+const RMSE_FACTOR: f64 = 3.0;
+
 #[test]
 fn friction_set_wrong_is_found_on_a_reduced_dem_bed() {
+    let t0 = std::time::Instant::now();
     let dir = temp("dem");
     let mut base =
         carve_scenario::load(&root().join("scenarios/paper/r600-dem-quick.ron")).unwrap();
     let truth_rig =
         carve_scenario::load(&root().join("scenarios/truth/r600-spring-truth.ron")).unwrap();
     base.board = coarse_board(&dir);
-    base.slope.width_m = 0.4;
-    base.slope.length_m = 0.9;
+    base.slope.width_m = 0.3;
+    base.slope.length_m = 0.85;
     base.slope.start_from_top_m = 0.27;
-    base.duration_s = 0.4;
+    base.duration_s = 0.3;
+    base.time_step_s = 2e-5;
     base.sensor = truth_rig.sensor.clone();
     base.scatter = truth_rig.scatter.clone();
-    let SnowModel::Dem { bed, .. } = &mut base.snow else {
+    let SnowModel::Dem {
+        bed,
+        contact_mesh_m,
+        ..
+    } = &mut base.snow
+    else {
         panic!("a DEM scenario")
     };
-    bed.particles = 2_000;
+    *contact_mesh_m = 0.02;
+    bed.radius_m = 0.01;
+    bed.mass_kg = 1.1e-4 * (0.01f64 / 0.007).powi(3);
+    bed.particles = 660;
     // The monolayer on a friction plane: this proves the diagnosis machinery on a DEM
     // bed whose response is smooth in the friction; the shipped carving reading is a
     // random poured bed whose runs depend on the packing (docs/bed-study.md).
@@ -41,14 +66,27 @@ fn friction_set_wrong_is_found_on_a_reduced_dem_bed() {
     let SnowModel::Dem { board_contact, .. } = &mut truth.snow else {
         unreachable!()
     };
-    board_contact.mu_static += 0.03;
-    board_contact.mu_dynamic += 0.03;
+    board_contact.mu_static += TRUTH_DELTA_MU;
+    board_contact.mu_dynamic += TRUTH_DELTA_MU;
     let (b, set) = case("dem", &dir, &truth, &base, 4, 5);
     let mut opts = Options::new(&b, &set);
     opts.effects = vec![Effect::Friction, Effect::Drag];
-    opts.pairs_from_top = 1;
+    opts.pairs_from_top = 0;
+    opts.max_effects = 1;
     opts.max_iterations = 3;
     let d = carve_diagnose::diagnose(&opts, &mut |l| eprintln!("{l}")).expect("diagnose");
     assert_eq!(d.model, "dem");
-    assert_found(&d, Effect::Friction, 0.03, 0.2, 3.0);
+    assert_found(&d, Effect::Friction, TRUTH_DELTA_MU, REL_TOL, RMSE_FACTOR);
+    // Drag competed and lost: a friction change is not taken for drag.
+    let drag = d
+        .candidates
+        .iter()
+        .find(|c| c.effects == [Effect::Drag])
+        .expect("drag was refined");
+    assert!(!drag.significant || drag.score > d.candidates[0].score);
+    eprintln!(
+        "dem proof: {} diagnosis simulations, {:.1} s in all",
+        d.simulations,
+        t0.elapsed().as_secs_f64()
+    );
 }
