@@ -1,5 +1,6 @@
 //! `carve run SCENARIO --out DIR`: runs a scenario and writes `timeseries.csv` and
-//! `summary.json` (`docs/outputs.md`), with a progress bar on stderr.
+//! `summary.json` (`docs/outputs.md`), with a progress bar on stderr; with
+//! `--vtk-every S` also a ParaView time series (`crate::vtk_series`).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -23,6 +24,22 @@ pub struct RunArgs {
     /// `summary.json`.
     #[arg(long)]
     pub force: bool,
+    /// Write a ParaView time series every S seconds of simulated time: the board's mesh
+    /// at its pose and, on a DEM bed, the particles (`vtk/*.vtp`, listed with their
+    /// times in `board.pvd` and `particles.pvd`; docs/outputs.md).
+    #[arg(long, value_name = "S", value_parser = positive_seconds)]
+    pub vtk_every: Option<f64>,
+    /// Worker threads.
+    #[command(flatten)]
+    pub threads: carve_jobs::Threads,
+}
+
+/// Parses a positive, finite number of seconds.
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("`{s}` is not a positive number of seconds")),
+    }
 }
 
 /// What can go wrong in `carve run`.
@@ -42,6 +59,13 @@ pub enum RunCmdError {
     /// The output directory cannot be used, or an output file cannot be written.
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
+    /// An output file could not be written (the error names it); nothing was left under
+    /// its name.
+    #[error(transparent)]
+    Write(#[from] carve_io::WriteError),
+    /// The ParaView series could not be set up (the message names the file).
+    #[error("--vtk-every: {0}")]
+    Series(String),
     /// Serialising the summary failed.
     #[error("summary.json: {0}")]
     Json(#[from] serde_json::Error),
@@ -51,8 +75,19 @@ pub enum RunCmdError {
 pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
     // Refuse a non-empty output directory before the (possibly long) run.
     crate::output::check(&args.out, args.force)?;
-    let mut prepared = carve_scenario::prepare_file(&args.scenario)?;
+    // A relative bed cache folder is the shared one under the data root, wherever the
+    // command runs (carve_jobs::paths).
+    let mut scenario = carve_scenario::load(&args.scenario)?;
+    carve_jobs::paths::anchor_cache(&mut scenario);
+    let mut prepared = scenario.prepare(&args.scenario)?;
     crate::output::prepare(&args.out, args.force)?;
+    let series = match args.vtk_every {
+        Some(every) => Some(
+            crate::vtk_series::install(&mut prepared, &args.out, every)
+                .map_err(RunCmdError::Series)?,
+        ),
+        None => None,
+    };
 
     let total = ((prepared.config.duration / prepared.config.dt) - 1e-9).ceil() as u64;
     let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
@@ -98,10 +133,10 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
     })?;
 
     let csv_path = args.out.join("timeseries.csv");
-    let file = std::fs::File::create(&csv_path).map_err(io_err(&csv_path))?;
-    let mut w = std::io::BufWriter::new(file);
+    let mut w = carve_io::AtomicFile::create(&csv_path)?;
     carve_scenario::output::write_timeseries(&mut w, &result).map_err(io_err(&csv_path))?;
     w.flush().map_err(io_err(&csv_path))?;
+    w.commit()?;
 
     // The snow model's own outputs (the DEM bed's groove).
     let path_xy: Vec<(f64, f64)> = result
@@ -126,7 +161,29 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
     let summary = carve_scenario::output::summary(&prepared, &result, wall_s);
     let json_path = args.out.join("summary.json");
     let text = serde_json::to_string_pretty(&summary)?;
-    std::fs::write(&json_path, text + "\n").map_err(io_err(&json_path))?;
+    carve_io::write_atomic(&json_path, text + "\n")?;
+    if let Some(series) = &series {
+        let (frames, particles, bytes, write_s) = series.summary();
+        eprintln!(
+            "wrote {frames} frames every {} s into {}/vtk ({}); open {}",
+            args.vtk_every.unwrap_or_default(),
+            args.out.display(),
+            if particles {
+                format!(
+                    "particles {:.2} MB a frame, {:.3} s to write one",
+                    bytes as f64 / 1e6,
+                    write_s / frames.max(1) as f64
+                )
+            } else {
+                "board only: no particles on this snow model".to_string()
+            },
+            if particles {
+                "board.pvd and particles.pvd"
+            } else {
+                "board.pvd"
+            }
+        );
+    }
 
     let fmt = |v: &serde_json::Value, scale: f64, unit: &str| {
         v.as_f64()
