@@ -279,7 +279,7 @@ pub fn write_outputs(
     let mut value = serde_json::to_value(&summary)?;
     value["placement_sink_m"] = snow.placement_sink_m().into();
     value["placement_note"] = snow.placement_note().into();
-    std::fs::write(&json, serde_json::to_string_pretty(&value)? + "\n")?;
+    carve_io::write_atomic(&json, serde_json::to_string_pretty(&value)? + "\n")?;
     files.push(json);
     if path.len() >= 2 {
         let (mut x0, mut x1, mut y0, mut y1) = (

@@ -28,10 +28,15 @@ fn write(path: &Path, text: &str) -> Result<(), CalibrateError> {
             source,
         })?;
     }
-    std::fs::write(path, text).map_err(|source| CalibrateError::Io {
-        path: path.to_path_buf(),
-        action: "cannot write",
-        source,
+    // Atomic: a failed write (disk full, permission) leaves no partial file.
+    carve_io::write_atomic(path, text).map_err(|e| CalibrateError::Io {
+        path: e.path,
+        action: match e.step {
+            carve_io::Step::Create => "cannot create a temporary file next to",
+            carve_io::Step::Rename => "cannot rename the finished temporary file onto",
+            _ => "cannot write",
+        },
+        source: e.source,
     })
 }
 

@@ -40,18 +40,17 @@ pub fn run(args: &BoardArgs) -> Result<(), BoardCmdError> {
     crate::output::prepare(&args.out, args.force)?;
 
     let stl = args.out.join("board.stl");
-    let file = std::fs::File::create(&stl).map_err(io_err(&stl))?;
-    board
-        .write_stl(std::io::BufWriter::new(file))
-        .map_err(io_err(&stl))?;
+    let mut file = crate::output::create_file(&stl)?;
+    board.write_stl(&mut file).map_err(io_err(&stl))?;
+    file.commit().map_err(crate::output::OutputError::from)?;
 
     let svg = args.out.join("outline.svg");
-    std::fs::write(&svg, board.outline_svg()).map_err(io_err(&svg))?;
+    crate::output::write_file(&svg, board.outline_svg())?;
 
     let report = board.mass_report();
     let json = args.out.join("mass.json");
     let text = serde_json::to_string_pretty(&report)?;
-    std::fs::write(&json, text + "\n").map_err(io_err(&json))?;
+    crate::output::write_file(&json, text + "\n")?;
 
     println!(
         "{}: {:.1} g, cog ({:.2}, {:.2}, {:.2}) mm, {} triangles, {} base elements, \

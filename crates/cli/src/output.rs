@@ -1,5 +1,8 @@
 //! A command's outputs: the directory, refused when it exists and is not empty (unless
 //! forced) and created when it does not exist, and the errors of writing files into it.
+//! Files are written atomically through `carve-io` ([`write_file`], [`create_file`]): a
+//! temporary name in the same directory, synced, renamed when complete, so a failed or
+//! interrupted command never leaves a truncated file under its final name.
 
 use std::path::{Path, PathBuf};
 
@@ -23,6 +26,21 @@ pub enum OutputError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// An output file could not be written (the error names it, the step and the cause);
+    /// nothing was left under its name.
+    #[error(transparent)]
+    Write(#[from] carve_io::WriteError),
+}
+
+/// Writes `bytes` to `path` atomically.
+pub fn write_file(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), OutputError> {
+    Ok(carve_io::write_atomic(path, bytes)?)
+}
+
+/// Opens `path` for a streaming writer; it appears under its name only on
+/// [`carve_io::AtomicFile::commit`].
+pub fn create_file(path: &Path) -> Result<carve_io::AtomicFile, OutputError> {
+    Ok(carve_io::AtomicFile::create(path)?)
 }
 
 /// Refuses a non-empty `out` unless `force`, without touching anything.

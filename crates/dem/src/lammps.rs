@@ -2,7 +2,6 @@
 //! exactly the same packing (`docs/bench/peers/README.md`).
 
 use std::fmt::Write as _;
-use std::io;
 use std::path::Path;
 
 use crate::particles::{Mobility, Particles};
@@ -13,7 +12,14 @@ use crate::particles::{Mobility, Particles};
 /// covers); `types` atom types are declared (at least 2; LIGGGHTS needs spare types for
 /// its walls). The box is the particles' bounds padded by `pad` (m) on every side.
 /// Positions are written with 17 significant digits, so they read back bit for bit.
-pub fn write_data(path: &Path, particles: &Particles, types: usize, pad: f64) -> io::Result<()> {
+/// The file is written atomically ([`carve_io::write_atomic`]): an error (disk full,
+/// permission) names the file and leaves no partial file under its name.
+pub fn write_data(
+    path: &Path,
+    particles: &Particles,
+    types: usize,
+    pad: f64,
+) -> Result<(), carve_io::WriteError> {
     let n = particles.len();
     let (mut lo, mut hi) = (
         glam::DVec3::splat(f64::INFINITY),
@@ -72,7 +78,7 @@ pub fn write_data(path: &Path, particles: &Particles, types: usize, pad: f64) ->
             w.z
         );
     }
-    std::fs::write(path, s)
+    carve_io::write_atomic(path, s)
 }
 
 #[cfg(test)]

@@ -1,6 +1,5 @@
 //! Writing a plan into a sweep directory and running its points.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -30,19 +29,14 @@ fn write_err(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory, then a
-/// rename, so a reader sees the old file, or none, or the whole new one.
+/// Writes `bytes` to `path` atomically ([`carve_io::write_atomic`]: a temporary file in
+/// the same directory, synced, then renamed), so a reader sees the old file, or none, or
+/// the whole new one; a failed write leaves no partial file and names `path`.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let mut f = std::fs::File::create(&tmp).map_err(write_err(&tmp))?;
-    f.write_all(bytes).map_err(write_err(&tmp))?;
-    f.sync_all().map_err(write_err(&tmp))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(write_err(path))
+    carve_io::write_atomic(path, bytes).map_err(|e| SweepError::Write {
+        path: e.path,
+        source: e.source,
+    })
 }
 
 /// Where a point stands in a sweep directory.
