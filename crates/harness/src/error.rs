@@ -68,6 +68,13 @@ pub enum CsvProblem {
     /// Too few samples of a stream to make a trajectory.
     #[error("fewer than two {0}")]
     TooShort(&'static str),
+    /// The last line has no final newline: the file was most likely cut while being
+    /// written or copied (a number cut short still parses), so it is not trusted.
+    #[error(
+        "the last line has no final newline: the file looks cut short (a number cut inside \
+         still parses); re-export or re-copy it, or end the line if it is complete"
+    )]
+    NoFinalNewline,
     /// Anything else, described.
     #[error("{0}")]
     Other(String),
@@ -109,6 +116,50 @@ pub enum RecordingError {
         /// What is wrong.
         message: String,
     },
+    /// A file could not be written (the error names it, the step and the cause); no
+    /// partial file was left under its name.
+    #[error(transparent)]
+    Write(#[from] carve_io::WriteError),
+    /// A file is larger than the reader accepts: it would exhaust memory.
+    #[error(
+        "{}: {size} bytes, more than the {limit} bytes a {what} may have (about {estimate}); \
+         refusing to read it",
+        path.display()
+    )]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size, bytes.
+        size: u64,
+        /// The limit, bytes.
+        limit: u64,
+        /// What kind of file.
+        what: &'static str,
+        /// What the size would mean (rows, seconds of recording).
+        estimate: String,
+    },
+    /// A trial is much shorter than the others of its set: a file cut at a line end, or a
+    /// trial stopped early. It would shrink the window every trial is compared over.
+    #[error(
+        "{}:{line}: trial `{id}` spans {span_s:.3} s of camera frames, the set's median is \
+         {median_s:.3} s (a trial under {ratio} of the median is refused): a file cut short? \
+         Re-export it, or remove it from metadata.json's `trials` to validate without it",
+        path.display()
+    )]
+    ShortTrial {
+        /// The trial's CSV.
+        path: PathBuf,
+        /// Its last line (where the cut would be).
+        line: usize,
+        /// The trial's id.
+        id: String,
+        /// Its camera span, s.
+        span_s: f64,
+        /// The median span of the set's trials, s.
+        median_s: f64,
+        /// The ratio below which a trial is refused.
+        ratio: f64,
+    },
     /// A trial's CSV is malformed.
     #[error("{}:{line}:{column}: {problem}", path.display())]
     Csv {
@@ -129,7 +180,10 @@ impl RecordingError {
         match self {
             RecordingError::Csv { line, .. } | RecordingError::Metadata { line, .. } => Some(*line),
             RecordingError::MetadataField { line, .. } => *line,
-            RecordingError::Io { .. } => None,
+            RecordingError::ShortTrial { line, .. } => Some(*line),
+            RecordingError::Io { .. }
+            | RecordingError::Write(_)
+            | RecordingError::TooLarge { .. } => None,
         }
     }
 }
@@ -182,6 +236,10 @@ pub enum HarnessError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// An output file could not be written (the error names it, the step and the
+    /// cause); no partial file was left under its name.
+    #[error(transparent)]
+    Write(#[from] carve_io::WriteError),
     /// A figure could not be made.
     #[error(transparent)]
     Plot(#[from] carve_plot::PlotError),

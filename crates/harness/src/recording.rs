@@ -266,19 +266,17 @@ pub fn trial_csv(camera: &[CameraFrame], imu: &[ImuSample], raw: bool) -> String
 }
 
 /// Writes a set: `metadata.json` and each trial's CSV into `dir` (which must exist).
+/// Each file is written atomically (`carve-io`), the metadata last, so a set whose
+/// writing failed has no metadata naming a missing or partial trial.
 pub fn write_set(
     dir: &Path,
     meta: &Metadata,
     trials: &[(Vec<CameraFrame>, Vec<ImuSample>)],
     raw: bool,
 ) -> Result<(), RecordingError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| RecordingError::Io { path, source }
-    };
     for (entry, (cam, imu)) in meta.trials.iter().zip(trials) {
         let p = dir.join(&entry.file);
-        std::fs::write(&p, trial_csv(cam, imu, raw)).map_err(io(&p))?;
+        carve_io::write_atomic(&p, trial_csv(cam, imu, raw))?;
     }
     let p = dir.join(METADATA_FILE);
     let text = serde_json::to_string_pretty(meta).map_err(|e| RecordingError::Metadata {
@@ -287,32 +285,108 @@ pub fn write_set(
         column: 0,
         message: e.to_string(),
     })?;
-    std::fs::write(&p, text + "\n").map_err(io(&p))?;
+    carve_io::write_atomic(&p, text + "\n")?;
     Ok(())
 }
 
-/// Reads a set from its folder: the metadata, then every trial.
+/// The largest `metadata.json` the reader accepts, bytes (a real one is a few kB).
+pub const MAX_METADATA_BYTES: u64 = 16 << 20;
+/// The largest trial CSV the reader accepts, bytes: about 2 million rows of the
+/// format's ~130 bytes, hours of camera and sensor data at rig rates.
+pub const MAX_TRIAL_BYTES: u64 = 256 << 20;
+/// A trial whose camera frames span less than this fraction of the median span of its
+/// set's trials is refused ([`RecordingError::ShortTrial`]).
+pub const SHORT_TRIAL_RATIO: f64 = 0.75;
+
+/// Reads `path` to a string, refusing a file over `limit` bytes before reading it.
+fn read_bounded(
+    path: &Path,
+    limit: u64,
+    what: &'static str,
+    estimate: impl Fn(u64) -> String,
+) -> Result<String, RecordingError> {
+    let io = |source| RecordingError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let size = std::fs::metadata(path).map_err(io)?.len();
+    if size > limit {
+        return Err(RecordingError::TooLarge {
+            path: path.to_path_buf(),
+            size,
+            limit,
+            what,
+            estimate: estimate(size),
+        });
+    }
+    std::fs::read_to_string(path).map_err(io)
+}
+
+/// Reads a set from its folder: the metadata, then every trial. Files over
+/// [`MAX_METADATA_BYTES`] or [`MAX_TRIAL_BYTES`] are refused before they are read, and a
+/// trial much shorter than the others of its set (see [`check_trial_spans`]) is refused.
 pub fn read_set(dir: &Path) -> Result<RecordingSet, RecordingError> {
     let mpath = dir.join(METADATA_FILE);
-    let text = std::fs::read_to_string(&mpath).map_err(|source| RecordingError::Io {
-        path: mpath.clone(),
-        source,
+    let text = read_bounded(&mpath, MAX_METADATA_BYTES, "metadata.json", |size| {
+        format!("{} MiB of JSON", size >> 20)
     })?;
     let meta = parse_metadata(&text, &mpath)?;
     let mut trials = Vec::with_capacity(meta.trials.len());
+    let rate = meta.camera_rate_hz.max(meta.imu_rate_hz);
     for entry in &meta.trials {
         let p = dir.join(&entry.file);
-        let text = std::fs::read_to_string(&p).map_err(|source| RecordingError::Io {
-            path: p.clone(),
-            source,
+        let text = read_bounded(&p, MAX_TRIAL_BYTES, "trial CSV", |size| {
+            let rows = size / 130;
+            format!(
+                "{rows} rows of ~130 bytes, {:.0} s at the metadata's {rate} Hz",
+                rows as f64 / rate
+            )
         })?;
         trials.push(parse_trial(&text, &p, &entry.id, &meta)?);
     }
+    check_trial_spans(&trials)?;
     Ok(RecordingSet {
         dir: dir.to_path_buf(),
         meta,
         trials,
     })
+}
+
+/// Refuses a trial whose camera frames span less than [`SHORT_TRIAL_RATIO`] of the median
+/// span of the set's trials. Such a trial is almost always a file cut at a line end (or a
+/// run stopped early); accepted, it would shrink the window in which every trial, and so
+/// every model, is compared, and the report would blame the models for the short window.
+/// A set of one trial is not checked.
+pub fn check_trial_spans(trials: &[TrialData]) -> Result<(), RecordingError> {
+    let span = |t: &TrialData| match (t.camera.first(), t.camera.last()) {
+        (Some(a), Some(b)) => b.t - a.t,
+        _ => 0.0,
+    };
+    if trials.len() < 2 {
+        return Ok(());
+    }
+    let mut spans: Vec<f64> = trials.iter().map(span).collect();
+    spans.sort_by(f64::total_cmp);
+    let m = spans.len();
+    let median = if m % 2 == 1 {
+        spans[m / 2]
+    } else {
+        0.5 * (spans[m / 2 - 1] + spans[m / 2])
+    };
+    for t in trials {
+        let s = span(t);
+        if s < SHORT_TRIAL_RATIO * median {
+            return Err(RecordingError::ShortTrial {
+                path: t.path.clone(),
+                line: t.camera.last().map_or(0, |c| c.line),
+                id: t.id.clone(),
+                span_s: s,
+                median_s: median,
+                ratio: SHORT_TRIAL_RATIO,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Parses and checks `metadata.json` text; `path` names it in errors.
@@ -484,7 +558,8 @@ fn parse_header(line: &str, path: &Path) -> Result<Columns, RecordingError> {
 /// columns, wrong units), the field count of each row, numbers (non-finite refused),
 /// strictly increasing times (duplicates and steps back refused), groups of cells all
 /// present or all empty, gaps in each stream up to the metadata's limit, unit
-/// quaternions, and at least two camera frames and two sensor samples.
+/// quaternions, at least two camera frames and two sensor samples, and a final newline
+/// (a file without one is refused as cut short).
 pub fn parse_trial(
     text: &str,
     path: &Path,
@@ -503,6 +578,11 @@ pub fn parse_trial(
         .map(|(_, l)| l)
         .ok_or_else(|| err(1, 0, CsvProblem::Other("empty file: no header".into())))?;
     let cols = parse_header(header_line.trim_start_matches('\u{feff}'), path)?;
+    if !text.ends_with('\n') {
+        // A copy or export cut inside the last number leaves a row that still has every
+        // field and parses: only the missing newline shows it.
+        return Err(err(text.lines().count(), 0, CsvProblem::NoFinalNewline));
+    }
     let gap_limit = meta.gap_limit_s();
     let mut camera: Vec<CameraFrame> = Vec::new();
     let mut imu: Vec<ImuSample> = Vec::new();

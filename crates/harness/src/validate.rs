@@ -906,7 +906,8 @@ pub fn postures_figure(v: &Validation) -> Figure {
 }
 
 /// Writes report.md, summary.json and both figures (PNG and SVG) into `out` (created
-/// if missing); returns the files written.
+/// if missing); returns the files written. The text files are written atomically
+/// (`carve-io`): a failed write leaves no partial file under its name.
 pub fn write_outputs(v: &Validation, out: &Path) -> Result<Vec<PathBuf>, HarnessError> {
     std::fs::create_dir_all(out).map_err(|source| HarnessError::Io {
         path: out.to_path_buf(),
@@ -914,10 +915,7 @@ pub fn write_outputs(v: &Validation, out: &Path) -> Result<Vec<PathBuf>, Harness
     })?;
     let write = |name: &str, text: String| -> Result<PathBuf, HarnessError> {
         let p = out.join(name);
-        std::fs::write(&p, text).map_err(|source| HarnessError::Io {
-            path: p.clone(),
-            source,
-        })?;
+        carve_io::write_atomic(&p, text)?;
         Ok(p)
     };
     let mut files = vec![write("report.md", report(v))?];
