@@ -34,32 +34,28 @@ pub fn path_for(dir: &Path, key: u64) -> PathBuf {
     dir.join(format!("bed-{key:016x}.bin"))
 }
 
-/// Writes `state` under `key` (to a temporary file first, then renamed, so a crash never
-/// leaves a half-written bed under the real name).
-pub fn save(path: &Path, key: u64, state: &WorldState) -> std::io::Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let payload = encode(state);
-    let mut out = Vec::with_capacity(payload.len() + 40);
+/// Writes `state` under `key` atomically ([`carve_io::write_atomic`]: a temporary file
+/// of this process and write, synced, then renamed), so a crash never leaves a
+/// half-written bed under the real name, and two runs (or two sweep points in one
+/// process) settling the same bed at once each write their own file and the rename
+/// makes one of the identical results the cache.
+pub fn save(path: &Path, key: u64, state: &WorldState) -> Result<(), carve_io::WriteError> {
+    let out = framed(key, state.position.len(), &encode(state));
+    carve_io::write_atomic_in_new_dir(path, &out)
+}
+
+/// The file's bytes: the 44-byte header (magic, version, key, particle count, payload
+/// length, payload checksum), then the payload.
+fn framed(key: u64, particles: usize, payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(payload.len() + 44);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
     out.extend_from_slice(&key.to_le_bytes());
-    out.extend_from_slice(&(state.position.len() as u64).to_le_bytes());
+    out.extend_from_slice(&(particles as u64).to_le_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
-    out.extend_from_slice(&payload);
-    // A temporary name of this process and call: two runs (or two sweep points in one
-    // process) settling the same bed at once each write their own file, and the rename
-    // makes one of the identical results the cache.
-    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = path.with_extension(format!("tmp.{}.{call}", std::process::id()));
-    let written = std::fs::write(&tmp, &out).and_then(|()| std::fs::rename(&tmp, path));
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
+    out.extend_from_slice(&fnv1a(payload).to_le_bytes());
+    out.extend_from_slice(payload);
+    out
 }
 
 /// Reads the bed stored under `key` for `particles` particles.
@@ -108,7 +104,8 @@ pub fn load(path: &Path, key: u64, particles: usize) -> Result<WorldState, Cache
     if fnv1a(payload) != sum {
         return Err(bad("checksum mismatch: the file is corrupt".into()));
     }
-    decode(payload, n).ok_or_else(|| bad("payload does not decode".into()))
+    decode(payload, n)
+        .ok_or_else(|| bad("payload does not decode (wrong length or a non-finite value)".into()))
 }
 
 fn put_vec(out: &mut Vec<u8>, v: DVec3) {
@@ -188,7 +185,8 @@ fn decode(b: &[u8], n: usize) -> Option<WorldState> {
     let steps = r.u64()?;
     let mut arrays = [Vec::new(), Vec::new(), Vec::new()];
     for a in arrays.iter_mut() {
-        a.reserve(n);
+        // Bounded by what the payload can hold: a wrong count never reserves memory.
+        a.reserve(n.min(b.len() / 24));
         for _ in 0..n {
             a.push(r.vec()?);
         }
@@ -208,6 +206,19 @@ fn decode(b: &[u8], n: usize) -> Option<WorldState> {
         return None;
     }
     let [position, velocity, angular_velocity] = arrays;
+    // A file that passed its checksum may still have been written from a blown-up
+    // state: refuse non-finite values here rather than hand them to the solver.
+    let finite = time.is_finite()
+        && position
+            .iter()
+            .chain(&velocity)
+            .chain(&angular_velocity)
+            .all(|v| v.is_finite())
+        && pair_history.iter().all(|(_, _, h)| h.xi.is_finite())
+        && wall_history.iter().all(|(_, _, h)| h.xi.is_finite());
+    if !finite {
+        return None;
+    }
     Some(WorldState {
         time,
         steps,
@@ -218,4 +229,136 @@ fn decode(b: &[u8], n: usize) -> Option<WorldState> {
         wall_history,
         asleep,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    //! The bed-cache reader fuzzed (proptest): random bytes, truncations, single-byte
+    //! changes, a framed payload of garbage, non-finite values and huge counts are all
+    //! refused as unusable, never a panic or a huge allocation.
+
+    use super::*;
+    use proptest::prelude::*;
+
+    const KEY: u64 = 0x1234_5678_9abc_def0;
+
+    fn state() -> WorldState {
+        let v = |a: f64| DVec3::new(a, -0.5 * a, 0.007 + a);
+        let h = |a: f64| TangentialState {
+            xi: v(a) * 1e-6,
+            sliding: a > 0.1,
+        };
+        WorldState {
+            time: 0.0,
+            steps: 0,
+            position: vec![v(0.01), v(0.02), v(0.03)],
+            velocity: vec![v(0.0); 3],
+            angular_velocity: vec![v(0.2), v(0.0), v(-0.1)],
+            pair_history: vec![(0, 1, h(0.05)), (1, 0, h(-0.05)), (1, 2, h(0.2))],
+            wall_history: vec![(2, 0, h(0.3))],
+            asleep: vec![false, true, true],
+        }
+    }
+
+    fn dir() -> PathBuf {
+        let d = std::env::temp_dir().join(format!("carve-bed-cache-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// Loads `bytes` written to a scratch file named `name`.
+    fn load_bytes(name: &str, bytes: &[u8], particles: usize) -> Result<WorldState, CacheMiss> {
+        let p = dir().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        load(&p, KEY, particles)
+    }
+
+    fn unusable_naming_file(r: Result<WorldState, CacheMiss>, name: &str) -> Result<(), String> {
+        match r {
+            Err(CacheMiss::Unusable(why)) if why.contains(name) => Ok(()),
+            other => Err(format!(
+                "expected an unusable file naming {name}, got {other:?}"
+            )),
+        }
+    }
+
+    #[test]
+    fn round_trip_and_atomic_save() {
+        let p = dir().join("round").join("bed.bin");
+        save(&p, KEY, &state()).unwrap();
+        assert_eq!(load(&p, KEY, 3).unwrap(), state());
+        let names: Vec<_> = std::fs::read_dir(p.parent().unwrap())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["bed.bin"]);
+    }
+
+    #[test]
+    fn failed_save_leaves_no_partial_file_and_names_it() {
+        // A plain file where the cache folder should be.
+        let block = dir().join("blocked");
+        std::fs::write(&block, b"x").unwrap();
+        let p = block.join("bed-00.bin");
+        let e = save(&p, KEY, &state()).unwrap_err();
+        assert!(e.to_string().contains("bed-00.bin"), "{e}");
+        assert!(!p.exists());
+    }
+
+    #[test]
+    fn non_finite_values_under_a_good_checksum_are_refused() {
+        for k in 0..4 {
+            let mut s = state();
+            match k {
+                0 => s.position[1].x = f64::NAN,
+                1 => s.angular_velocity[2].z = f64::INFINITY,
+                2 => s.pair_history[0].2.xi.y = f64::NEG_INFINITY,
+                _ => s.time = f64::NAN,
+            }
+            let bytes = framed(KEY, 3, &encode(&s));
+            unusable_naming_file(load_bytes("nonfinite.bin", &bytes, 3), "nonfinite.bin").unwrap();
+        }
+    }
+
+    #[test]
+    fn a_huge_particle_count_is_refused_without_allocating() {
+        // Header and checksum agree, the count is absurd: the reader must not reserve it.
+        let n = usize::MAX / 4;
+        let bytes = framed(KEY, n, &encode(&state()));
+        unusable_naming_file(load_bytes("huge.bin", &bytes, n), "huge.bin").unwrap();
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+        #[test]
+        fn random_bytes_are_refused(bytes in prop::collection::vec(any::<u8>(), 0..600)) {
+            prop_assert!(unusable_naming_file(load_bytes("random.bin", &bytes, 3), "random.bin").is_ok());
+        }
+
+        #[test]
+        fn a_truncated_file_is_refused(k in 0usize..1000) {
+            let full = framed(KEY, 3, &encode(&state()));
+            let cut = &full[..k.min(full.len() - 1)];
+            prop_assert!(unusable_naming_file(load_bytes("cut.bin", cut, 3), "cut.bin").is_ok());
+        }
+
+        #[test]
+        fn any_changed_byte_is_refused(at in 0usize..1000, xor in 1u8..=255) {
+            let mut b = framed(KEY, 3, &encode(&state()));
+            let at = at % b.len();
+            b[at] ^= xor;
+            prop_assert!(unusable_naming_file(load_bytes("flip.bin", &b, 3), "flip.bin").is_ok());
+        }
+
+        /// Garbage framed with a correct header and checksum reaches the decoder, which
+        /// must refuse it without panicking (counts in it are arbitrary).
+        #[test]
+        fn framed_garbage_never_panics(
+            payload in prop::collection::vec(any::<u8>(), 0..2000),
+            n in prop::sample::select(vec![0usize, 1, 3, 20, 1 << 40]),
+        ) {
+            let _ = load_bytes("framed.bin", &framed(KEY, n, &payload), n);
+        }
+    }
 }
