@@ -7,8 +7,8 @@
 //!   `.pvd` collection that lists a time series' frames ([`pvd`]). The arrays are stored
 //!   raw in an appended block (`<AppendedData encoding="raw">`, little endian, each array
 //!   preceded by its length in bytes as a 64-bit unsigned integer, `header_type="UInt64"`),
-//!   which ParaView and VTK read directly; a 22,821-particle frame with five point arrays
-//!   is about 2.6 MB.
+//!   which ParaView and VTK read directly: 121 bytes a particle with three vectors, a
+//!   scalar, a flag and an index (2.8 MB for 22,821 particles).
 
 use std::fmt::Write as _;
 use std::io;
@@ -145,6 +145,8 @@ pub enum PointData<'a> {
     Vectors(&'a [DVec3]),
     /// One `UInt8` per point (flags such as awake, 0 or 1).
     Flags(&'a [u8]),
+    /// One `UInt32` per point (indices such as the particle's index in the world).
+    Ids(&'a [u32]),
 }
 
 impl PointData<'_> {
@@ -153,6 +155,7 @@ impl PointData<'_> {
             PointData::Scalars(v) => v.len(),
             PointData::Vectors(v) => v.len(),
             PointData::Flags(v) => v.len(),
+            PointData::Ids(v) => v.len(),
         }
     }
 }
@@ -262,6 +265,10 @@ pub fn vtp_points(points: &[DVec3], data: &[(&str, PointData<'_>)]) -> io::Resul
             PointData::Scalars(v) => a.f64s(Some(name), v),
             PointData::Vectors(v) => a.vec3s(Some(name), v),
             PointData::Flags(v) => a.u8s(Some(name), v),
+            PointData::Ids(v) => {
+                let b: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+                a.array("UInt32", Some(name), 1, &b);
+            }
         }
     }
     a.xml.push_str("      </PointData>\n      <Points>\n");
