@@ -398,10 +398,12 @@ mod tests {
     #[test]
     fn a_quick_pour_times_the_same_steps_on_one_and_two_threads() {
         let mut w = pour(4).unwrap();
-        w.run(200).unwrap();
-        let one = time("pour", &w, 50, 1).unwrap();
-        let two = time("pour", &w, 50, 2).unwrap();
-        assert_eq!((one.steps, one.threads, two.threads), (50, 1, 2));
+        // Until the block has landed: the timed steps then have contacts to sum.
+        w.run(20_000).unwrap();
+        let one = time("pour", &w, 200, 1).unwrap();
+        let two = time("pour", &w, 200, 2).unwrap();
+        assert!(one.contacts_last_step > 0, "the timed steps have contacts");
+        assert_eq!((one.steps, one.threads, two.threads), (200, 1, 2));
         assert_eq!(one.particles, w.particles().len());
         assert_eq!(
             one.max_speed_m_s.to_bits(),
