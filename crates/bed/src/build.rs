@@ -49,6 +49,10 @@ pub enum Origin {
     },
 }
 
+/// The most grid cells of 2.4 particle radii a bed's slope may have (the layouts lay the
+/// slope out in such cells; the paper's slope has about 14,000).
+pub const MAX_SLOPE_CELLS: f64 = 1e8;
+
 /// Checks the spec's fields.
 pub fn validate(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(), BedError> {
     let pos = |field: &'static str, v: f64| {
@@ -83,6 +87,45 @@ pub fn validate(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(), BedError> {
             field: "particles",
             value: "0".into(),
             valid: "must be at least 1".into(),
+        });
+    }
+    // Refuse up front what cannot fit in memory, before the layout's checks, which lay
+    // the particles out. The layouts grid the slope in cells of 2.4 radii (the pour) or
+    // of a particle (the hexagonal layers): a slope of too many such cells is refused.
+    let cell = 2.4 * spec.radius_m;
+    let cells = (geom.length_m / cell) * (geom.width_m / cell);
+    if cells.is_nan() || cells > MAX_SLOPE_CELLS {
+        return Err(BedError::Invalid {
+            field: "radius_m",
+            value: spec.radius_m.to_string(),
+            valid: format!(
+                "the {} m × {} m slope is about {cells:.3e} cells of 2.4 radii, more than the \
+                 {MAX_SLOPE_CELLS:.0e} the bed's layouts may grid (about {:.1} GB): a smaller \
+                 slope or larger particles",
+                geom.length_m,
+                geom.width_m,
+                cells * 4.0 / 1e9
+            ),
+        });
+    }
+    // ~1 KB per particle in the solver, the rough base's fixed particles included.
+    let base = match spec.base {
+        Base::RoughParticles { .. } => {
+            geom.length_m * geom.width_m / (2.0 * 3f64.sqrt() * spec.radius_m * spec.radius_m)
+        }
+        Base::FrictionPlane { .. } => 0.0,
+    };
+    let total = spec.particles as f64 + base;
+    let bytes = total * 1024.0;
+    let limit = 8u64 << 30;
+    if bytes > limit as f64 {
+        return Err(BedError::Invalid {
+            field: "particles",
+            value: spec.particles.to_string(),
+            valid: format!(
+                "needs about {bytes:.0} bytes for {total:.0} particles ({base:.0} of them the \
+                 rough base's), more than the {limit} bytes this machine class allows"
+            ),
         });
     }
     if !(spec.wall_mu.is_finite() && spec.wall_mu >= 0.0) {
@@ -141,18 +184,6 @@ pub fn validate(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(), BedError> {
                 ),
             });
         }
-    }
-    // Refuse up front what cannot fit in memory: ~1 KB per particle in the solver.
-    let bytes = spec.particles as u64 * 1024;
-    let limit = 8u64 << 30;
-    if bytes > limit {
-        return Err(BedError::Invalid {
-            field: "particles",
-            value: spec.particles.to_string(),
-            valid: format!(
-                "needs about {bytes} bytes, more than the {limit} bytes this machine class allows"
-            ),
-        });
     }
     Ok(())
 }

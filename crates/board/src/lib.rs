@@ -150,6 +150,8 @@ impl Board {
                 f.line = locate_field(text, &f.field);
                 BoardError::Invalid(f)
             }
+            // Should not happen for a spec that passed its checks; still name the file.
+            BoardError::Mesh(m) => BoardError::Mesh(format!("{m} (board file {})", path.display())),
             other => other,
         })
     }

@@ -186,6 +186,10 @@ fn check_range(
     Ok(())
 }
 
+/// The largest sidecut radius a board file may give, m: a 1.6 m effective edge on an
+/// arc of this radius is straight to 32 µm.
+pub const MAX_SIDECUT_RADIUS_M: f64 = 1e4;
+
 /// Sidecut depth h = R − √(R² − (L_e/2)²), m, for radius `r` and effective edge `le`.
 /// Returns `None` when no arc of radius `r` spans the chord `le` (R ≤ L_e/2).
 pub fn sidecut_depth(r: f64, le: f64) -> Option<f64> {
@@ -275,6 +279,18 @@ impl BoardSpec {
                     format!("Radius({r})"),
                     "not a finite number",
                     format!("Radius(R) with R > {rmin:.6} m, or Straight"),
+                ));
+            }
+            if r > MAX_SIDECUT_RADIUS_M {
+                // Beyond this the arc is straight to well under a micrometre, and R² on
+                // the way to the depth overflows for huge R (a NaN mesh).
+                return Err(violation(
+                    "sidecut",
+                    format!("Radius({r})"),
+                    "a radius this large is a straight edge; write Straight",
+                    format!(
+                        "Radius(R) with {rmin:.6} m < R <= {MAX_SIDECUT_RADIUS_M} m, or Straight"
+                    ),
                 ));
             }
             if r <= c {

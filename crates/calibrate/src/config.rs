@@ -9,6 +9,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::{check, locate, parse_ron, read, CalibrateError, Violation};
 use crate::material::SnowMaterial;
 
+/// The most particles a calibration's fill may hold (refused up front beyond).
+pub const MAX_FILL_PARTICLES: f64 = 2e6;
+
 /// The simulated identification test of the seed paper's Figure 8: a quasi-2D container
 /// (a slot between two walls), filled behind a division plate, the plate removed, the
 /// flow run until the heap is at rest, the angle of its free surface measured.
@@ -310,6 +313,25 @@ impl AngleTest {
             (0.0..=1.0).contains(&fl.jitter),
             "[0, 1]",
         )?;
+        // Refused up front, with the estimate: a fill the solver's memory cannot hold
+        // (about 1 KB a particle, as for the DEM bed).
+        let site = d * (1.0 + fl.gap);
+        let layers = ((c.depth_m - d) / site).floor() + 1.0;
+        let rows = fl.height_m / (site * 3f64.sqrt() / 2.0);
+        let count = (fl.width_m / site) * rows * layers;
+        if count > MAX_FILL_PARTICLES {
+            return Err((
+                f("fill.width_m"),
+                format!("{}", fl.width_m),
+                format!(
+                    "with fill.height_m = {} m the fill would hold about {count:.0} particles \
+                     (about {:.1} GB of solver memory at 1 KB each), more than the \
+                     {MAX_FILL_PARTICLES:.0} a calibration may have",
+                    fl.height_m,
+                    count * 1024.0 / 1e9
+                ),
+            ));
+        }
         let p = &self.plate;
         check(
             &f("plate.thickness_m"),

@@ -326,6 +326,16 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
 
 type Violation = (String, String, String);
 
+/// The most samples a run may record (`duration_s / output_interval_s`).
+pub const MAX_OUTPUT_ROWS: f64 = 5e6;
+/// About the bytes of one `timeseries.csv` row (21 numbers).
+const CSV_ROW_BYTES: usize = 320;
+/// About the bytes of one row of a recording trial's CSV (carve-harness's format).
+const TRIAL_ROW_BYTES: f64 = 130.0;
+/// The largest trial CSV the recording reader accepts, bytes (carve-harness's
+/// `recording::MAX_TRIAL_BYTES`; this crate cannot depend on it).
+const MAX_TRIAL_BYTES: f64 = (256u64 << 20) as f64;
+
 fn check(field: &str, v: f64, ok: bool, range: &str) -> Result<(), Violation> {
     if v.is_finite() && ok {
         Ok(())
@@ -396,10 +406,38 @@ impl Scenario {
                 )?;
             }
             SnowModel::Dem {
+                bed,
                 board_contact,
                 contact_mesh_m,
                 ..
             } => {
+                // The bed's own checks (ranges, the particle count's memory estimate),
+                // here so that reading the file refuses what preparing it would.
+                carve_bed::validate(bed, &self.slope.geometry()).map_err(|e| match e {
+                    carve_bed::BedError::Invalid {
+                        field,
+                        value,
+                        valid,
+                    } => (format!("snow.bed.{field}"), value, valid),
+                    other => ("snow.bed".into(), String::new(), other.to_string()),
+                })?;
+                bed.particle_contact
+                    .validate("snow.bed.particle_contact")
+                    .map_err(|e| {
+                        (
+                            "snow.bed.particle_contact".into(),
+                            String::new(),
+                            e.to_string(),
+                        )
+                    })?;
+                let sl = &bed.sleep;
+                for (name, v) in [
+                    ("snow.bed.sleep.speed", sl.speed),
+                    ("snow.bed.sleep.angular_speed", sl.angular_speed),
+                    ("snow.bed.sleep.body_margin", sl.body_margin),
+                ] {
+                    check(name, v, v >= 0.0, "[0, ∞), finite")?;
+                }
                 check(
                     "snow.contact_mesh_m",
                     *contact_mesh_m,
@@ -478,6 +516,42 @@ impl Scenario {
             self.output_interval_s >= self.time_step_s && self.output_interval_s <= self.duration_s,
             "[time_step_s, duration_s] s",
         )?;
+        // Refused up front, with the estimate: a run whose recorded samples would not
+        // fit in memory (they are kept for the summary) or on a disk.
+        let rows = self.duration_s / self.output_interval_s;
+        if rows > MAX_OUTPUT_ROWS {
+            return Err((
+                "output_interval_s".into(),
+                self.output_interval_s.to_string(),
+                format!(
+                    "would record {rows:.0} samples over duration_s = {} s, about {:.1} GB of \
+                     timeseries.csv ({CSV_ROW_BYTES} bytes a row); at most {MAX_OUTPUT_ROWS:.0} \
+                     samples: raise output_interval_s or shorten the run",
+                    self.duration_s,
+                    rows * CSV_ROW_BYTES as f64 / 1e9
+                ),
+            ));
+        }
+        if let Some(sensor) = &self.sensor {
+            let bytes =
+                self.duration_s * (sensor.camera_rate_hz + sensor.imu_rate_hz) * TRIAL_ROW_BYTES;
+            if bytes > MAX_TRIAL_BYTES {
+                return Err((
+                    "sensor.imu_rate_hz".into(),
+                    sensor.imu_rate_hz.to_string(),
+                    format!(
+                        "with sensor.camera_rate_hz = {} Hz over duration_s = {} s each \
+                         synthetic trial's CSV would be about {:.0} MB ({TRIAL_ROW_BYTES} bytes \
+                         a row), more than the {:.0} MB the recording reader accepts: lower \
+                         the rates or shorten the run",
+                        sensor.camera_rate_hz,
+                        self.duration_s,
+                        bytes / 1e6,
+                        MAX_TRIAL_BYTES / 1e6
+                    ),
+                ));
+            }
+        }
         check(
             "gravity_m_s2",
             self.gravity_m_s2,
