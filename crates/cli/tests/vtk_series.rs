@@ -1,7 +1,7 @@
 //! `carve run --vtk-every S`: the ParaView series parses back (a minimal reader of the
 //! `.pvd` collection and of `.vtp` files with raw appended arrays), holds the frames'
 //! times, the bed's particle count and the board's mesh, and the run with the series is
-//! bit for bit the run without it.
+//! bit for bit the run without it (and on one thread as on two).
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -122,7 +122,7 @@ fn dem_series_parses_back_and_leaves_the_run_unchanged() {
         .arg(&scenario)
         .arg("--out")
         .arg(&with)
-        .args(["--vtk-every", "0.005"])
+        .args(["--vtk-every", "0.005", "--threads", "2"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -132,13 +132,25 @@ fn dem_series_parses_back_and_leaves_the_run_unchanged() {
         .arg(&scenario)
         .arg("--out")
         .arg(&without)
+        .args(["--threads", "2"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(
-        std::fs::read(with.join("timeseries.csv")).unwrap(),
-        std::fs::read(without.join("timeseries.csv")).unwrap(),
-        "the series changed the run"
+    let one_thread = dir.join("one-thread");
+    let o = carve()
+        .arg("run")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&one_thread)
+        .args(["--threads", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).unwrap();
+    assert!(csv(&with) == csv(&without), "the series changed the run");
+    assert!(
+        csv(&without) == csv(&one_thread),
+        "the run depends on --threads"
     );
     assert!(!without.join("particles.pvd").exists());
 
