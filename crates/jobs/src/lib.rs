@@ -7,7 +7,7 @@
 //!   (`carve_harness::validate`), `docs/recordings.md`.
 //! - [`calibrate`]: the DEM snow's friction fitted to an angle of repose
 //!   (`carve_calibrate`), `docs/calibration.md`.
-//! - [`bench`]: solver throughput on fixed cases, one JSON object per line,
+//! - [`bench`](mod@bench): solver throughput on fixed cases, one JSON object per line,
 //!   `docs/bench/README.md`.
 //! - [`paths`]: where the shipped scenarios, recordings and the DEM bed cache are found
 //!   when a path is not given (not the working directory).

@@ -16,7 +16,7 @@ pub struct ValidateArgs {
     /// SYNTHETIC set, scenarios/recordings/synthetic-paper under the data root).
     #[arg(long, value_name = "DIR")]
     pub recordings: Option<PathBuf>,
-    /// Model scenarios <board>-spring.ron, <board>-dem.ron (default scenarios/paper under
+    /// Model scenarios `<board>-spring.ron`, `<board>-dem.ron` (default scenarios/paper under
     /// the data root).
     #[arg(long, value_name = "DIR")]
     pub scenarios: Option<PathBuf>,
@@ -24,7 +24,7 @@ pub struct ValidateArgs {
     /// style) and postures.png/.svg (Figure 10 style).
     #[arg(long, value_name = "DIR", default_value = "out/validate")]
     pub out: PathBuf,
-    /// Reduced DEM beds (<board>-dem-quick.ron) so CI can afford it (about 4 minutes for
+    /// Reduced DEM beds (`<board>-dem-quick.ron`) so CI can afford it (about 4 minutes for
     /// the three boards on 2 cores).
     #[arg(long)]
     pub quick: bool,
