@@ -27,6 +27,7 @@ mod options;
 mod outcome;
 mod rank;
 pub mod report;
+pub mod runcache;
 pub mod sim;
 
 use std::path::Path;
@@ -91,6 +92,7 @@ pub fn diagnose(
         channels: Vec::new(),
         duration_s: 0.0,
         simulations: 0,
+        simulated: 0,
         failed_runs: Vec::new(),
         residual_mismatch: false,
         options: opts.clone(),
@@ -146,7 +148,7 @@ pub fn diagnose(
         t_end,
         opts.observe.grid_step_s
     ));
-    let sim = Simulator::new(
+    let mut sim = Simulator::new(
         scenario.clone(),
         &opts.scenario,
         grid,
@@ -157,6 +159,9 @@ pub fn diagnose(
             accelerometer: with_accel,
         },
     );
+    if let Some(dir) = &opts.run_cache {
+        sim = sim.with_run_cache(dir);
+    }
     let baseline = sim.eval(&[])?;
     let data = Data::new(
         diag.trials.clone(),
@@ -189,6 +194,7 @@ pub fn diagnose(
             trials_words(n)
         );
         diag.simulations = sim.runs();
+        diag.simulated = sim.simulated();
         diag.data = Some(data);
         return Ok(diag);
     }
@@ -531,6 +537,7 @@ pub fn diagnose(
     rank::mark_confounded(&mut candidates);
     diag.candidates = candidates;
     diag.simulations = sim.runs();
+    diag.simulated = sim.simulated();
     diag.failed_runs = sim.failures();
 
     // The verdict.

@@ -48,6 +48,10 @@ pub struct Options {
     pub pairs_from_top: usize,
     /// Largest number of effects forward selection combines. Default 3.
     pub max_effects: usize,
+    /// The folder of the run cache on disk (`crate::runcache`): finished forward runs
+    /// are reused from it and new ones stored. Default `None` (no cache) in the
+    /// library; `carve diagnose` uses `.carve/runs` unless `--no-run-cache` is given.
+    pub run_cache: Option<PathBuf>,
 }
 
 impl Options {
@@ -73,6 +77,7 @@ impl Options {
             max_iterations: 6,
             pairs_from_top: 3,
             max_effects: 3,
+            run_cache: None,
         }
     }
 

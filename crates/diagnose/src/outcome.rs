@@ -193,8 +193,13 @@ pub struct Diagnosis {
     pub channels: Vec<Channel>,
     /// Compared span, s.
     pub duration_s: f64,
-    /// Forward simulations run.
+    /// Forward runs the diagnosis used (distinct settings), simulated now or taken from
+    /// the run cache on disk.
     pub simulations: usize,
+    /// Of those, the runs simulated now (the others came from the run cache). Not in
+    /// report.json, which is the same whether the runs were cached or not.
+    #[serde(skip)]
+    pub simulated: usize,
     /// Candidate runs that failed (the fit treated them as infeasible), with why.
     pub failed_runs: Vec<String>,
     /// True when the verdict's candidate leaves a held-out loss above the options'

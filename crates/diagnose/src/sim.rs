@@ -14,12 +14,13 @@ use carve_scenario::Scenario;
 use crate::catalogue::Effect;
 use crate::channels::{observe_run, Measurement, ObserveOptions, Rig, Series};
 use crate::error::DiagnoseError;
+use crate::runcache::{Cached, RunCache};
 
 /// A set of effect changes θ, one per effect.
 pub type Setting = Vec<(Effect, f64)>;
 
 /// Runs by setting (nonzero changes, sorted, as bits); `None` for a failed run.
-type RunCache = HashMap<Vec<(Effect, u64)>, Option<Arc<Series>>>;
+type Memo = HashMap<Vec<(Effect, u64)>, Option<Arc<Series>>>;
 
 /// Runs the base scenario with settings of the catalogue's parameters.
 pub struct Simulator {
@@ -28,9 +29,13 @@ pub struct Simulator {
     grid: Vec<f64>,
     opts: ObserveOptions,
     rig: Rig,
-    cache: Mutex<RunCache>,
+    cache: Mutex<Memo>,
     failures: Mutex<Vec<String>>,
     runs: AtomicUsize,
+    disk: Option<RunCache>,
+    /// The part of every run's disk-cache key that does not depend on the setting.
+    disk_key: String,
+    from_disk: AtomicUsize,
 }
 
 impl Simulator {
@@ -52,7 +57,99 @@ impl Simulator {
             cache: Mutex::new(HashMap::new()),
             failures: Mutex::new(Vec::new()),
             runs: AtomicUsize::new(0),
+            disk: None,
+            disk_key: String::new(),
+            from_disk: AtomicUsize::new(0),
         }
+    }
+
+    /// Reuses finished runs from, and stores new ones in, the run cache in `dir`
+    /// ([`crate::runcache`]).
+    pub fn with_run_cache(mut self, dir: &Path) -> Self {
+        let folder = self.path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let resolve = |p: &Path| {
+            if p.is_absolute() {
+                p.to_path_buf()
+            } else {
+                folder.join(p)
+            }
+        };
+        let text =
+            |p: &Path| std::fs::read_to_string(p).unwrap_or_else(|e| format!("<unreadable: {e}>"));
+        let board = text(&resolve(&self.base.board));
+        let material = match &self.base.snow {
+            carve_scenario::SnowModel::Dem {
+                material: Some(m), ..
+            } => text(&resolve(m)),
+            _ => String::new(),
+        };
+        self.disk_key = format!(
+            "{}|build {}|board {board:?}|material {material:?}|rig {:?}|observe {:?}|grid {:?}",
+            crate::runcache::FORMAT,
+            crate::runcache::build_id(),
+            self.rig,
+            self.opts,
+            self.grid
+        );
+        self.disk = Some(RunCache::new(dir));
+        self
+    }
+
+    /// Runs taken from the run cache on disk instead of being simulated.
+    pub fn runs_from_disk(&self) -> usize {
+        self.from_disk.load(Ordering::Relaxed)
+    }
+
+    /// The disk-cache key of a setting: the resolved scenario (its board and material
+    /// paths stand for their files' text, in `disk_key`; the bed cache's folder does
+    /// not change a run) and the measurement flaws.
+    fn disk_key(&self, setting: &[(Effect, f64)]) -> String {
+        let mut s = self.scenario(setting);
+        s.board = PathBuf::new();
+        if let carve_scenario::SnowModel::Dem { bed, material, .. } = &mut s.snow {
+            bed.cache_dir = String::new();
+            *material = None;
+        }
+        format!(
+            "{}|scenario {s:?}|measurement {:?}",
+            self.disk_key,
+            Self::measurement(setting)
+        )
+    }
+
+    fn measurement(setting: &[(Effect, f64)]) -> Measurement {
+        let mut meas = Measurement::default();
+        for &(e, t) in setting {
+            e.measure(&mut meas, t);
+        }
+        meas
+    }
+
+    /// One setting's run: from the disk cache when it holds it, else simulated (and
+    /// stored). `Err` carries the failure's words for a failed run.
+    fn run_cached(&self, setting: &[(Effect, f64)]) -> Result<Series, RunFailure> {
+        let Some(disk) = &self.disk else {
+            return self.simulate(setting).map_err(RunFailure::Now);
+        };
+        let key = self.disk_key(setting);
+        match disk.load(&key) {
+            Some(Cached::Run(s)) => {
+                self.from_disk.fetch_add(1, Ordering::Relaxed);
+                return Ok(s);
+            }
+            Some(Cached::Failed(why)) if !setting.iter().all(|(_, t)| *t == 0.0) => {
+                self.from_disk.fetch_add(1, Ordering::Relaxed);
+                return Err(RunFailure::Cached(why));
+            }
+            _ => {}
+        }
+        let out = self.simulate(setting);
+        // Not being able to write the cache costs a re-run later, nothing else.
+        let _ = match &out {
+            Ok(s) => disk.store(&key, &Cached::Run(s.clone())),
+            Err(e) => disk.store(&key, &Cached::Failed(fitter_words(e))),
+        };
+        out.map_err(RunFailure::Now)
     }
 
     /// The base scenario.
@@ -65,8 +162,15 @@ impl Simulator {
         &self.path
     }
 
-    /// Number of simulations run so far (memoised repeats not counted).
+    /// Number of distinct runs used so far: simulated now or taken from the run cache
+    /// on disk (memoised repeats not counted), so a diagnosis reports the same number
+    /// whether its runs were cached or not.
     pub fn runs(&self) -> usize {
+        self.runs.load(Ordering::Relaxed) + self.from_disk.load(Ordering::Relaxed)
+    }
+
+    /// Number of runs simulated so far (none taken from the run cache on disk).
+    pub fn simulated(&self) -> usize {
         self.runs.load(Ordering::Relaxed)
     }
 
@@ -98,7 +202,11 @@ impl Simulator {
         if let Some(Some(s)) = self.cache.lock().map_err(poisoned)?.get(&key) {
             return Ok(s.clone());
         }
-        let series = Arc::new(self.simulate(setting)?);
+        let series = match self.run_cached(setting) {
+            Ok(s) => Arc::new(s),
+            Err(RunFailure::Now(e)) => return Err(e),
+            Err(RunFailure::Cached(why)) => return Err(DiagnoseError::Internal(why)),
+        };
         self.cache
             .lock()
             .map_err(poisoned)?
@@ -121,18 +229,21 @@ impl Simulator {
         if let Some(s) = self.cache.lock().map_err(poisoned)?.get(&key) {
             return Ok(s.clone());
         }
-        let out = match self.simulate(setting) {
+        let out = match self.run_cached(setting) {
             Ok(s) => Some(Arc::new(s)),
-            Err(e) => {
+            Err(failure) => {
                 let what: Vec<String> = setting
                     .iter()
                     .map(|(e, t)| format!("{} {:+.4e}", e.key(), t))
                     .collect();
-                self.failures.lock().map_err(poisoned)?.push(format!(
-                    "{}: {}",
-                    what.join(", "),
-                    fitter_words(&e)
-                ));
+                let why = match failure {
+                    RunFailure::Now(e) => fitter_words(&e),
+                    RunFailure::Cached(why) => why,
+                };
+                self.failures
+                    .lock()
+                    .map_err(poisoned)?
+                    .push(format!("{}: {why}", what.join(", ")));
                 None
             }
         };
@@ -156,10 +267,7 @@ impl Simulator {
         let mut prepared = scenario.prepare(&self.path)?;
         let result = carve_harness::synth::run_prepared(&mut prepared)?;
         self.runs.fetch_add(1, Ordering::Relaxed);
-        let mut meas = Measurement::default();
-        for &(e, t) in setting {
-            e.measure(&mut meas, t);
-        }
+        let meas = Self::measurement(setting);
         Ok(observe_run(
             &result,
             prepared.config.gravity,
@@ -179,6 +287,13 @@ impl Simulator {
     ) -> Result<Vec<Option<Arc<Series>>>, DiagnoseError> {
         settings.par_iter().map(|s| self.try_eval(s)).collect()
     }
+}
+
+/// Why a run gave no channels: it failed now, or it failed when it was cached (its
+/// words kept).
+enum RunFailure {
+    Now(DiagnoseError),
+    Cached(String),
 }
 
 /// A candidate run's failure in words. A setting that lowers the model's stable step
