@@ -1,20 +1,25 @@
 //! `carve diagnose SCENARIO --recordings DIR --out DIR`: where and why a scenario's runs
 //! leave its recordings, which missing physics explains it, and the refitted scenario
-//! (`docs/diagnosis.md`).
+//! (`docs/diagnosis.md`). With several scenarios, one `--recordings` each in the same
+//! order, the boards are diagnosed at once: the snow's and the air's parameters shared,
+//! each board's centre of gravity its own (`docs/diagnosis.md`, "Several boards").
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use carve_diagnose::{DiagnoseError, Effect, Options, Verdict};
+use carve_diagnose::{BoardCase, DiagnoseError, Effect, Options, Verdict};
 
 /// Arguments of `carve diagnose`.
 #[derive(Debug, clap::Args)]
 pub struct DiagnoseArgs {
-    /// The base scenario: what was simulated (RON, as for `carve run`).
-    pub scenario: PathBuf,
-    /// The recording set to compare with (`docs/recordings.md`).
-    #[arg(long)]
-    pub recordings: PathBuf,
+    /// The base scenario: what was simulated (RON, as for `carve run`). Several, one per
+    /// board, for a diagnosis of several boards at once.
+    #[arg(required = true, num_args = 1..)]
+    pub scenario: Vec<PathBuf>,
+    /// The recording set to compare with (`docs/recordings.md`); repeated, one per
+    /// scenario in the same order, for several boards.
+    #[arg(long, required = true)]
+    pub recordings: Vec<PathBuf>,
     /// Output folder for report.json, report.md, before_after.png/.svg and
     /// refitted.ron; created if missing. Must be empty unless `--force` is given.
     #[arg(long)]
@@ -33,6 +38,14 @@ pub struct DiagnoseArgs {
     /// Significance level of the held-out test.
     #[arg(long, default_value_t = 0.01)]
     pub alpha: f64,
+    /// Folder of the run cache: finished forward runs are reused from it on a re-run
+    /// and new ones stored there (relative to the working directory; keyed by the
+    /// resolved scenario, the observation and the build, `docs/diagnosis.md`).
+    #[arg(long, default_value = carve_diagnose::runcache::DEFAULT_DIR)]
+    pub run_cache: PathBuf,
+    /// Simulate every forward run, reading and writing no run cache.
+    #[arg(long)]
+    pub no_run_cache: bool,
 }
 
 /// What can go wrong in `carve diagnose`.
@@ -44,11 +57,28 @@ pub enum DiagnoseCmdError {
     /// The output folder is not usable.
     #[error(transparent)]
     Out(#[from] crate::output::OutputError),
+    /// The scenarios and recording sets do not pair up.
+    #[error(
+        "{scenarios} scenarios and {recordings} --recordings: give one recording set per \
+         scenario, in the same order"
+    )]
+    Pairs {
+        /// Scenarios given.
+        scenarios: usize,
+        /// Recording sets given.
+        recordings: usize,
+    },
 }
 
 /// Runs `carve diagnose`.
 pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
-    let mut opts = Options::new(&args.scenario, &args.recordings);
+    if args.scenario.len() != args.recordings.len() || args.scenario.is_empty() {
+        return Err(DiagnoseCmdError::Pairs {
+            scenarios: args.scenario.len(),
+            recordings: args.recordings.len(),
+        });
+    }
+    let mut opts = Options::new(&args.scenario[0], &args.recordings[0]);
     if !args.effects.is_empty() {
         opts.effects = args
             .effects
@@ -62,8 +92,12 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
     }
     opts.observe.grid_step_s = args.grid_step;
     opts.alpha = args.alpha;
+    opts.run_cache = (!args.no_run_cache).then(|| args.run_cache.clone());
     crate::output::check(&args.out, args.force)?;
     let started = Instant::now();
+    if args.scenario.len() > 1 {
+        return run_boards(args, &opts, started);
+    }
     let d = carve_diagnose::diagnose(&opts, &mut |line| eprintln!("{line}"))?;
     crate::output::prepare(&args.out, args.force)?;
     let files = carve_diagnose::report::write_outputs(&d, &args.out)?;
@@ -74,9 +108,10 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
         Verdict::NotJudged => "not judged",
     };
     println!(
-        "{}: {head} ({} simulations, {:.1} s)\n{}\nwrote {}",
+        "{}: {head} ({} simulations, {} of them from the run cache; {:.1} s)\n{}\nwrote {}",
         d.board,
         d.simulations,
+        d.simulations - d.simulated,
         started.elapsed().as_secs_f64(),
         d.verdict_text,
         files
@@ -88,6 +123,48 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
     for n in &d.not_judged {
         let what = n.effect.map(|e| e.key()).unwrap_or("verdict");
         eprintln!("not judged: {what}: {}", n.reason);
+    }
+    Ok(())
+}
+
+/// `carve diagnose` over several boards at once.
+fn run_boards(
+    args: &DiagnoseArgs,
+    opts: &Options,
+    started: Instant,
+) -> Result<(), DiagnoseCmdError> {
+    let cases: Vec<BoardCase> = args
+        .scenario
+        .iter()
+        .zip(&args.recordings)
+        .map(|(s, r)| BoardCase {
+            scenario: s.clone(),
+            recordings: r.clone(),
+        })
+        .collect();
+    let d = carve_diagnose::diagnose_boards(&cases, opts, &mut |line| eprintln!("{line}"))?;
+    crate::output::prepare(&args.out, args.force)?;
+    let files = carve_diagnose::boards::write_boards_outputs(&d, &args.out)?;
+    println!(
+        "{}: {:?} ({} simulations, {} of them from the run cache; {:.1} s)\n{}\nwrote {}",
+        d.boards
+            .iter()
+            .map(|b| b.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        d.verdict,
+        d.simulations,
+        d.simulations - d.simulated,
+        started.elapsed().as_secs_f64(),
+        d.verdict_text,
+        files
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for (e, why) in &d.not_judged {
+        eprintln!("not judged: {}: {why}", e.key());
     }
     Ok(())
 }

@@ -17,6 +17,7 @@
 //! that nothing beats the baseline beyond the recordings' own scatter. What cannot be
 //! judged (too few trials, too short, a channel missing) is said, never guessed.
 
+pub mod boards;
 pub mod catalogue;
 pub mod channels;
 pub mod data;
@@ -34,6 +35,7 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
+pub use boards::{diagnose_boards, BoardCase, BoardsDiagnosis};
 pub use catalogue::{Effect, ModelKind};
 pub use channels::{Channel, ObserveOptions, Series};
 pub use error::DiagnoseError;
