@@ -70,9 +70,10 @@ pub struct Particles {
     pub mobility: Vec<Mobility>,
     /// Total contact force of the last step, gravity excluded (N). With sleeping on, a
     /// sleeping particle's, and a fixed particle's whose chunk of 512 sleeps, is the one of
-    /// the last step it was evaluated.
+    /// the last step it was evaluated. A fixed particle's is computed only with
+    /// `WorldConfig::fixed_forces` (zero otherwise).
     pub force: Vec<DVec3>,
-    /// Total contact torque of the last step (N·m).
+    /// Total contact torque of the last step (N·m); for fixed particles as `force`.
     pub torque: Vec<DVec3>,
 }
 

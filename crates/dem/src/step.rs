@@ -370,25 +370,38 @@ impl World {
         let params = &self.params;
         let list = &mut self.list;
         let min_gap = &list.min_gap[..];
-        self.pair_out
-            .resize(list.partner.len(), PairForce::default());
+        self.pair_out.resize(list.partner.len());
         let (offsets, partner) = (&list.offsets, &list.partner);
         // Each chunk of owners owns the contiguous run of list entries of its particles.
         let mut parts = Vec::with_capacity(n_chunks);
         {
             let mut hist: &mut [TangentialState] = &mut list.history;
             let mut touch: &mut [bool] = &mut list.touching;
-            let mut out: &mut [PairForce] = &mut self.pair_out;
+            let mut force: &mut [DVec3] = &mut self.pair_out.force;
+            let mut torque: &mut [[DVec3; 2]] = &mut self.pair_out.torque;
+            let mut torqued: &mut [bool] = &mut self.pair_out.torqued;
             for c in 0..n_chunks {
                 let lo = offsets[c * CHUNK] as usize;
                 let hi = offsets[((c + 1) * CHUNK).min(n)] as usize;
                 let (h, rest_h) = std::mem::take(&mut hist).split_at_mut(hi - lo);
                 let (t, rest_t) = std::mem::take(&mut touch).split_at_mut(hi - lo);
-                let (o, rest_o) = std::mem::take(&mut out).split_at_mut(hi - lo);
-                parts.push((h, t, o));
+                let (f, rest_f) = std::mem::take(&mut force).split_at_mut(hi - lo);
+                let (q, rest_q) = std::mem::take(&mut torque).split_at_mut(hi - lo);
+                let (qd, rest_qd) = std::mem::take(&mut torqued).split_at_mut(hi - lo);
+                parts.push((
+                    h,
+                    t,
+                    PairOutMut {
+                        force: f,
+                        torque: q,
+                        torqued: qd,
+                    },
+                ));
                 hist = rest_h;
                 touch = rest_t;
-                out = rest_o;
+                force = rest_f;
+                torque = rest_q;
+                torqued = rest_qd;
             }
         }
         let p = &self.particles;
@@ -405,6 +418,11 @@ impl World {
             .into_par_iter()
             .enumerate()
             .map(|(c, (hs, tch, outs))| {
+                let PairOutMut {
+                    force: out_f,
+                    torque: out_t,
+                    torqued: out_q,
+                } = outs;
                 let law = lw.law();
                 let mut st = PairStats::default();
                 if skip[c] {
@@ -457,11 +475,15 @@ impl World {
                         let v_rel = (vel[i] - vel[j]) - (li * omega[i] + lj * omega[j]).cross(nrm);
                         let cp = &params[mat[i] as usize * nm + mat[j] as usize];
                         let cf = law.force(cp, &mut hs[kl], nrm, delta, v_rel, dt);
-                        outs[kl] = PairForce {
-                            force: cf.force,
-                            torque_owner: law.torque(&cf, nrm, li, cp.mu_roll),
-                            torque_partner: law.torque(&cf, nrm, lj, cp.mu_roll),
-                        };
+                        out_f[kl] = cf.force;
+                        let t_owner = law.torque(&cf, nrm, li, cp.mu_roll);
+                        let t_partner = law.torque(&cf, nrm, lj, cp.mu_roll);
+                        // Under the paper's rolling law every torque is zero: the particle
+                        // pass then reads only the force.
+                        out_q[kl] = t_owner != DVec3::ZERO || t_partner != DVec3::ZERO;
+                        if out_q[kl] {
+                            out_t[kl] = [t_owner, t_partner];
+                        }
                         pair_flag[i].store(true, Relaxed);
                         pair_flag[j].store(true, Relaxed);
                         st.pair_contacts += 1;
@@ -498,6 +520,7 @@ impl World {
             pair_out: &self.pair_out,
             pair_flag: &self.pair_flag,
             sleep_cfg: self.config.sleep,
+            fixed_forces: self.config.fixed_forces,
             wake_now: &self.wake_now,
             wake_next: &self.wake_next,
             chunk_wake_now: &self.chunk_wake_now,
@@ -579,9 +602,10 @@ struct ParticleCtx<'a> {
     params: &'a [crate::material::ContactParams],
     walls: &'a [crate::wall::PlaneWall],
     list: &'a crate::neighbor::NeighborList,
-    pair_out: &'a [PairForce],
+    pair_out: &'a PairOut,
     pair_flag: &'a [AtomicBool],
     sleep_cfg: crate::world::SleepConfig,
+    fixed_forces: bool,
     wake_now: &'a [AtomicBool],
     wake_next: &'a [AtomicBool],
     chunk_wake_now: &'a [AtomicBool],
@@ -662,8 +686,12 @@ impl ParticleCtx<'_> {
         let whs = &mut *m.whs;
         // Which particles the second loop integrates (awake and free).
         let mut moving = [false; CHUNK];
+        let fixed_forces = self.fixed_forces;
         for l in 0..len {
             let i = first + l;
+            if !fixed_forces && mobility[l] == Mobility::Fixed {
+                continue; // nothing reads its force (it is never woken either)
+            }
             if sleep_cfg.enabled {
                 let sl = &mut m.sls[l];
                 let woken = self.wake_now[i].load(Relaxed);
@@ -692,17 +720,24 @@ impl ParticleCtx<'_> {
                 pair_flag[l].store(false, Relaxed);
                 // Ascending partner order: lower partners (the transposed items, owners
                 // ascending), then the own entries.
+                // (Adding a zero torque changes no bit of a sum that is not −0, and no
+                // sum here starts at −0.)
+                let out = self.pair_out;
                 for q in list.rev_range(i) {
                     let k = list.rev_entry[q] as usize;
                     if list.touching[k] {
-                        f -= self.pair_out[k].force;
-                        t += self.pair_out[k].torque_partner;
+                        f -= out.force[k];
+                        if out.torqued[k] {
+                            t += out.torque[k][1];
+                        }
                     }
                 }
                 for k in own() {
                     if list.touching[k] {
-                        f += self.pair_out[k].force;
-                        t += self.pair_out[k].torque_owner;
+                        f += out.force[k];
+                        if out.torqued[k] {
+                            t += out.torque[k][0];
+                        }
                     }
                 }
             }
@@ -890,15 +925,33 @@ impl LawOf for AnyLaw {
     }
 }
 
-/// The result of one touching pair at this step, from its owner's side.
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct PairForce {
+/// The results of the touching pairs at this step, from their owners' side, per list
+/// entry (valid where the entry is touching). Kept apart so that the particle pass, which
+/// gathers them through the transposed index, reads 24 bytes per pair when no torque is
+/// exerted (the paper's rolling law) instead of 72.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PairOut {
     /// Force on the owner (N); the partner gets its negation.
-    pub force: DVec3,
-    /// Torque on the owner (N·m).
-    pub torque_owner: DVec3,
-    /// Torque on the partner (N·m).
-    pub torque_partner: DVec3,
+    pub force: Vec<DVec3>,
+    /// Torques on the owner and on the partner (N·m), valid where `torqued`.
+    pub torque: Vec<[DVec3; 2]>,
+    /// Whether either torque of the entry is non-zero.
+    pub torqued: Vec<bool>,
+}
+
+impl PairOut {
+    fn resize(&mut self, entries: usize) {
+        self.force.resize(entries, DVec3::ZERO);
+        self.torque.resize(entries, [DVec3::ZERO; 2]);
+        self.torqued.resize(entries, false);
+    }
+}
+
+/// One chunk's slices of [`PairOut`].
+struct PairOutMut<'a> {
+    force: &'a mut [DVec3],
+    torque: &'a mut [[DVec3; 2]],
+    torqued: &'a mut [bool],
 }
 
 /// What the pair pass measures per chunk of owners.

@@ -38,6 +38,12 @@ pub struct WorldConfig {
     pub initial_overlap_ratio: f64,
     /// Sleeping of particles at rest. Default off (every particle integrated).
     pub sleep: SleepConfig,
+    /// Whether the contact forces and torques on fixed particles are summed into
+    /// `Particles::force` and `torque` every step. Default false: nothing in the dynamics
+    /// reads them (a fixed particle does not move), and on a rough base of fixed particles
+    /// they are half of a bed's particles; their entries then stay zero. Set it to
+    /// measure what a bed's base carries.
+    pub fixed_forces: bool,
 }
 
 /// Sleeping: a particle that has been quiet for a while stops being integrated (its
@@ -84,6 +90,7 @@ impl Default for WorldConfig {
             max_overlap_ratio: 0.2,
             initial_overlap_ratio: 0.01,
             sleep: SleepConfig::default(),
+            fixed_forces: false,
         }
     }
 }
@@ -118,7 +125,7 @@ pub struct World {
     pub(crate) list: NeighborList,
     /// Per list entry: the force and torques of the pair at this step (valid where the
     /// entry is touching), written by the pair pass and summed by the particle pass.
-    pub(crate) pair_out: Vec<crate::step::PairForce>,
+    pub(crate) pair_out: crate::step::PairOut,
     /// Set during the pair pass on both particles of every touching pair.
     pub(crate) pair_flag: Vec<std::sync::atomic::AtomicBool>,
     /// Per particle, with sleeping on, set at the start of the pair pass: whether it can
@@ -351,7 +358,7 @@ impl World {
             time: 0.0,
             steps: 0,
             list: NeighborList::new(config.skin),
-            pair_out: Vec::new(),
+            pair_out: Default::default(),
             pair_flag: (0..n)
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
