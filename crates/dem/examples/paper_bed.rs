@@ -1,6 +1,6 @@
 //! The `paper-bed` benchmark case built from this crate alone, so that the solver can be
 //! timed (and profiled) without building the rest of the workspace. Same bed as
-//! `cargo xtask bench --case paper-bed` (xtask/src/bench.rs): Table 2's 22,821 spheres
+//! `cargo xtask bench --case paper-bed` (crates/jobs/src/bench.rs): Table 2's 22,821 spheres
 //! as a hexagonal monolayer on the 23° slope, base μ = 0.5, four side walls, settled
 //! 3,000 steps, then `STEPS` steps timed per thread count.
 //!
