@@ -63,3 +63,23 @@ fn location(path: &Option<PathBuf>, line: &Option<usize>) -> String {
         (None, None) => String::new(),
     }
 }
+
+impl From<carve_io::ReadError> for BoardError {
+    fn from(e: carve_io::ReadError) -> Self {
+        BoardError::Io {
+            path: e.path,
+            source: e.source,
+        }
+    }
+}
+
+impl From<carve_io::ParseError> for BoardError {
+    fn from(e: carve_io::ParseError) -> Self {
+        BoardError::Parse {
+            path: e.path,
+            line: e.line,
+            col: e.col,
+            message: e.message,
+        }
+    }
+}

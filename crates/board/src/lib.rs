@@ -122,22 +122,18 @@ pub fn load(path: &Path) -> Result<Board, BoardError> {
 
 /// Parses a board file's text into a spec without validating it; errors name `path`.
 pub fn parse_spec(text: &str, path: &Path) -> Result<BoardSpec, BoardError> {
-    ron::from_str::<BoardSpec>(text).map_err(|e| BoardError::Parse {
-        path: path.to_path_buf(),
-        line: e.span.start.line,
-        col: e.span.start.col,
-        message: e.code.to_string(),
-    })
+    carve_io::parse_ron::<BoardSpec>(text, path).map_err(BoardError::from)
 }
+
+/// Finds the 1-based line of a dotted field path in RON text: carve-io's
+/// [`carve_io::locate_field`], re-exported here for the callers written against this crate.
+pub use carve_io::locate_field;
 
 impl Board {
     /// Reads a RON board file and builds the board. Errors name the file, the line and
     /// the field, and the valid range.
     pub fn from_file(path: &Path) -> Result<Board, BoardError> {
-        let text = std::fs::read_to_string(path).map_err(|source| BoardError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = carve_io::read_text(path).map_err(BoardError::from)?;
         Self::from_str_at(&text, path)
     }
 
@@ -258,39 +254,4 @@ impl Board {
     pub fn trimesh(&self) -> Result<parry3d_f64::shape::TriMesh, BoardError> {
         self.mesh.to_trimesh()
     }
-}
-
-/// Finds the 1-based line of a dotted field path (`nose.angle_deg`) in RON text: each
-/// segment is searched as `name :` after the previous one, outside `//` comments.
-pub fn locate_field(text: &str, field: &str) -> Option<usize> {
-    let mut from = 0usize;
-    let mut found = None;
-    for seg in field.split('.') {
-        let seg = seg.split('[').next().unwrap_or(seg);
-        let pos = find_key(text, seg, from)?;
-        found = Some(pos);
-        from = pos + seg.len();
-    }
-    found.map(|p| text[..p].matches('\n').count() + 1)
-}
-
-fn find_key(text: &str, key: &str, from: usize) -> Option<usize> {
-    let bytes = text.as_bytes();
-    let mut start = from;
-    while let Some(rel) = text.get(start..)?.find(key) {
-        let p = start + rel;
-        let end = p + key.len();
-        let before_ok = p == 0
-            || !bytes
-                .get(p - 1)
-                .is_some_and(|c| c.is_ascii_alphanumeric() || *c == b'_');
-        let after = text.get(end..).unwrap_or("").trim_start();
-        let line_start = text[..p].rfind('\n').map_or(0, |i| i + 1);
-        let in_comment = text[line_start..p].contains("//");
-        if before_ok && after.starts_with(':') && !in_comment {
-            return Some(p);
-        }
-        start = end;
-    }
-    None
 }

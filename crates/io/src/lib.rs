@@ -6,14 +6,25 @@
 //! Errors are typed ([`WriteError`]) and name the final file, the step that failed and
 //! the cause as the operating system gave it (disk full, permission denied, ...).
 //!
-//! This crate depends on `thiserror` alone so that every carve crate, the standalone
-//! DEM solver included, can use it.
+//! The reading side ([`read`]): a file's text with an error that names the file, RON
+//! parsed with the file, line and column of an error (feature `ron`), the line of a
+//! field, and range checks that name the field, its value and the valid range.
+//!
+//! Without features this crate depends on `thiserror` alone so that every carve crate,
+//! the standalone DEM solver included, can use it; the `ron` feature (which the readers
+//! of carve's RON files enable) adds `ron` and `serde` for [`read::parse_ron`].
 
 use std::fmt;
 use std::fs::File;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+pub mod read;
+
+#[cfg(feature = "ron")]
+pub use read::parse_ron;
+pub use read::{check, check_interval, locate_field, read_text, ParseError, ReadError, Violation};
 
 /// The step of an atomic write that failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
