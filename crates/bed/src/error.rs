@@ -85,3 +85,50 @@ fn not_settled_reason(
         format!("every particle is slower than `settle_speed_m_s` = {threshold:.1e} m/s, but {awake} are still awake: a particle sleeps after `sleep.quiet_steps` = {quiet_steps} consecutive steps below `sleep.speed` = {sleep_speed:.1e} m/s, and these keep being woken by a moving neighbour or a creeping contact; raise settle_max_s or let the bed settle without sleeping")
     }
 }
+
+/// What can go wrong reading a snow material file ([`crate::SnowMaterial`]).
+#[derive(Debug, thiserror::Error)]
+pub enum MaterialError {
+    /// The file could not be read (the message names it).
+    #[error(transparent)]
+    Read(#[from] carve_io::ReadError),
+    /// The file is not valid RON for a material: syntax, an unknown or missing field
+    /// (named), a wrong type; with the file, line and column.
+    #[error(transparent)]
+    Parse(#[from] carve_io::ParseError),
+    /// A field's value is out of range.
+    #[error("{}field `{field}` = {value}: {reason}", located(path, line))]
+    Invalid {
+        /// The file, when the material came from one.
+        path: Option<PathBuf>,
+        /// 1-based line of the field, when it could be located.
+        line: Option<usize>,
+        /// Dotted path of the field, e.g. `mu_dynamic`.
+        field: String,
+        /// The offending value.
+        value: String,
+        /// What is wrong, with the valid range.
+        reason: String,
+    },
+}
+
+impl MaterialError {
+    /// A range violation, located in `text` read from `path` when given.
+    pub(crate) fn invalid(v: carve_io::Violation, file: Option<(&str, &std::path::Path)>) -> Self {
+        MaterialError::Invalid {
+            path: file.map(|(_, p)| p.to_path_buf()),
+            line: file.and_then(|(t, _)| v.line_in(t)),
+            field: v.field,
+            value: v.value,
+            reason: v.reason,
+        }
+    }
+}
+
+fn located(path: &Option<PathBuf>, line: &Option<usize>) -> String {
+    match (path, line) {
+        (Some(p), Some(l)) => format!("{}:{l}: ", p.display()),
+        (Some(p), None) => format!("{}: ", p.display()),
+        _ => String::new(),
+    }
+}

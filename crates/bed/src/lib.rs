@@ -5,6 +5,9 @@
 //! mesh on it as a kinematic body driven by the run loop of `carve-ride`. Sleeping
 //! (carve-dem) keeps the cost to the board's wake.
 //!
+//! The snow material file ([`SnowMaterial`], Table 2 by default) describes the bed's
+//! particles and is the source of the bed's default radius, mass and contact.
+//!
 //! Frame: the slope frame of `carve-ride` (X down the fall line, Y across, Z out of the
 //! snow); the base plane lies at z = −2r so the top of the settled layer is at z ≈ 0.
 
@@ -12,12 +15,16 @@ mod build;
 pub mod cache;
 mod error;
 pub mod groove;
+mod material;
 mod snow;
 mod spec;
 
 pub use build::{
     key, laid_world, materials, settled_state, total_particles, validate, Materials, Origin,
 };
-pub use error::BedError;
+/// The slope (carve-ride's, re-exported: the bed's [`SlopeGeometry`] is this type).
+pub use carve_ride::Slope;
+pub use error::{BedError, MaterialError};
+pub use material::SnowMaterial;
 pub use snow::{DemSnow, Placement};
-pub use spec::{Base, BedSpec, ContactSpec, Layout, SlopeGeometry};
+pub use spec::{Base, BedSpec, ContactSpec, Layout, SlopeGeometry, PAPER_PARTICLES};

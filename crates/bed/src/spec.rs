@@ -4,6 +4,8 @@
 use carve_dem::{ContactLaw, ContactParams, SleepConfig};
 use serde::{Deserialize, Serialize};
 
+use crate::material::SnowMaterial;
+
 /// Contact parameters in a scenario file: carve-dem's, whose omitted fields take
 /// Table 2's particle values (SI units; `ContactParams` documents each field).
 pub type ContactSpec = ContactParams;
@@ -123,13 +125,19 @@ pub struct BedSpec {
     pub cache_dir: String,
 }
 
+/// The paper's particle count (Table 2).
+pub const PAPER_PARTICLES: usize = 22_821;
+
 impl Default for BedSpec {
+    /// The paper's bed: [`PAPER_PARTICLES`] particles of [`SnowMaterial::table2`] (its
+    /// radius, mass and contact; the law stays carve-dem's default) on a friction plane.
     fn default() -> Self {
+        let table2 = SnowMaterial::table2();
         Self {
-            particles: 22_821,
-            radius_m: 0.007,
-            mass_kg: 1.1e-4,
-            particle_contact: ContactParams::paper_particle(),
+            particles: PAPER_PARTICLES,
+            radius_m: table2.radius_m,
+            mass_kg: table2.mass_kg,
+            particle_contact: table2.contact(),
             layout: Layout::default(),
             base: Base::default(),
             wall_mu: 0.12,
@@ -148,34 +156,19 @@ impl Default for BedSpec {
     }
 }
 
-/// The slope the bed covers (slope frame: X down the fall line from the board's start,
-/// Y across, Z out of the snow surface; the settled bed's top is at z ≈ 0).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SlopeGeometry {
-    /// Slope angle, degrees.
-    pub angle_deg: f64,
-    /// Width across the fall line, m.
-    pub width_m: f64,
-    /// Length along the fall line, m.
-    pub length_m: f64,
-    /// Distance from the top edge down to the slope frame's origin, m.
-    pub start_from_top_m: f64,
-}
+/// The slope the bed covers: carve-ride's [`carve_ride::Slope`], the one slope type of
+/// the run, the scenario file and the bed (slope frame: X down the fall line from the
+/// board's start, Y across, Z out of the snow surface; the settled bed's top is at
+/// z ≈ 0). The alias keeps the callers written against the bed's own slope type.
+pub type SlopeGeometry = carve_ride::Slope;
 
-impl SlopeGeometry {
-    /// The paper's slope: 23°, 1.5 m × 2.7 m, origin 0.25 m below the top edge.
-    pub fn paper() -> Self {
-        Self {
-            angle_deg: 23.0,
-            width_m: 1.5,
-            length_m: 2.7,
-            start_from_top_m: 0.25,
-        }
-    }
-
-    /// Gravity in the slope frame, m/s².
-    pub fn gravity(&self) -> glam::DVec3 {
-        let th = self.angle_deg.to_radians();
-        glam::DVec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos())
+impl BedSpec {
+    /// Replaces the particles' radius, mass, contact parameters and law with those of a
+    /// snow material (a calibrated one, `scenarios/calibrated/snow.ron`).
+    pub fn use_material(&mut self, m: &SnowMaterial) {
+        self.radius_m = m.radius_m;
+        self.mass_kg = m.mass_kg;
+        self.particle_contact = m.contact();
+        self.law = m.law;
     }
 }

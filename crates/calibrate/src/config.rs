@@ -6,7 +6,9 @@ use std::path::Path;
 use carve_dem::TangentialModel;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check, locate, parse_ron, read, CalibrateError, Violation};
+use carve_io::{check, Violation};
+
+use crate::error::{locate, CalibrateError};
 use crate::material::SnowMaterial;
 
 /// The most particles a calibration's fill may hold (refused up front beyond).
@@ -320,7 +322,7 @@ impl AngleTest {
         let rows = fl.height_m / (site * 3f64.sqrt() / 2.0);
         let count = (fl.width_m / site) * rows * layers;
         if count > MAX_FILL_PARTICLES {
-            return Err((
+            return Err(Violation::new(
                 f("fill.width_m"),
                 format!("{}", fl.width_m),
                 format!(
@@ -398,7 +400,11 @@ impl AngleTest {
             "(0, stable limit] s",
         )?;
         if self.seeds.is_empty() {
-            return Err((f("seeds"), "[]".into(), "give at least one seed".into()));
+            return Err(Violation::new(
+                f("seeds"),
+                "[]".into(),
+                "give at least one seed".into(),
+            ));
         }
         Ok(())
     }
@@ -572,7 +578,7 @@ impl Calibration {
         self.start.check("start.")?;
         self.test.check(&self.start, "test.")?;
         if self.free.is_empty() {
-            return Err((
+            return Err(Violation::new(
                 "free".into(),
                 "[]".into(),
                 "name at least one free parameter".into(),
@@ -581,7 +587,7 @@ impl Calibration {
         for (i, fp) in self.free.iter().enumerate() {
             let name = fp.param.name();
             if self.free[..i].iter().any(|o| o.param == fp.param) {
-                return Err((
+                return Err(Violation::new(
                     format!("free[{i}].param"),
                     name.into(),
                     "each parameter may be free only once".into(),
@@ -615,7 +621,7 @@ impl Calibration {
                 let m = fp.param.set(&self.start, &self.start, v);
                 let limit = stable_step(&m);
                 if self.test.dt_s > limit {
-                    return Err((
+                    return Err(Violation::new(
                         format!("free[{i}].{end}"),
                         format!("{v}"),
                         format!(
@@ -626,7 +632,7 @@ impl Calibration {
                 }
             }
             if fp.param == Param::MuT && fp.hi > 10.0 {
-                return Err((
+                return Err(Violation::new(
                     format!("free[{i}].hi"),
                     format!("{}", fp.hi),
                     "valid range for mu_t: (lo, 10]".into(),
@@ -646,7 +652,7 @@ impl Calibration {
             "(0, 1)",
         )?;
         if self.max_evaluations < 2 {
-            return Err((
+            return Err(Violation::new(
                 "max_evaluations".into(),
                 format!("{}", self.max_evaluations),
                 "at least 2 (both bounds of the first free parameter)".into(),
@@ -662,7 +668,7 @@ impl Calibration {
 
     /// Parses and checks the text of a calibration file; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, CalibrateError> {
-        let c: Calibration = parse_ron(text, path)?;
+        let c: Calibration = carve_io::parse_ron(text, path)?;
         c.check().map_err(|v| locate(v, text, path))?;
         Ok(c)
     }
@@ -670,7 +676,7 @@ impl Calibration {
     /// Reads, parses and checks a calibration file (errors name the file, line and
     /// field).
     pub fn load(path: &Path) -> Result<Self, CalibrateError> {
-        let text = read(path)?;
+        let text = carve_io::read_text(path)?;
         Self::parse(&text, path)
     }
 }

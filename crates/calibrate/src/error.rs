@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use carve_dem::DemError;
+use carve_io::Violation;
 
 /// Everything the angle-of-repose test and the calibration refuse or detect.
 #[derive(Debug, thiserror::Error)]
@@ -101,66 +102,70 @@ fn located(path: &Option<PathBuf>, line: &Option<usize>) -> String {
     }
 }
 
-/// A range violation before it is located in a file: (field, value, reason).
-pub(crate) type Violation = (String, String, String);
-
-/// Ok when `ok` and `v` is finite, else a violation of `field` stating `range`.
-pub(crate) fn check(field: &str, v: f64, ok: bool, range: &str) -> Result<(), Violation> {
-    if v.is_finite() && ok {
-        Ok(())
-    } else {
-        Err((
-            field.to_string(),
-            format!("{v}"),
-            format!("valid range: {range}"),
-        ))
-    }
-}
-
 impl CalibrateError {
     /// An unlocated range violation (values given in code, not read from a file).
     pub(crate) fn from_violation(v: Violation) -> Self {
-        let (field, value, reason) = v;
         CalibrateError::Invalid {
             path: None,
             line: None,
-            field,
-            value,
-            reason,
+            field: v.field,
+            value: v.value,
+            reason: v.reason,
         }
     }
 }
 
-/// Parses RON text into `T`; `path` names the file in errors.
-pub(crate) fn parse_ron<T: serde::de::DeserializeOwned>(
-    text: &str,
-    path: &std::path::Path,
-) -> Result<T, CalibrateError> {
-    ron::from_str(text).map_err(|e| CalibrateError::Parse {
-        path: path.to_path_buf(),
-        line: e.span.start.line,
-        col: e.span.start.col,
-        message: e.code.to_string(),
-    })
+impl From<carve_io::ReadError> for CalibrateError {
+    fn from(e: carve_io::ReadError) -> Self {
+        CalibrateError::Io {
+            path: e.path,
+            action: "cannot read",
+            source: e.source,
+        }
+    }
 }
 
-/// Reads a file to a string.
-pub(crate) fn read(path: &std::path::Path) -> Result<String, CalibrateError> {
-    std::fs::read_to_string(path).map_err(|source| CalibrateError::Io {
-        path: path.to_path_buf(),
-        action: "cannot read",
-        source,
-    })
+impl From<carve_io::ParseError> for CalibrateError {
+    fn from(e: carve_io::ParseError) -> Self {
+        CalibrateError::Parse {
+            path: e.path,
+            line: e.line,
+            col: e.col,
+            message: e.message,
+        }
+    }
+}
+
+/// A snow material's error as the calibration's (same variants, same messages).
+impl From<carve_bed::MaterialError> for CalibrateError {
+    fn from(e: carve_bed::MaterialError) -> Self {
+        match e {
+            carve_bed::MaterialError::Read(e) => e.into(),
+            carve_bed::MaterialError::Parse(e) => e.into(),
+            carve_bed::MaterialError::Invalid {
+                path,
+                line,
+                field,
+                value,
+                reason,
+            } => CalibrateError::Invalid {
+                path,
+                line,
+                field,
+                value,
+                reason,
+            },
+        }
+    }
 }
 
 /// Locates a violation of `text` (read from `path`).
 pub(crate) fn locate(v: Violation, text: &str, path: &std::path::Path) -> CalibrateError {
-    let (field, value, reason) = v;
     CalibrateError::Invalid {
         path: Some(path.to_path_buf()),
-        line: carve_board::locate_field(text, &field),
-        field,
-        value,
-        reason,
+        line: v.line_in(text),
+        field: v.field,
+        value: v.value,
+        reason: v.reason,
     }
 }

@@ -9,14 +9,19 @@
 //! - [`run_test`] / [`run_seeds`]: one test per seed of the initial packing.
 //! - [`measure`]: the surface-profile line fit with its uncertainty.
 //! - [`Calibration`] and [`calibrate`]: free parameters with bounds, a bracketing search.
-//! - [`SnowMaterial`]: the snow material file DEM scenarios name.
+//! - [`SnowMaterial`]: the snow material file DEM scenarios name (carve-bed's type,
+//!   re-exported).
 //!
 //! All quantities are SI (m, kg, s, N); angles are in degrees.
 
 pub mod angle;
 pub mod config;
 pub mod error;
-pub mod material;
+/// The snow material file, which lives with the bed (`carve_bed::SnowMaterial`);
+/// re-exported here where the calibration writes it.
+pub mod material {
+    pub use carve_bed::SnowMaterial;
+}
 pub mod report;
 pub mod search;
 pub mod sim;

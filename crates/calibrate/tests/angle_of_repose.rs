@@ -377,7 +377,9 @@ fn bad_files_are_located_errors() {
     );
     let e = SnowMaterial::parse("SnowMaterial(k_n: 8910.0, colour: 1)", path).unwrap_err();
     assert!(e.to_string().contains("colour"), "{e}");
-    let e = SnowMaterial::load(Path::new("/nonexistent/snow.ron")).unwrap_err();
+    // The material file is carve-bed's; its errors become the calibration's variants.
+    let e =
+        CalibrateError::from(SnowMaterial::load(Path::new("/nonexistent/snow.ron")).unwrap_err());
     assert!(matches!(e, CalibrateError::Io { .. }), "{e}");
 }
 

@@ -70,12 +70,12 @@ pub struct Violation {
 }
 
 impl Violation {
-    /// A violation of `field` with `value` and `reason`.
-    pub fn new(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
+    /// A violation of `field` with `value` (as written) and `reason`.
+    pub fn new(field: String, value: String, reason: String) -> Self {
         Self {
-            field: field.into(),
-            value: value.to_string(),
-            reason: reason.into(),
+            field,
+            value,
+            reason,
         }
     }
 
@@ -107,7 +107,11 @@ pub fn check(field: &str, v: f64, ok: bool, range: &str) -> Result<(), Violation
     if v.is_finite() && ok {
         Ok(())
     } else {
-        Err(Violation::new(field, v, format!("valid range: {range}")))
+        Err(Violation::new(
+            field.to_string(),
+            v.to_string(),
+            format!("valid range: {range}"),
+        ))
     }
 }
 

@@ -18,6 +18,7 @@ mod effects;
 mod error;
 mod posture;
 mod run;
+mod slope;
 mod snow;
 
 pub use body::{BoardState, Pose, RigidBody, Wrench};
@@ -25,4 +26,5 @@ pub use effects::{BodyEffects, SPEED_FRICTION_SLIP_SPEED_M_S};
 pub use error::RideError;
 pub use posture::{orientation_from_angles, wrap_angle, Posture};
 pub use run::{run, EndReason, Progress, RunConfig, RunResult, Sample, SlopeBounds, StartState};
+pub use slope::{Slope, STANDARD_GRAVITY_M_S2};
 pub use snow::{stable_step_limit, Snow, SnowError, StableStep};

@@ -77,31 +77,14 @@ fn default_air_density() -> f64 {
     1.2
 }
 
-type Violation = (String, String, String);
+use carve_io::Violation;
 
-fn range(
-    field: &str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-    lo_open: bool,
-    unit: &str,
-) -> Result<(), Violation> {
-    let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
-    if ok {
-        Ok(())
-    } else {
-        let open = if lo_open { "(" } else { "[" };
-        Err((
-            field.to_string(),
-            format!("{v}"),
-            format!("valid range: {open}{lo}, {hi}] {unit}"),
-        ))
-    }
-}
+/// carve-io's interval check (`valid range: [lo, hi] unit`).
+use carve_io::check_interval as range;
 
 impl Effects {
-    /// Checks every field's range; on failure returns (field, value, reason).
+    /// Checks every field's range; on failure names the field, its value and the valid
+    /// range.
     pub fn validate(&self) -> Result<(), Violation> {
         if let Some(d) = &self.drag {
             range(

@@ -60,3 +60,23 @@ pub enum ScenarioError {
         message: String,
     },
 }
+
+impl From<carve_io::ReadError> for ScenarioError {
+    fn from(e: carve_io::ReadError) -> Self {
+        ScenarioError::Io {
+            path: e.path,
+            source: e.source,
+        }
+    }
+}
+
+impl From<carve_io::ParseError> for ScenarioError {
+    fn from(e: carve_io::ParseError) -> Self {
+        ScenarioError::Parse {
+            path: e.path,
+            line: e.line,
+            col: e.col,
+            message: e.message,
+        }
+    }
+}

@@ -5,10 +5,8 @@ use std::path::{Path, PathBuf};
 use glam::{DQuat, DVec3};
 
 use carve_board::Board;
-use carve_ride::{
-    orientation_from_angles, Pose, RigidBody, RunConfig, SlopeBounds, Snow, StartState,
-};
-use carve_terrain::{LinearSpring, SpringElement, SpringParams};
+use carve_ride::{orientation_from_angles, Pose, RigidBody, RunConfig, Snow, StartState};
+use carve_terrain::{LinearSpring, SpringElement};
 
 use crate::error::ScenarioError;
 use crate::spec::{Scenario, SnowModel};
@@ -63,10 +61,7 @@ impl std::fmt::Debug for Prepared {
 
 /// Loads a scenario file and prepares it ([`crate::load`] then [`Scenario::prepare`]).
 pub fn prepare_file(path: &Path) -> Result<Prepared, ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = carve_io::read_text(path)?;
     let scenario = crate::parse(&text, path)?;
     scenario.prepare_with_text(path, &text)
 }
@@ -87,7 +82,7 @@ impl Scenario {
     }
 
     fn prepare_with_text(&self, path: &Path, text: &str) -> Result<Prepared, ScenarioError> {
-        let locate = |field: &str| carve_board::locate_field(text, field);
+        let locate = |field: &str| carve_io::locate_field(text, field);
         let board_path = if self.board.is_absolute() {
             self.board.clone()
         } else {
@@ -109,24 +104,8 @@ impl Scenario {
         })?;
         let gravity = self.gravity();
         let snow: Box<dyn Snow> = match &self.snow {
-            SnowModel::LinearSpring {
-                k_n_per_m3,
-                mu_b,
-                slip_speed_m_s,
-                reaction,
-                damping_n_s_per_m3,
-                hardness_pa,
-                groove_cell_m,
-            } => {
-                let params = SpringParams {
-                    k: *k_n_per_m3,
-                    mu: *mu_b,
-                    slip_speed: *slip_speed_m_s,
-                    reaction: *reaction,
-                    damping_n_s_per_m3: *damping_n_s_per_m3,
-                    hardness_pa: *hardness_pa,
-                    groove_cell_m: *groove_cell_m,
-                };
+            SnowModel::LinearSpring { .. } => {
+                let params = self.snow.spring_params().unwrap_or_default();
                 let elements = board
                     .base
                     .iter()
@@ -245,12 +224,7 @@ impl Scenario {
             duration: self.duration_s,
             output_interval: self.output_interval_s,
             gravity,
-            bounds: SlopeBounds {
-                x_min: -s.start_from_top_m,
-                x_max: s.length_m - s.start_from_top_m,
-                y_min: -s.width_m / 2.0,
-                y_max: s.width_m / 2.0,
-            },
+            bounds: s.bounds(),
             report_time: REPORT_TIME_S,
             attack_min_speed: self.attack_min_speed_m_s,
             progress_every: ((0.01 / self.time_step_s).round() as u64).max(1),
@@ -281,12 +255,10 @@ impl Scenario {
 }
 
 /// Replaces a bed's particle radius, mass, contact parameters and law with those of a
-/// snow material file (`carve_calibrate::SnowMaterial`); the error names the file.
+/// snow material file (`carve_bed::SnowMaterial`, [`carve_bed::BedSpec::use_material`]);
+/// the error names the file.
 pub fn apply_material(bed: &mut carve_bed::BedSpec, path: &Path) -> Result<(), String> {
-    let m = carve_calibrate::SnowMaterial::load(path).map_err(|e| e.to_string())?;
-    bed.radius_m = m.radius_m;
-    bed.mass_kg = m.mass_kg;
-    bed.particle_contact = m.contact();
-    bed.law = m.law;
+    let m = carve_bed::SnowMaterial::load(path).map_err(|e| e.to_string())?;
+    bed.use_material(&m);
     Ok(())
 }

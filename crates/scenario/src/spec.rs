@@ -4,9 +4,14 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use carve_terrain::ReactionDirection;
+use carve_io::{check, Violation};
+use carve_terrain::{ReactionDirection, SpringParams};
 
 use crate::error::ScenarioError;
+
+/// The slope: carve-ride's [`carve_ride::Slope`], the one slope type of the run, the
+/// DEM bed and this file (same fields, defaults and serialised form as before).
+pub use carve_ride::Slope;
 
 /// One simulated run, as written in a scenario file (RON).
 ///
@@ -70,57 +75,17 @@ pub struct Scenario {
     pub scatter: Option<crate::truth::Scatter>,
 }
 
-/// The slope: a rectangle of snow on a plane inclined at `angle_deg`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Slope {
-    /// Inclination of the slope to the horizontal, degrees. Default 23 (section 4).
-    /// Range (0, 90) exclusive.
-    #[serde(default = "default_angle")]
-    pub angle_deg: f64,
-    /// Width across the slope (Y), m, centred on the board's start line. Default 1.5.
-    /// Positive.
-    #[serde(default = "default_width")]
-    pub width_m: f64,
-    /// Length down the fall line (X), m. Default 2.7. Positive.
-    #[serde(default = "default_length")]
-    pub length_m: f64,
-    /// Distance from the slope's top edge down to the board's initial centre, m. Default
-    /// 0.25 (the tail of the 500 mm board at the top edge; the paper does not say).
-    /// Range [0, length_m).
-    #[serde(default = "default_start_from_top")]
-    pub start_from_top_m: f64,
-}
-
-impl Slope {
-    /// The slope as the DEM bed takes it (same fields, same units).
-    pub fn geometry(&self) -> carve_bed::SlopeGeometry {
-        carve_bed::SlopeGeometry {
-            angle_deg: self.angle_deg,
-            width_m: self.width_m,
-            length_m: self.length_m,
-            start_from_top_m: self.start_from_top_m,
-        }
-    }
-}
-
-impl Default for Slope {
-    fn default() -> Self {
-        Self {
-            angle_deg: default_angle(),
-            width_m: default_width(),
-            length_m: default_length(),
-            start_from_top_m: default_start_from_top(),
-        }
-    }
-}
-
-/// The snow model the board rides on. A `Dem(..)` variant (the particle bed of the
-/// DEM-bed issue) joins `LinearSpring` here.
+/// The snow model the board rides on: the linear spring model or the DEM particle bed.
+///
+/// Defaults and ranges are defined once, on the types the models use: the linear
+/// spring's on carve-terrain's `SpringParams` (`default`, `check`), the board–particle
+/// contact on carve-dem's `ContactParams::paper_board`, the bed's on carve-bed's
+/// `BedSpec` and `SnowMaterial`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum SnowModel {
-    /// The conventional linear spring model, eq. (5)–(6) with Table 3.
+    /// The conventional linear spring model, eq. (5)–(6) with Table 3. Every default and
+    /// range is `SpringParams`' (carve-terrain).
     LinearSpring {
         /// Spring constant per unit area K, (N/m)/m² (= N/m³). Default 1.67e5
         /// (Table 3). Positive.
@@ -183,16 +148,7 @@ pub enum SnowModel {
 }
 
 fn default_board_contact() -> carve_bed::ContactSpec {
-    carve_dem_board_contact()
-}
-
-fn carve_dem_board_contact() -> carve_bed::ContactSpec {
-    let p = carve_bed::ContactSpec::default();
-    carve_bed::ContactSpec {
-        mu_static: 0.167,
-        mu_dynamic: 0.122,
-        ..p
-    }
+    carve_bed::ContactSpec::paper_board()
 }
 
 fn default_contact_mesh() -> f64 {
@@ -200,6 +156,44 @@ fn default_contact_mesh() -> f64 {
 }
 
 impl SnowModel {
+    /// The linear spring model with every field at its default (`SpringParams`').
+    pub fn linear_spring_default() -> SnowModel {
+        let p = SpringParams::default();
+        SnowModel::LinearSpring {
+            k_n_per_m3: p.k,
+            mu_b: p.mu,
+            slip_speed_m_s: p.slip_speed,
+            reaction: p.reaction,
+            damping_n_s_per_m3: p.damping_n_s_per_m3,
+            hardness_pa: p.hardness_pa,
+            groove_cell_m: p.groove_cell_m,
+        }
+    }
+
+    /// The linear spring model's parameters (`None` for the DEM bed).
+    pub fn spring_params(&self) -> Option<SpringParams> {
+        match self {
+            SnowModel::LinearSpring {
+                k_n_per_m3,
+                mu_b,
+                slip_speed_m_s,
+                reaction,
+                damping_n_s_per_m3,
+                hardness_pa,
+                groove_cell_m,
+            } => Some(SpringParams {
+                k: *k_n_per_m3,
+                mu: *mu_b,
+                slip_speed: *slip_speed_m_s,
+                reaction: *reaction,
+                damping_n_s_per_m3: *damping_n_s_per_m3,
+                hardness_pa: *hardness_pa,
+                groove_cell_m: *groove_cell_m,
+            }),
+            SnowModel::Dem { .. } => None,
+        }
+    }
+
     /// The model's name in reports.
     pub fn name(&self) -> &'static str {
         match self {
@@ -262,34 +256,22 @@ fn default_output_interval() -> f64 {
     1e-3
 }
 fn default_gravity() -> f64 {
-    9.81
+    carve_ride::STANDARD_GRAVITY_M_S2
 }
 fn default_attack_min_speed() -> f64 {
     0.01
 }
-fn default_angle() -> f64 {
-    23.0
-}
-fn default_width() -> f64 {
-    1.5
-}
-fn default_length() -> f64 {
-    2.7
-}
-fn default_start_from_top() -> f64 {
-    0.25
-}
 fn default_k() -> f64 {
-    1.67e5
+    SpringParams::default().k
 }
 fn default_mu() -> f64 {
-    0.122
+    SpringParams::default().mu
 }
 fn default_slip_speed() -> f64 {
-    1e-3
+    SpringParams::default().slip_speed
 }
 fn default_groove_cell() -> f64 {
-    carve_terrain::DEFAULT_GROOVE_CELL_M
+    SpringParams::default().groove_cell_m
 }
 fn default_true() -> bool {
     true
@@ -297,34 +279,22 @@ fn default_true() -> bool {
 
 /// Reads, parses and validates a scenario file.
 pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = carve_io::read_text(path)?;
     parse(&text, path)
 }
 
 /// Parses and validates the text of a scenario file; `path` names it in errors.
 pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
-    let scenario: Scenario = ron::from_str(text).map_err(|e| ScenarioError::Parse {
+    let scenario: Scenario = carve_io::parse_ron(text, path)?;
+    scenario.validate().map_err(|v| ScenarioError::Invalid {
         path: path.to_path_buf(),
-        line: e.span.start.line,
-        col: e.span.start.col,
-        message: e.code.to_string(),
+        line: v.line_in(text),
+        field: v.field,
+        value: v.value,
+        reason: v.reason,
     })?;
-    scenario
-        .validate()
-        .map_err(|(field, value, reason)| ScenarioError::Invalid {
-            path: path.to_path_buf(),
-            line: carve_board::locate_field(text, &field),
-            field,
-            value,
-            reason,
-        })?;
     Ok(scenario)
 }
-
-type Violation = (String, String, String);
 
 /// The most samples a run may record (`duration_s / output_interval_s`).
 pub const MAX_OUTPUT_ROWS: f64 = 5e6;
@@ -336,20 +306,9 @@ const TRIAL_ROW_BYTES: f64 = 130.0;
 /// `recording::MAX_TRIAL_BYTES`; this crate cannot depend on it).
 const MAX_TRIAL_BYTES: f64 = (256u64 << 20) as f64;
 
-fn check(field: &str, v: f64, ok: bool, range: &str) -> Result<(), Violation> {
-    if v.is_finite() && ok {
-        Ok(())
-    } else {
-        Err((
-            field.to_string(),
-            format!("{v}"),
-            format!("valid range: {range}"),
-        ))
-    }
-}
-
 impl Scenario {
-    /// Checks every field's range; on failure returns (field, value, reason).
+    /// Checks every field's range; on failure names the field, its value and the valid
+    /// range.
     pub fn validate(&self) -> Result<(), Violation> {
         let s = &self.slope;
         check(
@@ -367,43 +326,11 @@ impl Scenario {
             "[0, slope.length_m) m",
         )?;
         match &self.snow {
-            SnowModel::LinearSpring {
-                k_n_per_m3,
-                mu_b,
-                slip_speed_m_s,
-                damping_n_s_per_m3,
-                hardness_pa,
-                groove_cell_m,
-                ..
-            } => {
-                check(
-                    "snow.k_n_per_m3",
-                    *k_n_per_m3,
-                    *k_n_per_m3 > 0.0,
-                    "(0, ∞) N/m³",
-                )?;
-                check("snow.mu_b", *mu_b, (0.0..=10.0).contains(mu_b), "[0, 10]")?;
-                check(
-                    "snow.slip_speed_m_s",
-                    *slip_speed_m_s,
-                    *slip_speed_m_s > 0.0 && *slip_speed_m_s <= 1.0,
-                    "(0, 1] m/s",
-                )?;
-                check(
-                    "snow.damping_n_s_per_m3",
-                    *damping_n_s_per_m3,
-                    (0.0..=1e5).contains(damping_n_s_per_m3),
-                    "[0, 1e5] N s/m³",
-                )?;
-                if let Some(h) = hardness_pa {
-                    check("snow.hardness_pa", *h, *h > 0.0, "(0, ∞) Pa, finite")?;
+            SnowModel::LinearSpring { .. } => {
+                // The ranges are SpringParams' own (carve-terrain), checked once there.
+                if let Some(p) = self.snow.spring_params() {
+                    p.check().map_err(|v| v.prefixed("snow."))?;
                 }
-                check(
-                    "snow.groove_cell_m",
-                    *groove_cell_m,
-                    (0.001..=0.05).contains(groove_cell_m),
-                    "[0.001, 0.05] m",
-                )?;
             }
             SnowModel::Dem {
                 bed,
@@ -418,13 +345,13 @@ impl Scenario {
                         field,
                         value,
                         valid,
-                    } => (format!("snow.bed.{field}"), value, valid),
-                    other => ("snow.bed".into(), String::new(), other.to_string()),
+                    } => Violation::new(format!("snow.bed.{field}"), value, valid),
+                    other => Violation::new("snow.bed".into(), String::new(), other.to_string()),
                 })?;
                 bed.particle_contact
                     .validate("snow.bed.particle_contact")
                     .map_err(|e| {
-                        (
+                        Violation::new(
                             "snow.bed.particle_contact".into(),
                             String::new(),
                             e.to_string(),
@@ -491,7 +418,7 @@ impl Scenario {
             ("start.angular_velocity_rad_s", st.angular_velocity_rad_s),
         ] {
             if !v.iter().all(|c| c.is_finite()) {
-                return Err((
+                return Err(Violation::new(
                     name.to_string(),
                     format!("{v:?}"),
                     "every component must be finite".into(),
@@ -520,7 +447,7 @@ impl Scenario {
         // fit in memory (they are kept for the summary) or on a disk.
         let rows = self.duration_s / self.output_interval_s;
         if rows > MAX_OUTPUT_ROWS {
-            return Err((
+            return Err(Violation::new(
                 "output_interval_s".into(),
                 self.output_interval_s.to_string(),
                 format!(
@@ -536,7 +463,7 @@ impl Scenario {
             let bytes =
                 self.duration_s * (sensor.camera_rate_hz + sensor.imu_rate_hz) * TRIAL_ROW_BYTES;
             if bytes > MAX_TRIAL_BYTES {
-                return Err((
+                return Err(Violation::new(
                     "sensor.imu_rate_hz".into(),
                     sensor.imu_rate_hz.to_string(),
                     format!(

@@ -149,24 +149,16 @@ fn default_ballast_scatter() -> f64 {
     1.0
 }
 
-type Violation = (String, String, String);
+use carve_io::Violation;
 
+/// carve-io's interval check without a unit (`valid range: [lo, hi]`).
 fn range(field: &str, v: f64, lo: f64, hi: f64, lo_open: bool) -> Result<(), Violation> {
-    let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
-    if ok {
-        Ok(())
-    } else {
-        let open = if lo_open { "(" } else { "[" };
-        Err((
-            field.to_string(),
-            format!("{v}"),
-            format!("valid range: {open}{lo}, {hi}]"),
-        ))
-    }
+    carve_io::check_interval(field, v, lo, hi, lo_open, "")
 }
 
 impl Sensor {
-    /// Checks every field's range; on failure returns (field, value, reason).
+    /// Checks every field's range; on failure names the field, its value and the valid
+    /// range.
     pub fn validate(&self) -> Result<(), Violation> {
         range("sensor.camera_rate_hz", self.camera_rate_hz, 0.0, 1e4, true)?;
         range(
@@ -234,7 +226,8 @@ impl Sensor {
 }
 
 impl Scatter {
-    /// Checks every field's range; on failure returns (field, value, reason).
+    /// Checks every field's range; on failure names the field, its value and the valid
+    /// range.
     pub fn validate(&self) -> Result<(), Violation> {
         range("scatter.position_m", self.position_m, 0.0, 0.1, false)?;
         range("scatter.heading_deg", self.heading_deg, 0.0, 10.0, false)?;

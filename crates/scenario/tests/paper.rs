@@ -77,8 +77,7 @@ fn calibrated_material_replaces_the_bed_parameters() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut bed = carve_bed::BedSpec::default();
     carve_scenario::apply_material(&mut bed, &root.join("scenarios/calibrated/snow.ron")).unwrap();
-    let m =
-        carve_calibrate::SnowMaterial::load(&root.join("scenarios/calibrated/snow.ron")).unwrap();
+    let m = carve_bed::SnowMaterial::load(&root.join("scenarios/calibrated/snow.ron")).unwrap();
     assert_eq!(bed.particle_contact, m.contact());
     assert!(
         bed.particle_contact.mu_static != 0.12,

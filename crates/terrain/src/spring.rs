@@ -9,6 +9,8 @@ use carve_ride::{
     SnowError, StableStep, Wrench,
 };
 
+use carve_io::{check, Violation};
+
 use crate::surface::{PlaneSurface, Surface};
 
 /// Multiple of the static load per element assumed by the friction part of the stable
@@ -38,29 +40,32 @@ impl ReactionDirection {
     }
 }
 
-/// Parameters of the linear spring model (Table 3 for K and μ_b).
+/// Parameters of the linear spring model (Table 3 for K and μ_b). The defaults
+/// ([`SpringParams::default`]) and the valid ranges ([`SpringParams::check`]) are defined
+/// here only; a scenario's `snow: LinearSpring(..)` takes both from this type.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpringParams {
-    /// Spring constant per unit area K, (N/m)/m² (Table 3: 1.67e5).
+    /// Spring constant per unit area K, (N/m)/m² (Table 3: 1.67e5). Range (0, ∞).
     pub k: f64,
-    /// Board–slope friction coefficient μ_b (Table 3: 0.122).
+    /// Board–slope friction coefficient μ_b (Table 3: 0.122). Range [0, 10].
     pub mu: f64,
     /// Regularisation speed v_s of the friction, m/s: the friction of an element sliding
     /// at tangential speed u is μ_b F_R u / √(u² + v_s²) against its sliding velocity,
-    /// so it vanishes smoothly at rest instead of flipping sign every step.
+    /// so it vanishes smoothly at rest instead of flipping sign every step. Default
+    /// 0.001. Range (0, 1].
     pub slip_speed: f64,
     /// Direction of the reaction.
     pub reaction: ReactionDirection,
     /// Voigt damping per unit area C, N s/m³ (= (N/m)/m² per m/s): an element's normal
     /// force is max(0, ΔA (p + C δ̇)) with δ̇ its penetration rate, only while δ > 0 (no
-    /// tension). Default 0: eq. (5), which has no damping.
+    /// tension). Default 0: eq. (5), which has no damping. Range [0, 1e5].
     pub damping_n_s_per_m3: f64,
     /// Penetration hardness H, Pa (Mössner et al.): `None` (default) keeps the snow
     /// purely elastic; `Some(H)` makes it plastic: virgin snow follows
     /// p_v(δ) = K δ / (1 + K δ / H) and keeps a groove (`docs/spring-model.md`).
     pub hardness_pa: Option<f64>,
     /// Side of the square cells of the groove's height field, m (used only with a
-    /// hardness). Default 0.005.
+    /// hardness). Default 0.005. Range [0.001, 0.05].
     pub groove_cell_m: f64,
 }
 
@@ -84,6 +89,58 @@ impl Default for SpringParams {
 }
 
 impl SpringParams {
+    /// Largest board–slope friction coefficient μ_b accepted.
+    pub const MAX_MU: f64 = 10.0;
+    /// Largest friction regularisation speed v_s accepted, m/s.
+    pub const MAX_SLIP_SPEED_M_S: f64 = 1.0;
+    /// Largest damping per unit area C accepted, N s/m³ (R600's heave is critically
+    /// damped at about 3,300).
+    pub const MAX_DAMPING_N_S_PER_M3: f64 = 1e5;
+    /// Smallest groove cell side accepted, m.
+    pub const MIN_GROOVE_CELL_M: f64 = 0.001;
+    /// Largest groove cell side accepted, m.
+    pub const MAX_GROOVE_CELL_M: f64 = 0.05;
+
+    /// Checks every parameter against its valid range, the one place these ranges are
+    /// defined: [`LinearSpring::new`] and the scenario file (`snow: LinearSpring(..)`)
+    /// both refuse what this refuses. The violation names the field as a scenario file
+    /// writes it (`k_n_per_m3`, `mu_b`, `slip_speed_m_s`, `damping_n_s_per_m3`,
+    /// `hardness_pa`, `groove_cell_m`).
+    pub fn check(&self) -> Result<(), Violation> {
+        check("k_n_per_m3", self.k, self.k > 0.0, "(0, ∞) N/m³")?;
+        check(
+            "mu_b",
+            self.mu,
+            (0.0..=Self::MAX_MU).contains(&self.mu),
+            &format!("[0, {}]", Self::MAX_MU),
+        )?;
+        check(
+            "slip_speed_m_s",
+            self.slip_speed,
+            self.slip_speed > 0.0 && self.slip_speed <= Self::MAX_SLIP_SPEED_M_S,
+            &format!("(0, {}] m/s", Self::MAX_SLIP_SPEED_M_S),
+        )?;
+        check(
+            "damping_n_s_per_m3",
+            self.damping_n_s_per_m3,
+            (0.0..=Self::MAX_DAMPING_N_S_PER_M3).contains(&self.damping_n_s_per_m3),
+            &format!("[0, {:e}] N s/m³", Self::MAX_DAMPING_N_S_PER_M3),
+        )?;
+        if let Some(h) = self.hardness_pa {
+            check("hardness_pa", h, h > 0.0, "(0, ∞) Pa, finite")?;
+        }
+        check(
+            "groove_cell_m",
+            self.groove_cell_m,
+            (Self::MIN_GROOVE_CELL_M..=Self::MAX_GROOVE_CELL_M).contains(&self.groove_cell_m),
+            &format!(
+                "[{}, {}] m",
+                Self::MIN_GROOVE_CELL_M,
+                Self::MAX_GROOVE_CELL_M
+            ),
+        )
+    }
+
     /// The virgin loading curve p_v(δ) = K δ / (1 + K δ / H), Pa, for a penetration
     /// δ ≥ 0 (m); K δ without a hardness.
     pub fn virgin_pressure(&self, depth: f64) -> f64 {
@@ -111,13 +168,15 @@ pub struct SpringElement {
 /// Why a linear spring model could not be built or settled.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TerrainError {
-    /// A parameter is out of range.
-    #[error("linear spring parameter `{field}`: {message}")]
+    /// A parameter is out of range ([`SpringParams::check`]).
+    #[error("linear spring parameter `{field}` = {value}: {reason}")]
     InvalidParam {
-        /// The parameter.
-        field: &'static str,
-        /// What is wrong.
-        message: String,
+        /// The parameter, named as a scenario file writes it (`k_n_per_m3`, `mu_b`, ...).
+        field: String,
+        /// Its value.
+        value: String,
+        /// What is wrong, with the valid range.
+        reason: String,
     },
     /// A base element is invalid.
     #[error("base element {index}: {message}")]
@@ -198,48 +257,11 @@ impl<S: Surface> LinearSpring<S> {
         surface: S,
         elements: Vec<SpringElement>,
     ) -> Result<Self, TerrainError> {
-        let bad = |field, message: String| Err(TerrainError::InvalidParam { field, message });
-        if !(params.k.is_finite() && params.k > 0.0) {
-            return bad(
-                "k",
-                format!("must be positive and finite, got {}", params.k),
-            );
-        }
-        if !(params.mu.is_finite() && params.mu >= 0.0) {
-            return bad(
-                "mu",
-                format!("must be finite and not negative, got {}", params.mu),
-            );
-        }
-        if !(params.slip_speed.is_finite() && params.slip_speed > 0.0) {
-            return bad(
-                "slip_speed",
-                format!("must be positive and finite, got {}", params.slip_speed),
-            );
-        }
-        if !(params.damping_n_s_per_m3.is_finite() && params.damping_n_s_per_m3 >= 0.0) {
-            return bad(
-                "damping_n_s_per_m3",
-                format!(
-                    "must be finite and not negative, got {}",
-                    params.damping_n_s_per_m3
-                ),
-            );
-        }
-        if let Some(h) = params.hardness_pa {
-            if !(h.is_finite() && h > 0.0) {
-                return bad(
-                    "hardness_pa",
-                    format!("must be positive and finite, got {h}"),
-                );
-            }
-        }
-        if !(params.groove_cell_m.is_finite() && params.groove_cell_m > 0.0) {
-            return bad(
-                "groove_cell_m",
-                format!("must be positive and finite, got {}", params.groove_cell_m),
-            );
-        }
+        params.check().map_err(|v| TerrainError::InvalidParam {
+            field: v.field,
+            value: v.value,
+            reason: v.reason,
+        })?;
         if elements.is_empty() {
             return Err(TerrainError::InvalidElement {
                 index: 0,

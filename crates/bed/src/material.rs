@@ -1,12 +1,15 @@
 //! The snow material file: the particles and their contact parameters, as a DEM scenario
 //! names it (`scenarios/calibrated/snow.ron` is written by `cargo xtask calibrate`).
+//! It lives with the bed, whose particles it describes; the calibration (carve-calibrate)
+//! searches its parameters and writes it.
 
 use std::path::Path;
 
 use carve_dem::{ContactLaw, ContactParams};
+use carve_io::{check, Violation};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check, locate, parse_ron, read, CalibrateError, Violation};
+use crate::error::MaterialError;
 
 /// Snow particles and their contact law, in SI units. Every field defaults to the
 /// seed paper's Table 2 (and carve-dem's default contact law), so an empty `(  )` is
@@ -85,7 +88,7 @@ impl SnowMaterial {
     }
 
     /// Checks every field; field names are prefixed with `prefix` (e.g. `start.`).
-    pub(crate) fn check(&self, prefix: &str) -> Result<(), Violation> {
+    pub fn check(&self, prefix: &str) -> Result<(), Violation> {
         let f = |name: &str| format!("{prefix}{name}");
         check(
             &f("radius_m"),
@@ -115,20 +118,21 @@ impl SnowMaterial {
     }
 
     /// Checks every field of a material built in code; errors name the field.
-    pub fn validate(&self) -> Result<(), CalibrateError> {
-        self.check("").map_err(CalibrateError::from_violation)
+    pub fn validate(&self) -> Result<(), MaterialError> {
+        self.check("").map_err(|v| MaterialError::invalid(v, None))
     }
 
     /// Parses and checks the text of a material file; `path` names it in errors.
-    pub fn parse(text: &str, path: &Path) -> Result<Self, CalibrateError> {
-        let m: SnowMaterial = parse_ron(text, path)?;
-        m.check("").map_err(|v| locate(v, text, path))?;
+    pub fn parse(text: &str, path: &Path) -> Result<Self, MaterialError> {
+        let m: SnowMaterial = carve_io::parse_ron(text, path)?;
+        m.check("")
+            .map_err(|v| MaterialError::invalid(v, Some((text, path))))?;
         Ok(m)
     }
 
     /// Reads, parses and checks a material file (errors name the file, line and field).
-    pub fn load(path: &Path) -> Result<Self, CalibrateError> {
-        let text = read(path)?;
+    pub fn load(path: &Path) -> Result<Self, MaterialError> {
+        let text = carve_io::read_text(path)?;
         Self::parse(&text, path)
     }
 
