@@ -8,9 +8,10 @@ use serde::{Deserialize, Serialize};
 
 use carve_ride::{stable_step_limit, BoardState, Pose, RigidBody, Snow, SnowError, StableStep};
 
-/// Regularisation speed of the law's direction, m/s (the spring model's and the
-/// speed-friction term's value): the force is −Δμ F_n v_t / √(|v_t|² + v_r²).
-pub const FRICTION_LAW_SLIP_SPEED_M_S: f64 = 1e-3;
+/// Regularisation speed of the law's direction, m/s: the speed-friction term's
+/// ([`carve_ride::SPEED_FRICTION_SLIP_SPEED_M_S`], defined there once): the force is
+/// −Δμ F_n v_t / √(|v_t|² + v_r²).
+pub const FRICTION_LAW_SLIP_SPEED_M_S: f64 = carve_ride::SPEED_FRICTION_SLIP_SPEED_M_S;
 
 /// The change of the friction coefficient with the in-plane speed v = |v_t| of the
 /// centre of mass, added to the snow model's own coefficient μ_d (the spring model's
