@@ -141,7 +141,7 @@ impl World {
                 }
             }
         }
-        self.chunk_gap = self.list.chunk_min_gap(crate::step::CHUNK);
+        self.chunk_gap = self.list.chunk_min_gap(crate::stage::CHUNK);
         self.wall_touch.iter_mut().for_each(|t| *t = 0);
         self.wall_history
             .iter_mut()

@@ -125,7 +125,7 @@ pub struct World {
     pub(crate) list: NeighborList,
     /// Per list entry: the force and torques of the pair at this step (valid where the
     /// entry is touching), written by the pair pass and summed by the particle pass.
-    pub(crate) pair_out: crate::step::PairOut,
+    pub(crate) pair_out: crate::stage::pairs::PairOut,
     /// Set during the pair pass on both particles of every touching pair.
     pub(crate) pair_flag: Vec<std::sync::atomic::AtomicBool>,
     /// Per particle, with sleeping on, set at the start of the pair pass: whether it can
@@ -155,7 +155,7 @@ pub struct World {
     /// measured at the end of each step (m²): bounds how far every particle has moved.
     pub(crate) disp_bound2: f64,
     pub(crate) body_history: Vec<BodyContactHistory>,
-    pub(crate) body_scratch: crate::step::BodyScratch,
+    pub(crate) body_scratch: crate::stage::bodies::BodyScratch,
     /// Per-particle force and torque from bodies, written by the body pass and consumed
     /// (and zeroed) by the particle pass.
     pub(crate) body_force: Vec<DVec3>,
@@ -369,7 +369,7 @@ impl World {
             chunk_gap: Vec::new(),
             wall_history: vec![
                 TangentialState::default();
-                n.div_ceil(crate::step::CHUNK) * crate::step::CHUNK * wall_stride
+                n.div_ceil(crate::stage::CHUNK) * crate::stage::CHUNK * wall_stride
             ],
             wall_stride,
             wall_touch: vec![0; n],
@@ -380,7 +380,7 @@ impl World {
             body_scratch: Default::default(),
             body_force: vec![DVec3::ZERO; n],
             body_torque: vec![DVec3::ZERO; n],
-            body_chunks: vec![false; n.div_ceil(crate::step::CHUNK)],
+            body_chunks: vec![false; n.div_ceil(crate::stage::CHUNK)],
             sleep: vec![SleepState::default(); n],
             wake_now: (0..n)
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
@@ -388,13 +388,13 @@ impl World {
             wake_next: (0..n)
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
-            chunk_wake_now: (0..n.div_ceil(crate::step::CHUNK))
+            chunk_wake_now: (0..n.div_ceil(crate::stage::CHUNK))
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
-            chunk_wake_next: (0..n.div_ceil(crate::step::CHUNK))
+            chunk_wake_next: (0..n.div_ceil(crate::stage::CHUNK))
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
-            chunk_dormant: vec![false; n.div_ceil(crate::step::CHUNK)],
+            chunk_dormant: vec![false; n.div_ceil(crate::stage::CHUNK)],
             params,
             n_materials: nm,
             limit,
@@ -491,47 +491,6 @@ impl World {
         Ok(())
     }
 
-    pub(crate) fn rebuild_list(&mut self) {
-        let mobility = &self.particles.mobility;
-        self.list
-            .update(&self.particles.position, &self.particles.radius, |i, j| {
-                !(mobility[i] == Mobility::Fixed && mobility[j] == Mobility::Fixed)
-            });
-        self.r_max = self.particles.max_radius();
-        self.disp_bound2 = 0.0;
-        self.chunk_gap = self.list.chunk_min_gap(crate::step::CHUNK);
-        // Walls a particle can reach before the next build (it moves less than half the
-        // skin meanwhile); moving walls are always checked.
-        let skin = self.config.skin;
-        let p = &self.particles;
-        let walls = &self.walls;
-        let near = |i: usize| {
-            let mut m = 0u64;
-            for (w, wall) in walls.iter().enumerate() {
-                if wall.velocity != DVec3::ZERO || wall.distance(p.position[i]) < p.radius[i] + skin
-                {
-                    m |= 1 << w;
-                }
-            }
-            m
-        };
-        match &self.list.last_moved {
-            // After a partial build only the particles that moved can have come nearer a
-            // wall (walls changed by hand force a full one).
-            Some(moved) if self.wall_near.len() == p.len() => {
-                for &i in moved {
-                    self.wall_near[i as usize] = near(i as usize);
-                }
-            }
-            _ => {
-                self.wall_near.resize(p.len(), 0);
-                for (i, m) in self.wall_near.iter_mut().enumerate() {
-                    *m = near(i);
-                }
-            }
-        }
-    }
-
     fn check_initial_overlaps(&self) -> Result<(), DemError> {
         let p = &self.particles;
         let ratio = self.config.initial_overlap_ratio;
@@ -573,7 +532,7 @@ impl World {
     /// Index of the history of particle `i` against wall `w` in `wall_history`.
     #[inline]
     pub(crate) fn wall_slot(&self, i: usize, w: usize) -> usize {
-        use crate::step::CHUNK;
+        use crate::stage::CHUNK;
         (i / CHUNK) * CHUNK * self.wall_stride + w * CHUNK + i % CHUNK
     }
 

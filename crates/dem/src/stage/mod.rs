@@ -1,0 +1,184 @@
+//! One time step, as a pipeline of named stages, each in its own file:
+//!
+//! 1. [`neighbours`]: refresh the neighbour list when it is stale (a particle moved more
+//!    than half the skin, or the state was changed by hand) and read the wake requests
+//!    of the last step;
+//! 2. [`bodies`]: particle–mesh contacts of the particles near each body (parallel over
+//!    candidates, summed onto each body in particle-index order);
+//! 3. [`pairs`]: every touching pair once, from its owner's side, with its history
+//!    (parallel over chunks of owners), results kept per list entry;
+//! 4. [`integrate`]: each particle sums its pair forces, adds its walls, the body forces
+//!    and gravity, and integrates (semi-implicit Euler) in place (parallel over
+//!    fixed-size chunks; statistics reduced in chunk order);
+//! 5. [`advance`]: bodies and walls advance, time and step count;
+//! 6. [`check`]: the chunk statistics are reduced, blow-ups reported, and the list marked
+//!    stale when any particle has moved more than half the skin.
+//!
+//! No force is scattered and every sum is taken in an order fixed by indices and chunk
+//! boundaries, never by threads, so results are bit-identical whatever the thread count.
+//! Everything these stages keep between steps that is not part of the solver's state
+//! ([`crate::DemState`]) is workspace: rebuilt from the state when one is restored.
+
+pub(crate) mod advance;
+pub(crate) mod bodies;
+pub(crate) mod check;
+pub(crate) mod integrate;
+pub(crate) mod neighbours;
+pub(crate) mod pairs;
+
+use serde::Serialize;
+
+use crate::contact::{ContactLaw, DampingModel, NormalModel, RollingModel, TangentialModel};
+use crate::error::DemError;
+use crate::world::World;
+
+/// Particles per work unit in the particle pass; fixed so that reductions do not depend
+/// on the thread count.
+pub(crate) const CHUNK: usize = 512;
+
+/// Measurements of one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StepStats {
+    /// Time at the end of the step (s).
+    pub time: f64,
+    /// Steps taken so far.
+    pub step: u64,
+    /// Kinetic energy of the free particles, translational and rotational (J).
+    pub kinetic_energy: f64,
+    /// Largest particle speed (m/s).
+    pub max_speed: f64,
+    /// Particle–particle contacts.
+    pub pair_contacts: usize,
+    /// Particle–wall contacts.
+    pub wall_contacts: usize,
+    /// Particle–body contacts.
+    pub body_contacts: usize,
+    /// Largest overlap as a fraction of the (smaller) radius.
+    pub max_overlap_ratio: f64,
+    /// Whether the neighbour list was rebuilt before this step.
+    pub rebuilt: bool,
+}
+
+/// The largest overlap ratio seen, and on which particle (the lowest index on ties).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Worst {
+    pub ratio: f64,
+    pub particle: usize,
+}
+
+impl Worst {
+    #[inline]
+    pub(crate) fn take(&mut self, ratio: f64, particle: usize) {
+        if ratio > self.ratio || (ratio == self.ratio && particle < self.particle) {
+            self.ratio = ratio;
+            self.particle = particle;
+        }
+    }
+    #[inline]
+    pub(crate) fn merge(mut self, o: Worst) -> Worst {
+        self.take(o.ratio, o.particle);
+        self
+    }
+}
+
+#[derive(Clone, Copy, Default)]
+/// What the particle pass measures per chunk.
+pub(crate) struct ChunkStats {
+    pub kinetic: f64,
+    pub max_speed2: f64,
+    pub max_disp2: f64,
+    pub wall_contacts: usize,
+    pub pair_contacts: usize,
+    pub overlap: Worst,
+    pub non_finite: Option<usize>,
+}
+
+/// Which contact law a pass is compiled for: the common ones are constants, so their
+/// sub-model choices fold away; any other is read at run time.
+#[derive(Clone, Copy)]
+pub(crate) enum LawSel {
+    Default,
+    TotalCap,
+    Any,
+}
+
+impl LawSel {
+    #[inline]
+    pub(crate) fn of(law: ContactLaw) -> Self {
+        if law == DefaultLaw.law() {
+            LawSel::Default
+        } else if law == TotalCapLaw.law() {
+            LawSel::TotalCap
+        } else {
+            LawSel::Any
+        }
+    }
+}
+
+/// A contact law known at compile time (or not).
+pub(crate) trait LawOf: Copy + Send + Sync {
+    fn law(self) -> ContactLaw;
+}
+
+/// `ContactLaw::default()`: Hooke, literal Voigt dashpot, cap on the spring, the paper's
+/// rolling law.
+#[derive(Clone, Copy)]
+pub(crate) struct DefaultLaw;
+
+impl LawOf for DefaultLaw {
+    #[inline(always)]
+    fn law(self) -> ContactLaw {
+        ContactLaw {
+            normal: NormalModel::Hooke,
+            damping: DampingModel::Viscous,
+            tangential: TangentialModel::HistorySpringCap,
+            rolling: RollingModel::PaperThreshold,
+        }
+    }
+}
+
+/// The default law with the cap on spring + dashpot (LAMMPS `gran/hooke/history`).
+#[derive(Clone, Copy)]
+pub(crate) struct TotalCapLaw;
+
+impl LawOf for TotalCapLaw {
+    #[inline(always)]
+    fn law(self) -> ContactLaw {
+        ContactLaw {
+            tangential: TangentialModel::HistoryTotalCap,
+            ..DefaultLaw.law()
+        }
+    }
+}
+
+/// Any other law, read at run time.
+#[derive(Clone, Copy)]
+pub(crate) struct AnyLaw(pub ContactLaw);
+
+impl LawOf for AnyLaw {
+    #[inline(always)]
+    fn law(self) -> ContactLaw {
+        self.0
+    }
+}
+
+impl World {
+    /// Advances the world by one step of `config().dt`.
+    pub fn step(&mut self) -> Result<StepStats, DemError> {
+        let rebuilt = self.refresh_neighbours();
+        let (body_contacts, body_worst) = self.pass_bodies();
+        let pairs = self.pass_pairs();
+        let chunks = self.pass_particles(pairs);
+        self.advance_walls_and_bodies();
+        self.check(&chunks, body_contacts, body_worst, rebuilt)
+    }
+
+    /// Takes `n` steps and returns the statistics of the last one.
+    pub fn run(&mut self, n: u64) -> Result<StepStats, DemError> {
+        let mut last = StepStats::default();
+        for _ in 0..n {
+            last = self.step()?;
+        }
+        Ok(last)
+    }
+}

@@ -1,0 +1,264 @@
+//! Stage 3, pair contacts: every touching particle pair once, from its owner's side (the
+//! lower index), with the pair's history; the results are kept per list entry
+//! ([`PairOut`]) for the particle pass to gather.
+
+use std::sync::atomic::Ordering::Relaxed;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use super::{AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK};
+use crate::contact::TangentialState;
+use crate::particles::Mobility;
+use crate::world::World;
+
+impl World {
+    /// Whether chunk `c` is asleep and nobody woke it (nor touches a body): it then
+    /// costs nothing.
+    #[inline]
+    pub(crate) fn chunk_idle(&self, c: usize) -> bool {
+        self.chunk_dormant[c] && !self.chunk_wake_now[c].load(Relaxed) && !self.body_chunks[c]
+    }
+
+    /// Pass 2: every touching pair once, from its owner's side (the lower index), with
+    /// the history of the pair. A pair is skipped only when both its particles sleep.
+    pub(crate) fn pass_pairs(&mut self) -> Vec<PairStats> {
+        match LawSel::of(self.config.law) {
+            LawSel::Default => self.pass_pairs_with(DefaultLaw),
+            LawSel::TotalCap => self.pass_pairs_with(TotalCapLaw),
+            LawSel::Any => self.pass_pairs_with(AnyLaw(self.config.law)),
+        }
+    }
+
+    /// Which owners and chunks the pair pass scans this step, into the reused buffers
+    /// `pair_active`, `pair_scan` and `pair_skip`. With sleeping, an owner is scanned only
+    /// when it or one of its partners can move (free, and awake or woken): the rest of its
+    /// pairs are frozen. The owners to scan are the movers and their lower partners (the
+    /// transposed index), found from the chunks that are not idle. A chunk of owners is
+    /// skipped when none of its gaps can have closed (`closing`), or when none of its
+    /// owners is to be scanned.
+    fn mark_pair_scan(&mut self, closing: f64) {
+        let n = self.particles.len();
+        let n_chunks = n.div_ceil(CHUNK);
+        let sleep_on = self.config.sleep.enabled;
+        let mut active = std::mem::take(&mut self.pair_active);
+        let mut scan = std::mem::take(&mut self.pair_scan);
+        // Whether a chunk has an owner to scan, then (below) whether it is skipped.
+        let mut chunk = std::mem::take(&mut self.pair_skip);
+        chunk.clear();
+        chunk.resize(n_chunks, !sleep_on);
+        if sleep_on {
+            active.clear();
+            active.resize(n, false);
+            scan.clear();
+            scan.resize(n, false);
+            let (p, list) = (&self.particles, &self.list);
+            for c in 0..n_chunks {
+                // (Tests set `scan_all` to check the scan set against scanning all.)
+                if self.chunk_idle(c) && !self.scan_all {
+                    continue; // nothing in it can move
+                }
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let moves = p.mobility[i] == Mobility::Free
+                        && (!self.sleep[i].asleep || self.wake_now[i].load(Relaxed));
+                    if moves {
+                        active[i] = true;
+                    }
+                    if moves || self.scan_all {
+                        scan[i] = true;
+                        chunk[c] = true;
+                        for &o in &list.rev_owner[list.rev_range(i)] {
+                            scan[o as usize] = true;
+                            chunk[o as usize / CHUNK] = true;
+                        }
+                    }
+                }
+            }
+        }
+        for (c, flag) in chunk.iter_mut().enumerate() {
+            *flag = self.chunk_gap[c] > closing || !*flag;
+        }
+        self.pair_active = active;
+        self.pair_scan = scan;
+        self.pair_skip = chunk;
+    }
+
+    fn pass_pairs_with<L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
+        let n = self.particles.len();
+        let n_chunks = n.div_ceil(CHUNK);
+        let sleep_on = self.config.sleep.enabled;
+        // Two particles have closed their gap by at most twice the largest displacement
+        // since the build: an owner whose smallest gap is wider has nothing touching.
+        let closing = 2.0 * self.disp_bound2.sqrt() * (1.0 + 1e-9) + self.list.gap_margin;
+        self.mark_pair_scan(closing);
+        let skip = &self.pair_skip[..];
+        if skip.iter().all(|&s| s) {
+            // Nothing to compute (a bed at rest): no parallel pass at all.
+            return vec![PairStats::default(); n_chunks];
+        }
+        let dt = self.config.dt;
+        let nm = self.n_materials;
+        let params = &self.params;
+        let list = &mut self.list;
+        let min_gap = &list.min_gap[..];
+        self.pair_out.resize(list.partner.len());
+        let (offsets, partner) = (&list.offsets, &list.partner);
+        // Each chunk of owners owns the contiguous run of list entries of its particles.
+        let mut parts = Vec::with_capacity(n_chunks);
+        {
+            let mut hist: &mut [TangentialState] = &mut list.history;
+            let mut touch: &mut [bool] = &mut list.touching;
+            let mut force: &mut [DVec3] = &mut self.pair_out.force;
+            let mut torque: &mut [[DVec3; 2]] = &mut self.pair_out.torque;
+            let mut torqued: &mut [bool] = &mut self.pair_out.torqued;
+            for c in 0..n_chunks {
+                let lo = offsets[c * CHUNK] as usize;
+                let hi = offsets[((c + 1) * CHUNK).min(n)] as usize;
+                let (h, rest_h) = std::mem::take(&mut hist).split_at_mut(hi - lo);
+                let (t, rest_t) = std::mem::take(&mut touch).split_at_mut(hi - lo);
+                let (f, rest_f) = std::mem::take(&mut force).split_at_mut(hi - lo);
+                let (q, rest_q) = std::mem::take(&mut torque).split_at_mut(hi - lo);
+                let (qd, rest_qd) = std::mem::take(&mut torqued).split_at_mut(hi - lo);
+                parts.push((
+                    h,
+                    t,
+                    PairOutMut {
+                        force: f,
+                        torque: q,
+                        torqued: qd,
+                    },
+                ));
+                hist = rest_h;
+                touch = rest_t;
+                force = rest_f;
+                torque = rest_q;
+                torqued = rest_qd;
+            }
+        }
+        let p = &self.particles;
+        let (pos, vel, omega, radius, mat) = (
+            &p.position[..],
+            &p.velocity[..],
+            &p.angular_velocity[..],
+            &p.radius[..],
+            &p.material[..],
+        );
+        let pair_flag = &self.pair_flag;
+        let (active, scan) = (&self.pair_active[..], &self.pair_scan[..]);
+        parts
+            .into_par_iter()
+            .enumerate()
+            .map(|(c, (hs, tch, outs))| {
+                let PairOutMut {
+                    force: out_f,
+                    torque: out_t,
+                    torqued: out_q,
+                } = outs;
+                let law = lw.law();
+                let mut st = PairStats::default();
+                if skip[c] {
+                    return st;
+                }
+                let entry0 = offsets[c * CHUNK] as usize;
+                let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let offs = &offsets[first..=last];
+                for ((i, o), &gap) in (first..last)
+                    .zip(offs.windows(2))
+                    .zip(&min_gap[first..last])
+                {
+                    let (k0, k1) = (o[0] as usize, o[1] as usize);
+                    if gap > closing {
+                        continue; // nothing can touch yet (and nothing touched: gap < 0)
+                    }
+                    if sleep_on && !scan[i] {
+                        continue; // neither it nor a partner moves
+                    }
+                    let x = pos[i];
+                    let r = radius[i];
+                    let awake_i = !sleep_on || active[i];
+                    for (k, &j) in (k0..k1).zip(&partner[k0..k1]) {
+                        let kl = k - entry0;
+                        let j = j as usize;
+                        if !awake_i && !active[j] {
+                            continue; // neither moves: the pair is frozen
+                        }
+                        let d = x - pos[j];
+                        let rsum = r + radius[j];
+                        let d2 = d.length_squared();
+                        if d2 >= rsum * rsum {
+                            if tch[kl] {
+                                tch[kl] = false;
+                                hs[kl] = TangentialState::default();
+                            }
+                            continue;
+                        }
+                        tch[kl] = true;
+                        let dist = d2.sqrt();
+                        let nrm = d / dist;
+                        let delta = rsum - dist;
+                        // Lever arms to the middle of the overlap: they add up to the
+                        // distance, so contact torques conserve angular momentum. The sums
+                        // are written symmetrically in i and j: computed from j's side, every
+                        // vector would come out exactly negated, so the partner's force is the
+                        // negation of the owner's and its torque uses the same n × F_t.
+                        let li = r - 0.5 * delta;
+                        let lj = radius[j] - 0.5 * delta;
+                        let v_rel = (vel[i] - vel[j]) - (li * omega[i] + lj * omega[j]).cross(nrm);
+                        let cp = &params[mat[i] as usize * nm + mat[j] as usize];
+                        let cf = law.force(cp, &mut hs[kl], nrm, delta, v_rel, dt);
+                        out_f[kl] = cf.force;
+                        let t_owner = law.torque(&cf, nrm, li, cp.mu_roll);
+                        let t_partner = law.torque(&cf, nrm, lj, cp.mu_roll);
+                        // Under the paper's rolling law every torque is zero: the particle
+                        // pass then reads only the force.
+                        out_q[kl] = t_owner != DVec3::ZERO || t_partner != DVec3::ZERO;
+                        if out_q[kl] {
+                            out_t[kl] = [t_owner, t_partner];
+                        }
+                        pair_flag[i].store(true, Relaxed);
+                        pair_flag[j].store(true, Relaxed);
+                        st.pair_contacts += 1;
+                        st.overlap.take(delta / r.min(radius[j]), i);
+                    }
+                }
+                st
+            })
+            .collect()
+    }
+}
+
+/// The results of the touching pairs at this step, from their owners' side, per list
+/// entry (valid where the entry is touching). Kept apart so that the particle pass, which
+/// gathers them through the transposed index, reads 24 bytes per pair when no torque is
+/// exerted (the paper's rolling law) instead of 72.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PairOut {
+    /// Force on the owner (N); the partner gets its negation.
+    pub force: Vec<DVec3>,
+    /// Torques on the owner and on the partner (N·m), valid where `torqued`.
+    pub torque: Vec<[DVec3; 2]>,
+    /// Whether either torque of the entry is non-zero.
+    pub torqued: Vec<bool>,
+}
+
+impl PairOut {
+    fn resize(&mut self, entries: usize) {
+        self.force.resize(entries, DVec3::ZERO);
+        self.torque.resize(entries, [DVec3::ZERO; 2]);
+        self.torqued.resize(entries, false);
+    }
+}
+
+/// One chunk's slices of [`PairOut`].
+struct PairOutMut<'a> {
+    force: &'a mut [DVec3],
+    torque: &'a mut [[DVec3; 2]],
+    torqued: &'a mut [bool],
+}
+
+/// What the pair pass measures per chunk of owners.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct PairStats {
+    pub pair_contacts: usize,
+    pub overlap: Worst,
+}
