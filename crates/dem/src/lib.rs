@@ -8,7 +8,9 @@
 //! - [`ContactLaw`]: the paper's eq. (1)-(4) assembled from sub-models (normal spring,
 //!   dashpot, tangential spring with history and Coulomb cap, rolling resistance).
 //! - [`PlaneWall`] and [`RigidBody`] (triangle meshes, kinematic or free in 6 DOF).
-//! - [`World`]: Verlet lists built from a cell grid, rayon parallelism with results
+//! - [`World`]: a model (configuration, materials, contact law, stable step), a state
+//!   ([`DemState`]: saved and restored bit for bit, [`DemState::write`]) and a workspace;
+//!   Verlet lists built from a cell grid, rayon parallelism with results
 //!   independent of the thread count, the stable step computed and enforced, blow-up
 //!   detection, per-step [`StepStats`], VTK snapshots ([`vtk`]).
 //!
@@ -43,8 +45,10 @@ pub mod mesh;
 pub mod neighbor;
 pub mod particles;
 pub mod scenes;
-pub mod state;
+pub mod solver_state;
 mod stage;
+pub mod state;
+pub mod state_file;
 pub mod timestep;
 pub mod vtk;
 pub mod wall;
@@ -58,8 +62,13 @@ pub use error::DemError;
 pub use material::{ContactParams, MaterialId, MaterialTable};
 pub use mesh::MeshShape;
 pub use particles::{Mobility, ParticleSpec, Particles};
-pub use state::WorldState;
+pub use solver_state::{
+    BodyHistory, BodyState, DemState, History, PairHistory, ParticleState, SleepFlags, WallHistory,
+    WallState,
+};
 pub use stage::StepStats;
+pub use state::WorldState;
+pub use state_file::{StateFileError, STATE_VERSION};
 pub use timestep::StepLimit;
 pub use wall::PlaneWall;
 pub use world::{SleepConfig, World, WorldConfig};

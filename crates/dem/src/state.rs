@@ -1,5 +1,10 @@
-//! The dynamic state of a world, for restart files and caches: positions, velocities,
-//! contact history and sleep, everything a run needs to continue bit for bit.
+//! The particles' part of a world's state, for the bed cache (crates/bed/src/cache.rs):
+//! positions, velocities, pair and wall contact history and sleep flags. It leaves out
+//! the bodies, their contact history, the walls' poses, the sleep counters and wake
+//! flags and the neighbour list's positions, so it does not continue a run bit for bit:
+//! a restart uses the complete state, [`crate::DemState`] ([`World::state`],
+//! [`World::restore`]). A [`WorldState`] may be imported into a world with other bodies
+//! (a settled bed under a board that was not there when it settled).
 
 use glam::DVec3;
 
@@ -7,8 +12,9 @@ use crate::contact::TangentialState;
 use crate::error::DemError;
 use crate::world::World;
 
-/// A world's dynamic state. Particles keep their indices; contact history is stored by
-/// the pair's indices, so a restored world rebuilds its lists and finds it again.
+/// The particles' part of a world's state (see the module's documentation for what it
+/// leaves out). Particles keep their indices; contact history is stored by the pair's
+/// indices, so a restored world rebuilds its lists and finds it again.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct WorldState {
     /// Simulated time (s).
