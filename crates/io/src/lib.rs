@@ -12,7 +12,7 @@
 //!
 //! Without features this crate depends on `thiserror` alone so that every carve crate,
 //! the standalone DEM solver included, can use it; the `ron` feature (which the readers
-//! of carve's RON files enable) adds `ron` and `serde` for [`read::parse_ron`].
+//! of carve's RON files enable) adds `ron` and `serde` for `read::parse_ron`.
 
 use std::fmt;
 use std::fs::File;

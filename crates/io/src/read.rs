@@ -1,5 +1,5 @@
 //! Reading input files with errors that say where: the file ([`read_text`],
-//! [`ReadError`]), the line and column of a syntax error ([`parse_ron`], [`ParseError`],
+//! [`ReadError`]), the line and column of a syntax error (`parse_ron`, [`ParseError`],
 //! with the `ron` feature), the line of a field ([`locate_field`]) and range checks that
 //! name the field, its value and the valid range ([`check`], [`check_interval`],
 //! [`Violation`]).
