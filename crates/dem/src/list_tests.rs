@@ -67,7 +67,7 @@ fn plough(sleep: bool, full: bool) -> World {
 fn plough_world(mut w: World, full: bool) -> World {
     let step = |w: &mut World| {
         if full {
-            w.list.full_next = true;
+            w.work.list.full_next = true;
         }
         w.step().unwrap();
     };
@@ -91,13 +91,13 @@ fn plough_world(mut w: World, full: bool) -> World {
 fn partial_builds_give_the_bits_of_full_builds() {
     let (partial, full) = (plough(true, false), plough(true, true));
     assert!(
-        partial.list.partial_builds > 5,
+        partial.work.list.partial_builds > 5,
         "the test must exercise partial builds: {} of {}",
-        partial.list.partial_builds,
-        partial.list.builds
+        partial.work.list.partial_builds,
+        partial.work.list.builds
     );
-    assert_eq!(full.list.partial_builds, 0);
-    assert_eq!(partial.list.builds, full.list.builds);
+    assert_eq!(full.work.list.partial_builds, 0);
+    assert_eq!(partial.work.list.builds, full.work.list.builds);
     let (a, b) = (partial.particles(), full.particles());
     assert_eq!(a.position, b.position);
     assert_eq!(a.velocity, b.velocity);
@@ -107,7 +107,7 @@ fn partial_builds_give_the_bits_of_full_builds() {
         .filter(|&i| (a.position[i] - rough_bed(true).particles().position[i]).length() > 2e-3)
         .count();
     assert!(moved > 10, "particles moved by the block: {moved}");
-    assert_eq!(partial.list.history, full.list.history);
+    assert_eq!(partial.work.list.history, full.work.list.history);
 }
 
 /// With sleeping, the pair pass scans only the owners near movers: the bits are those of
@@ -117,7 +117,7 @@ fn partial_builds_give_the_bits_of_full_builds() {
 fn the_scan_set_gives_the_bits_of_scanning_every_owner() {
     let scanned = plough(true, false);
     let mut all = rough_bed(true);
-    all.scan_all = true;
+    all.work.scan_all = true;
     let all = plough_world(all, false);
     assert!(
         scanned.awake_count() < MOBILE / 4,
@@ -126,7 +126,7 @@ fn the_scan_set_gives_the_bits_of_scanning_every_owner() {
     );
     assert_eq!(scanned.particles().position, all.particles().position);
     assert_eq!(scanned.particles().velocity, all.particles().velocity);
-    assert_eq!(scanned.list.history, all.list.history);
+    assert_eq!(scanned.work.list.history, all.work.list.history);
 }
 
 /// A particle crossing a still field of particles towards a wall, without gravity: every
@@ -157,7 +157,7 @@ fn a_partial_build_finds_the_walls_a_moved_particle_reaches() {
         let mut w = World::new(cfg, m, ps, vec![wall], vec![]).unwrap();
         for _ in 0..25_000 {
             if full {
-                w.list.full_next = true;
+                w.work.list.full_next = true;
             }
             w.step().unwrap();
         }
@@ -165,9 +165,9 @@ fn a_partial_build_finds_the_walls_a_moved_particle_reaches() {
     };
     let (partial, full) = (run(false), run(true));
     assert!(
-        partial.list.partial_builds > 100,
+        partial.work.list.partial_builds > 100,
         "{}",
-        partial.list.partial_builds
+        partial.work.list.partial_builds
     );
     // It ends at the wall (the dashpot takes most of its energy), not through it.
     let y = partial.particles().position[100].y;

@@ -191,7 +191,7 @@ impl World {
         use std::sync::atomic::Ordering::Relaxed;
         let n = self.particles.len();
         let p = &self.particles;
-        let l = &self.list;
+        let l = &self.work.list;
         let mut pair_history = Vec::new();
         for i in 0..n.min(l.offsets.len().saturating_sub(1)) {
             for k in l.range(i) {
@@ -314,18 +314,18 @@ impl World {
             b.contact_torque = bs.contact_torque;
         }
         // The list as it was: built (in full) at the positions of its last build.
-        let (builds, partial) = (self.list.builds, self.list.partial_builds);
+        let (builds, partial) = (self.work.list.builds, self.work.list.partial_builds);
         self.particles.position.clone_from(&ps.list_reference);
-        self.list = crate::neighbor::NeighborList::new(self.config.skin);
-        self.wall_near.clear();
+        self.work.list = crate::neighbor::NeighborList::new(self.model.config.skin);
+        self.work.wall_near.clear();
         self.rebuild_list();
-        self.list.builds = builds + 1;
-        self.list.partial_builds = partial;
+        self.work.list.builds = builds + 1;
+        self.work.list.partial_builds = partial;
         self.particles.position.clone_from(&ps.position);
         let reference = &ps.list_reference;
         // `reference` now holds the list positions again; displacements since them bound
         // how far gaps have closed.
-        self.disp_bound2 = self
+        self.work.disp_bound2 = self
             .particles
             .position
             .iter()
@@ -336,15 +336,15 @@ impl World {
             let (i, j) = (h.owner as usize, h.partner as usize);
             // check_state made sure it is listed (the list's own test, at the list
             // positions).
-            let Some(k) = self.list.entry(i, j) else {
+            let Some(k) = self.work.list.entry(i, j) else {
                 continue;
             };
-            self.list.history[k] = h.history.into();
-            self.list.touching[k] = true;
-            self.list.min_gap[i] = f64::NEG_INFINITY;
+            self.work.list.history[k] = h.history.into();
+            self.work.list.touching[k] = true;
+            self.work.list.min_gap[i] = f64::NEG_INFINITY;
         }
-        self.chunk_gap = self.list.chunk_min_gap(CHUNK);
-        self.list.stale = ps.list_stale;
+        self.work.chunk_gap = self.work.list.chunk_min_gap(CHUNK);
+        self.work.list.stale = ps.list_stale;
         self.wall_touch.iter_mut().for_each(|t| *t = 0);
         self.wall_history
             .iter_mut()
@@ -365,10 +365,16 @@ impl World {
                 state: h.history.into(),
             })
             .collect();
-        self.body_scratch = Default::default();
-        self.body_force.iter_mut().for_each(|f| *f = DVec3::ZERO);
-        self.body_torque.iter_mut().for_each(|f| *f = DVec3::ZERO);
-        self.body_chunks.iter_mut().for_each(|f| *f = false);
+        self.work.body_scratch = Default::default();
+        self.work
+            .body_force
+            .iter_mut()
+            .for_each(|f| *f = DVec3::ZERO);
+        self.work
+            .body_torque
+            .iter_mut()
+            .for_each(|f| *f = DVec3::ZERO);
+        self.work.body_chunks.iter_mut().for_each(|f| *f = false);
         let sl = &s.sleep;
         for i in 0..n {
             self.sleep[i] = SleepState {
@@ -376,15 +382,15 @@ impl World {
                 quiet: sl.quiet[i],
             };
             self.wake_next[i].store(sl.wake[i], Relaxed);
-            self.wake_now[i].store(false, Relaxed);
-            self.pair_flag[i].store(false, Relaxed);
+            self.work.wake_now[i].store(false, Relaxed);
+            self.work.pair_flag[i].store(false, Relaxed);
         }
         for c in 0..self.chunk_dormant.len() {
             self.chunk_wake_next[c].store(sl.chunk_wake[c], Relaxed);
-            self.chunk_wake_now[c].store(false, Relaxed);
+            self.work.chunk_wake_now[c].store(false, Relaxed);
             self.chunk_dormant[c] = sl.chunk_dormant[c];
         }
-        self.pair_out = Default::default();
+        self.work.pair_out = Default::default();
         Ok(())
     }
 
@@ -503,7 +509,8 @@ impl World {
             prev = Some((i, j));
             let (iu, ju) = (i as usize, j as usize);
             // The list's own test (neighbor.rs), bit for bit (the positions are finite).
-            let reach = self.particles.radius[iu] + self.particles.radius[ju] + self.config.skin;
+            let reach =
+                self.particles.radius[iu] + self.particles.radius[ju] + self.model.config.skin;
             let d2 = (ps.list_reference[ju] - ps.list_reference[iu]).length_squared();
             if !allowed(iu, ju) || d2 >= reach * reach || !h.history.xi.is_finite() {
                 return Err(bad(

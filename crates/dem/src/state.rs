@@ -41,7 +41,7 @@ impl World {
         let n = self.particles.len();
         // Each direction, by particle then partner: the partner's history is the
         // negation of the owner's.
-        let l = &self.list;
+        let l = &self.work.list;
         let mut pair_history = Vec::new();
         for i in 0..n {
             for r in l.rev_range(i) {
@@ -120,34 +120,35 @@ impl World {
         self.particles
             .angular_velocity
             .clone_from(&s.angular_velocity);
-        self.list.full_next = true;
+        self.work.list.full_next = true;
         self.rebuild_list();
-        self.list
+        self.work
+            .list
             .history
             .iter_mut()
             .for_each(|h| *h = TangentialState::default());
-        self.list.touching.iter_mut().for_each(|t| *t = false);
+        self.work.list.touching.iter_mut().for_each(|t| *t = false);
         // The owner's direction first; the other one only where the owner's is missing.
         for owner_side in [true, false] {
             for &(i, j, h) in &s.pair_history {
                 if (i < j) != owner_side {
                     continue;
                 }
-                if let Some(k) = self.list.entry(i as usize, j as usize) {
+                if let Some(k) = self.work.list.entry(i as usize, j as usize) {
                     if owner_side {
-                        self.list.history[k] = h;
-                    } else if !self.list.touching[k] {
-                        self.list.history[k] = TangentialState { xi: -h.xi, ..h };
+                        self.work.list.history[k] = h;
+                    } else if !self.work.list.touching[k] {
+                        self.work.list.history[k] = TangentialState { xi: -h.xi, ..h };
                     } else {
                         continue;
                     }
-                    self.list.touching[k] = true;
+                    self.work.list.touching[k] = true;
                     // Live history: the owner's scan may not be skipped.
-                    self.list.min_gap[i.min(j) as usize] = f64::NEG_INFINITY;
+                    self.work.list.min_gap[i.min(j) as usize] = f64::NEG_INFINITY;
                 }
             }
         }
-        self.chunk_gap = self.list.chunk_min_gap(crate::stage::CHUNK);
+        self.work.chunk_gap = self.work.list.chunk_min_gap(crate::stage::CHUNK);
         self.wall_touch.iter_mut().for_each(|t| *t = 0);
         self.wall_history
             .iter_mut()

@@ -112,69 +112,105 @@ pub(crate) struct SleepState {
     pub quiet: u32,
 }
 
-/// Particles, walls and rigid bodies under one contact law.
+/// The model: configuration, materials and their dense pair table, and the stable-step
+/// limit; built and checked once by `World::new`, read by every stage.
+#[derive(Clone, Debug)]
+pub(crate) struct Model {
+    /// The settings.
+    pub config: WorldConfig,
+    /// The material table.
+    pub materials: MaterialTable,
+    /// Dense pair table, `params[a * n + b]`.
+    pub params: Vec<ContactParams>,
+    /// Number of materials (the table's side).
+    pub n_materials: usize,
+    /// The stable step and what limits it.
+    pub limit: StepLimit,
+}
+
+/// The workspace: neighbour list, per-step scratch and flags, rebuilt from the model and
+/// the state (`World::restore`), never saved.
 #[derive(Debug)]
-pub struct World {
-    pub(crate) config: WorldConfig,
-    pub(crate) materials: MaterialTable,
-    pub(crate) particles: Particles,
-    pub(crate) walls: Vec<PlaneWall>,
-    pub(crate) bodies: Vec<RigidBody>,
-    pub(crate) time: f64,
-    pub(crate) steps: u64,
-    pub(crate) list: NeighborList,
+pub(crate) struct Workspace {
+    /// The neighbour list. Its entries also carry the pair contact history (state,
+    /// exported by `World::state`), kept per entry for the pair pass.
+    pub list: NeighborList,
     /// Per list entry: the force and torques of the pair at this step (valid where the
     /// entry is touching), written by the pair pass and summed by the particle pass.
-    pub(crate) pair_out: crate::stage::pairs::PairOut,
+    pub pair_out: crate::stage::pairs::PairOut,
     /// Set during the pair pass on both particles of every touching pair.
-    pub(crate) pair_flag: Vec<std::sync::atomic::AtomicBool>,
+    pub pair_flag: Vec<std::sync::atomic::AtomicBool>,
     /// Per particle, with sleeping on, set at the start of the pair pass: whether it can
     /// move this step (free, and awake or woken) ...
-    pub(crate) pair_active: Vec<bool>,
+    pub pair_active: Vec<bool>,
     /// ... and whether its own entries are scanned (it or a partner can move).
-    pub(crate) pair_scan: Vec<bool>,
+    pub pair_scan: Vec<bool>,
     /// Per chunk of owners: whether the pair pass skips it this step.
-    pub(crate) pair_skip: Vec<bool>,
+    pub pair_skip: Vec<bool>,
     /// Scan every owner's entries, checking each pair (tests compare it with the scan
     /// set). Always false outside the crate's tests.
-    pub(crate) scan_all: bool,
+    pub scan_all: bool,
     /// Per chunk of owners, the smallest gap of the list (`NeighborList::min_gap`).
-    pub(crate) chunk_gap: Vec<f64>,
+    pub chunk_gap: Vec<f64>,
+    /// Bit w set when wall w was within reach of the particle at the last list build.
+    pub wall_near: Vec<u64>,
+    /// Largest particle radius at the last list build (m).
+    pub r_max: f64,
+    /// Largest squared displacement of any particle since the last list build, as
+    /// measured at the end of each step (m²): bounds how far every particle has moved.
+    pub disp_bound2: f64,
+    /// Buffers of the body pass, reused from step to step.
+    pub body_scratch: crate::stage::bodies::BodyScratch,
+    /// Per-particle force (N) and torque (N·m) from bodies, written by the body pass and
+    /// consumed (and zeroed) by the particle pass.
+    pub body_force: Vec<DVec3>,
+    pub body_torque: Vec<DVec3>,
+    /// Per chunk of the particle pass: whether any of its particles has a body force.
+    pub body_chunks: Vec<bool>,
+    /// Wake requests being read this step (made during the last one).
+    pub wake_now: Vec<std::sync::atomic::AtomicBool>,
+    /// The same per chunk of the particle pass.
+    pub chunk_wake_now: Vec<std::sync::atomic::AtomicBool>,
+}
+
+/// Particles, walls and rigid bodies under one contact law: the model, the live state
+/// (in the layouts the stages want; its saveable form is [`crate::DemState`]) and the
+/// workspace.
+#[derive(Debug)]
+pub struct World {
+    /// Built and checked once.
+    pub(crate) model: Model,
+    // The state, below, up to `work`.
+    /// The particles (their radii, masses, inertias, materials and mobility are model).
+    pub(crate) particles: Particles,
+    /// The plane walls (their materials are model).
+    pub(crate) walls: Vec<PlaneWall>,
+    /// The rigid bodies (their shapes, materials and mass properties are model).
+    pub(crate) bodies: Vec<RigidBody>,
+    /// Simulated time (s).
+    pub(crate) time: f64,
+    /// Steps taken.
+    pub(crate) steps: u64,
     /// `wall_stride` entries per particle, laid out by chunk of the particle pass, then
     /// by wall, then by particle (`wall_slot`), so that one wall's histories of
     /// consecutive particles are contiguous.
     pub(crate) wall_history: Vec<TangentialState>,
+    /// Walls per particle in `wall_history` (at least 1).
     pub(crate) wall_stride: usize,
     /// Bit w set when the particle touched wall w at the last step.
     pub(crate) wall_touch: Vec<u64>,
-    /// Bit w set when wall w was within reach of the particle at the last list build.
-    pub(crate) wall_near: Vec<u64>,
-    /// Largest particle radius at the last list build (m).
-    pub(crate) r_max: f64,
-    /// Largest squared displacement of any particle since the last list build, as
-    /// measured at the end of each step (m²): bounds how far every particle has moved.
-    pub(crate) disp_bound2: f64,
+    /// Particle–body contact history of the last step, sorted by body, then particle.
     pub(crate) body_history: Vec<BodyContactHistory>,
-    pub(crate) body_scratch: crate::stage::bodies::BodyScratch,
-    /// Per-particle force and torque from bodies, written by the body pass and consumed
-    /// (and zeroed) by the particle pass.
-    pub(crate) body_force: Vec<DVec3>,
-    pub(crate) body_torque: Vec<DVec3>,
-    /// Per chunk of the particle pass: whether any of its particles has a body force.
-    pub(crate) body_chunks: Vec<bool>,
     /// Sleep state per particle.
     pub(crate) sleep: Vec<SleepState>,
-    /// Wake requests made during the last step (read this step) and this step.
-    pub(crate) wake_now: Vec<std::sync::atomic::AtomicBool>,
+    /// Wake requests made during this step (read at the next).
     pub(crate) wake_next: Vec<std::sync::atomic::AtomicBool>,
-    /// The same per chunk of the particle pass, and whether a chunk is entirely asleep.
-    pub(crate) chunk_wake_now: Vec<std::sync::atomic::AtomicBool>,
+    /// The same per chunk of the particle pass.
     pub(crate) chunk_wake_next: Vec<std::sync::atomic::AtomicBool>,
+    /// Per chunk of the particle pass: whether it is entirely asleep.
     pub(crate) chunk_dormant: Vec<bool>,
-    /// Dense pair table, `params[a * n + b]`.
-    pub(crate) params: Vec<ContactParams>,
-    pub(crate) n_materials: usize,
-    pub(crate) limit: StepLimit,
+    /// Rebuilt from the state, never saved.
+    pub(crate) work: Workspace,
 }
 
 impl World {
@@ -350,54 +386,58 @@ impl World {
         }
         let wall_stride = walls.len().max(1);
         let mut world = Self {
-            config,
-            materials,
+            model: Model {
+                config,
+                materials,
+                params,
+                n_materials: nm,
+                limit,
+            },
             particles,
             walls,
             bodies,
             time: 0.0,
             steps: 0,
-            list: NeighborList::new(config.skin),
-            pair_out: Default::default(),
-            pair_flag: (0..n)
-                .map(|_| std::sync::atomic::AtomicBool::new(false))
-                .collect(),
-            pair_active: Vec::new(),
-            pair_scan: Vec::new(),
-            pair_skip: Vec::new(),
-            scan_all: false,
-            chunk_gap: Vec::new(),
             wall_history: vec![
                 TangentialState::default();
                 n.div_ceil(crate::stage::CHUNK) * crate::stage::CHUNK * wall_stride
             ],
             wall_stride,
             wall_touch: vec![0; n],
-            wall_near: vec![0; n],
-            r_max: 0.0,
-            disp_bound2: 0.0,
             body_history: Vec::new(),
-            body_scratch: Default::default(),
-            body_force: vec![DVec3::ZERO; n],
-            body_torque: vec![DVec3::ZERO; n],
-            body_chunks: vec![false; n.div_ceil(crate::stage::CHUNK)],
             sleep: vec![SleepState::default(); n],
-            wake_now: (0..n)
-                .map(|_| std::sync::atomic::AtomicBool::new(false))
-                .collect(),
             wake_next: (0..n)
-                .map(|_| std::sync::atomic::AtomicBool::new(false))
-                .collect(),
-            chunk_wake_now: (0..n.div_ceil(crate::stage::CHUNK))
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
             chunk_wake_next: (0..n.div_ceil(crate::stage::CHUNK))
                 .map(|_| std::sync::atomic::AtomicBool::new(false))
                 .collect(),
             chunk_dormant: vec![false; n.div_ceil(crate::stage::CHUNK)],
-            params,
-            n_materials: nm,
-            limit,
+            work: Workspace {
+                list: NeighborList::new(config.skin),
+                pair_out: Default::default(),
+                pair_flag: (0..n)
+                    .map(|_| std::sync::atomic::AtomicBool::new(false))
+                    .collect(),
+                pair_active: Vec::new(),
+                pair_scan: Vec::new(),
+                pair_skip: Vec::new(),
+                scan_all: false,
+                chunk_gap: Vec::new(),
+                wall_near: vec![0; n],
+                r_max: 0.0,
+                disp_bound2: 0.0,
+                body_scratch: Default::default(),
+                body_force: vec![DVec3::ZERO; n],
+                body_torque: vec![DVec3::ZERO; n],
+                body_chunks: vec![false; n.div_ceil(crate::stage::CHUNK)],
+                wake_now: (0..n)
+                    .map(|_| std::sync::atomic::AtomicBool::new(false))
+                    .collect(),
+                chunk_wake_now: (0..n.div_ceil(crate::stage::CHUNK))
+                    .map(|_| std::sync::atomic::AtomicBool::new(false))
+                    .collect(),
+            },
         };
         world.rebuild_list();
         world.check_initial_overlaps()?;
@@ -406,12 +446,12 @@ impl World {
 
     /// The settings.
     pub fn config(&self) -> &WorldConfig {
-        &self.config
+        &self.model.config
     }
 
     /// The stable step and what limits it.
     pub fn step_limit(&self) -> &StepLimit {
-        &self.limit
+        &self.model.limit
     }
 
     /// The particles.
@@ -422,9 +462,9 @@ impl World {
     /// Mutable access to the particles' state. The neighbour list is rebuilt before the
     /// next step (history of pairs that stay within reach is kept).
     pub fn particles_mut(&mut self) -> &mut Particles {
-        self.list.stale = true;
+        self.work.list.stale = true;
         // Radii and mobility may change too: every particle is searched again.
-        self.list.full_next = true;
+        self.work.list.full_next = true;
         self.wake_all();
         &mut self.particles
     }
@@ -437,8 +477,8 @@ impl World {
     /// Mutable walls (e.g. to move one).
     pub fn walls_mut(&mut self) -> &mut [PlaneWall] {
         // A wall moved by hand may come within reach of other particles.
-        self.list.stale = true;
-        self.list.full_next = true;
+        self.work.list.stale = true;
+        self.work.list.full_next = true;
         &mut self.walls
     }
 
@@ -459,7 +499,7 @@ impl World {
 
     /// The material table.
     pub fn materials(&self) -> &MaterialTable {
-        &self.materials
+        &self.model.materials
     }
 
     /// Simulated time (s).
@@ -474,28 +514,28 @@ impl World {
 
     /// Neighbour-list builds so far.
     pub fn list_builds(&self) -> u64 {
-        self.list.builds
+        self.work.list.builds
     }
 
     /// Changes the time step, checked against the stable limit.
     pub fn set_dt(&mut self, dt: f64) -> Result<(), DemError> {
         positive("time step dt (s)", dt)?;
-        if dt > self.limit.dt {
+        if dt > self.model.limit.dt {
             return Err(DemError::UnstableTimeStep {
                 requested: dt,
-                limit: self.limit.dt,
-                reason: self.limit.reason.clone(),
+                limit: self.model.limit.dt,
+                reason: self.model.limit.reason.clone(),
             });
         }
-        self.config.dt = dt;
+        self.model.config.dt = dt;
         Ok(())
     }
 
     fn check_initial_overlaps(&self) -> Result<(), DemError> {
         let p = &self.particles;
-        let ratio = self.config.initial_overlap_ratio;
+        let ratio = self.model.config.initial_overlap_ratio;
         for (i, k) in self.list_pairs() {
-            let j = self.list.partner[k] as usize;
+            let j = self.work.list.partner[k] as usize;
             let overlap = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).length();
             let tol = ratio * p.radius[i].min(p.radius[j]);
             if overlap > tol {
@@ -526,7 +566,7 @@ impl World {
 
     /// Each listed pair once: (owner, entry).
     fn list_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
-        (0..self.particles.len()).flat_map(move |i| self.list.range(i).map(move |k| (i, k)))
+        (0..self.particles.len()).flat_map(move |i| self.work.list.range(i).map(move |k| (i, k)))
     }
 
     /// Index of the history of particle `i` against wall `w` in `wall_history`.
@@ -560,17 +600,17 @@ impl World {
     /// Elastic energy stored in the normal and tangential springs of all contacts (J).
     pub fn elastic_energy(&self) -> f64 {
         let p = &self.particles;
-        let law = &self.config.law;
-        let nm = self.n_materials;
+        let law = &self.model.config.law;
+        let nm = self.model.n_materials;
         let mut e = 0.0;
         for (i, k) in self.list_pairs() {
-            let j = self.list.partner[k] as usize;
+            let j = self.work.list.partner[k] as usize;
             let delta = p.radius[i] + p.radius[j] - (p.position[i] - p.position[j]).length();
             if delta > 0.0 {
-                let c = &self.params[p.material[i] as usize * nm + p.material[j] as usize];
+                let c = &self.model.params[p.material[i] as usize * nm + p.material[j] as usize];
                 e += law.normal_energy(c, delta);
                 if law.tangential != TangentialModel::None {
-                    e += 0.5 * c.k_s * self.list.history[k].xi.length_squared();
+                    e += 0.5 * c.k_s * self.work.list.history[k].xi.length_squared();
                 }
             }
         }
@@ -578,7 +618,8 @@ impl World {
             for i in 0..p.len() {
                 let delta = p.radius[i] - wall.distance(p.position[i]);
                 if delta > 0.0 {
-                    let c = &self.params[p.material[i] as usize * nm + wall.material as usize];
+                    let c =
+                        &self.model.params[p.material[i] as usize * nm + wall.material as usize];
                     e += law.normal_energy(c, delta);
                     if law.tangential != TangentialModel::None {
                         e += 0.5
@@ -596,7 +637,7 @@ impl World {
         let p = &self.particles;
         (0..p.len())
             .filter(|&i| p.mobility[i] == Mobility::Free)
-            .map(|i| -p.mass[i] * self.config.gravity.dot(p.position[i]))
+            .map(|i| -p.mass[i] * self.model.config.gravity.dot(p.position[i]))
             .sum()
     }
 }
@@ -610,41 +651,39 @@ impl Clone for World {
                 .collect()
         };
         Self {
-            config: self.config,
-            materials: self.materials.clone(),
+            model: self.model.clone(),
             particles: self.particles.clone(),
             walls: self.walls.clone(),
             bodies: self.bodies.clone(),
             time: self.time,
             steps: self.steps,
-            list: self.list.clone(),
-            pair_out: self.pair_out.clone(),
-            pair_flag: copy(&self.pair_flag),
-            pair_active: self.pair_active.clone(),
-            pair_scan: self.pair_scan.clone(),
-            pair_skip: self.pair_skip.clone(),
-            scan_all: self.scan_all,
-            chunk_gap: self.chunk_gap.clone(),
             wall_history: self.wall_history.clone(),
             wall_stride: self.wall_stride,
             wall_touch: self.wall_touch.clone(),
-            wall_near: self.wall_near.clone(),
-            r_max: self.r_max,
-            disp_bound2: self.disp_bound2,
             body_history: self.body_history.clone(),
-            body_scratch: Default::default(),
-            body_force: self.body_force.clone(),
-            body_torque: self.body_torque.clone(),
-            body_chunks: self.body_chunks.clone(),
             sleep: self.sleep.clone(),
-            wake_now: copy(&self.wake_now),
             wake_next: copy(&self.wake_next),
-            chunk_wake_now: copy(&self.chunk_wake_now),
             chunk_wake_next: copy(&self.chunk_wake_next),
             chunk_dormant: self.chunk_dormant.clone(),
-            params: self.params.clone(),
-            n_materials: self.n_materials,
-            limit: self.limit.clone(),
+            work: Workspace {
+                list: self.work.list.clone(),
+                pair_out: self.work.pair_out.clone(),
+                pair_flag: copy(&self.work.pair_flag),
+                pair_active: self.work.pair_active.clone(),
+                pair_scan: self.work.pair_scan.clone(),
+                pair_skip: self.work.pair_skip.clone(),
+                scan_all: self.work.scan_all,
+                chunk_gap: self.work.chunk_gap.clone(),
+                wall_near: self.work.wall_near.clone(),
+                r_max: self.work.r_max,
+                disp_bound2: self.work.disp_bound2,
+                body_scratch: Default::default(),
+                body_force: self.work.body_force.clone(),
+                body_torque: self.work.body_torque.clone(),
+                body_chunks: self.work.body_chunks.clone(),
+                wake_now: copy(&self.work.wake_now),
+                chunk_wake_now: copy(&self.work.chunk_wake_now),
+            },
         }
     }
 }

@@ -7,8 +7,8 @@ use crate::world::World;
 impl World {
     /// Stage 5: bodies and walls advance by one step; time and step count too.
     pub(crate) fn advance_walls_and_bodies(&mut self) {
-        let dt = self.config.dt;
-        let g = self.config.gravity;
+        let dt = self.model.config.dt;
+        let g = self.model.config.gravity;
         for b in &mut self.bodies {
             b.advance(g, dt);
         }

@@ -17,14 +17,14 @@ impl World {
         if self.bodies.is_empty() {
             return (0, Worst::default());
         }
-        let dt = self.config.dt;
-        let law = self.config.law;
-        let nm = self.n_materials;
-        let r_max = self.r_max;
-        let skin = self.config.skin;
-        let params = &self.params;
+        let dt = self.model.config.dt;
+        let law = self.model.config.law;
+        let nm = self.model.n_materials;
+        let r_max = self.work.r_max;
+        let skin = self.model.config.skin;
+        let params = &self.model.params;
         // Scratch kept across steps, so the body pass allocates nothing in steady state.
-        let scratch = &mut self.body_scratch;
+        let scratch = &mut self.work.body_scratch;
         let mut new_history = std::mem::take(&mut scratch.history);
         new_history.clear();
         let mut count = 0;
@@ -33,7 +33,7 @@ impl World {
             body.contact_force = DVec3::ZERO;
             body.contact_torque = DVec3::ZERO;
             let (lo, hi) = body.world_aabb();
-            let sleep = self.config.sleep;
+            let sleep = self.model.config.sleep;
             let margin = if sleep.enabled {
                 sleep.body_margin.max(r_max)
             } else {
@@ -42,7 +42,8 @@ impl World {
             let reach = DVec3::splat(margin + skin);
             let cands = &mut scratch.candidates;
             cands.clear();
-            self.list
+            self.work
+                .list
                 .grid
                 .for_each_in_box(lo - reach, hi + reach, |i| cands.push(i));
             let p = &self.particles;
@@ -52,8 +53,8 @@ impl World {
                 for &i in cands.iter() {
                     let x = p.position[i as usize];
                     if x.cmpge(lo - m).all() && x.cmple(hi + m).all() {
-                        self.wake_now[i as usize].store(true, Relaxed);
-                        self.chunk_wake_now[i as usize / CHUNK].store(true, Relaxed);
+                        self.work.wake_now[i as usize].store(true, Relaxed);
+                        self.work.chunk_wake_now[i as usize / CHUNK].store(true, Relaxed);
                     }
                 }
             }
@@ -114,9 +115,9 @@ impl World {
                 if hist.is_empty() {
                     continue;
                 }
-                self.body_force[i as usize] += f_p;
-                self.body_torque[i as usize] += t_p;
-                self.body_chunks[i as usize / CHUNK] = true;
+                self.work.body_force[i as usize] += f_p;
+                self.work.body_torque[i as usize] += t_p;
+                self.work.body_chunks[i as usize / CHUNK] = true;
                 body.contact_force -= f_p;
                 body.contact_torque += t_b;
                 count += hist.len();

@@ -37,23 +37,23 @@ impl World {
             });
         }
         let worst = s.overlap.merge(body_worst);
-        if worst.ratio > self.config.max_overlap_ratio {
+        if worst.ratio > self.model.config.max_overlap_ratio {
             return Err(DemError::BlowUp {
                 time: self.time,
                 step: self.steps,
                 particle: worst.particle,
                 cause: format!(
                     "overlap reached {:.3} of the radius, beyond max_overlap_ratio {} (time step too large, or too fast an impact)",
-                    worst.ratio, self.config.max_overlap_ratio
+                    worst.ratio, self.model.config.max_overlap_ratio
                 ),
             });
         }
         // A sleeping particle does not move, so its displacement is the one measured when
         // it last moved: the running maximum bounds every particle's.
-        self.disp_bound2 = self.disp_bound2.max(s.max_disp2);
-        let half_skin = 0.5 * self.config.skin;
+        self.work.disp_bound2 = self.work.disp_bound2.max(s.max_disp2);
+        let half_skin = 0.5 * self.model.config.skin;
         if s.max_disp2 > half_skin * half_skin {
-            self.list.stale = true;
+            self.work.list.stale = true;
         }
         Ok(StepStats {
             time: self.time,

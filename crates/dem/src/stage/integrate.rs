@@ -18,10 +18,10 @@ impl World {
     /// Stage 4: each particle sums its pair forces (in ascending partner order), adds its
     /// walls, the body forces and gravity, and integrates in place.
     pub(crate) fn pass_particles(&mut self, pairs: Vec<PairStats>) -> Vec<ChunkStats> {
-        match LawSel::of(self.config.law) {
+        match LawSel::of(self.model.config.law) {
             LawSel::Default => self.pass_particles_with(DefaultLaw, pairs),
             LawSel::TotalCap => self.pass_particles_with(TotalCapLaw, pairs),
-            LawSel::Any => self.pass_particles_with(AnyLaw(self.config.law), pairs),
+            LawSel::Any => self.pass_particles_with(AnyLaw(self.model.config.law), pairs),
         }
     }
 
@@ -30,21 +30,21 @@ impl World {
         let stride = self.wall_stride;
         let p = &mut self.particles;
         let ctx = ParticleCtx {
-            dt: self.config.dt,
-            g: self.config.gravity,
-            nm: self.n_materials,
-            params: &self.params,
+            dt: self.model.config.dt,
+            g: self.model.config.gravity,
+            nm: self.model.n_materials,
+            params: &self.model.params,
             walls: &self.walls,
-            list: &self.list,
-            pair_out: &self.pair_out,
-            pair_flag: &self.pair_flag,
-            sleep_cfg: self.config.sleep,
-            fixed_forces: self.config.fixed_forces,
-            wake_now: &self.wake_now,
+            list: &self.work.list,
+            pair_out: &self.work.pair_out,
+            pair_flag: &self.work.pair_flag,
+            sleep_cfg: self.model.config.sleep,
+            fixed_forces: self.model.config.fixed_forces,
+            wake_now: &self.work.wake_now,
             wake_next: &self.wake_next,
-            chunk_wake_now: &self.chunk_wake_now,
+            chunk_wake_now: &self.work.chunk_wake_now,
             chunk_wake_next: &self.chunk_wake_next,
-            wall_near: &self.wall_near,
+            wall_near: &self.work.wall_near,
             wall_axis: self
                 .walls
                 .iter()
@@ -71,9 +71,9 @@ impl World {
             .zip(p.torque.par_chunks_mut(CHUNK))
             .zip(self.wall_history.par_chunks_mut(CHUNK * stride))
             .zip(self.wall_touch.par_chunks_mut(CHUNK))
-            .zip(self.body_force.par_chunks_mut(CHUNK))
-            .zip(self.body_torque.par_chunks_mut(CHUNK))
-            .zip(self.body_chunks.par_iter_mut())
+            .zip(self.work.body_force.par_chunks_mut(CHUNK))
+            .zip(self.work.body_torque.par_chunks_mut(CHUNK))
+            .zip(self.work.body_chunks.par_iter_mut())
             .zip(
                 self.sleep
                     .par_chunks_mut(CHUNK)

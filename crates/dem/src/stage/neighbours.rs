@@ -12,13 +12,13 @@ impl World {
     /// Stage 1: rebuilds the list if it is stale and reads (and clears) the wake requests
     /// made during the last step. Returns whether the list was rebuilt.
     pub(crate) fn refresh_neighbours(&mut self) -> bool {
-        let rebuilt = self.list.stale;
+        let rebuilt = self.work.list.stale;
         if rebuilt {
             self.rebuild_list();
         }
         // Wake requests made during the last step are read (and cleared) now.
-        std::mem::swap(&mut self.wake_now, &mut self.wake_next);
-        std::mem::swap(&mut self.chunk_wake_now, &mut self.chunk_wake_next);
+        std::mem::swap(&mut self.work.wake_now, &mut self.wake_next);
+        std::mem::swap(&mut self.work.chunk_wake_now, &mut self.chunk_wake_next);
         rebuilt
     }
 
@@ -26,16 +26,17 @@ impl World {
     /// it: the chunks' smallest gaps and the walls within reach of each particle.
     pub(crate) fn rebuild_list(&mut self) {
         let mobility = &self.particles.mobility;
-        self.list
+        self.work
+            .list
             .update(&self.particles.position, &self.particles.radius, |i, j| {
                 !(mobility[i] == Mobility::Fixed && mobility[j] == Mobility::Fixed)
             });
-        self.r_max = self.particles.max_radius();
-        self.disp_bound2 = 0.0;
-        self.chunk_gap = self.list.chunk_min_gap(CHUNK);
+        self.work.r_max = self.particles.max_radius();
+        self.work.disp_bound2 = 0.0;
+        self.work.chunk_gap = self.work.list.chunk_min_gap(CHUNK);
         // Walls a particle can reach before the next build (it moves less than half the
         // skin meanwhile); moving walls are always checked.
-        let skin = self.config.skin;
+        let skin = self.model.config.skin;
         let p = &self.particles;
         let walls = &self.walls;
         let near = |i: usize| {
@@ -48,17 +49,17 @@ impl World {
             }
             m
         };
-        match &self.list.last_moved {
+        match &self.work.list.last_moved {
             // After a partial build only the particles that moved can have come nearer a
             // wall (walls changed by hand force a full one).
-            Some(moved) if self.wall_near.len() == p.len() => {
+            Some(moved) if self.work.wall_near.len() == p.len() => {
                 for &i in moved {
-                    self.wall_near[i as usize] = near(i as usize);
+                    self.work.wall_near[i as usize] = near(i as usize);
                 }
             }
             _ => {
-                self.wall_near.resize(p.len(), 0);
-                for (i, m) in self.wall_near.iter_mut().enumerate() {
+                self.work.wall_near.resize(p.len(), 0);
+                for (i, m) in self.work.wall_near.iter_mut().enumerate() {
                     *m = near(i);
                 }
             }

@@ -17,16 +17,18 @@ impl World {
     /// costs nothing.
     #[inline]
     pub(crate) fn chunk_idle(&self, c: usize) -> bool {
-        self.chunk_dormant[c] && !self.chunk_wake_now[c].load(Relaxed) && !self.body_chunks[c]
+        self.chunk_dormant[c]
+            && !self.work.chunk_wake_now[c].load(Relaxed)
+            && !self.work.body_chunks[c]
     }
 
     /// Pass 2: every touching pair once, from its owner's side (the lower index), with
     /// the history of the pair. A pair is skipped only when both its particles sleep.
     pub(crate) fn pass_pairs(&mut self) -> Vec<PairStats> {
-        match LawSel::of(self.config.law) {
+        match LawSel::of(self.model.config.law) {
             LawSel::Default => self.pass_pairs_with(DefaultLaw),
             LawSel::TotalCap => self.pass_pairs_with(TotalCapLaw),
-            LawSel::Any => self.pass_pairs_with(AnyLaw(self.config.law)),
+            LawSel::Any => self.pass_pairs_with(AnyLaw(self.model.config.law)),
         }
     }
 
@@ -40,11 +42,11 @@ impl World {
     fn mark_pair_scan(&mut self, closing: f64) {
         let n = self.particles.len();
         let n_chunks = n.div_ceil(CHUNK);
-        let sleep_on = self.config.sleep.enabled;
-        let mut active = std::mem::take(&mut self.pair_active);
-        let mut scan = std::mem::take(&mut self.pair_scan);
+        let sleep_on = self.model.config.sleep.enabled;
+        let mut active = std::mem::take(&mut self.work.pair_active);
+        let mut scan = std::mem::take(&mut self.work.pair_scan);
         // Whether a chunk has an owner to scan, then (below) whether it is skipped.
-        let mut chunk = std::mem::take(&mut self.pair_skip);
+        let mut chunk = std::mem::take(&mut self.work.pair_skip);
         chunk.clear();
         chunk.resize(n_chunks, !sleep_on);
         if sleep_on {
@@ -52,19 +54,19 @@ impl World {
             active.resize(n, false);
             scan.clear();
             scan.resize(n, false);
-            let (p, list) = (&self.particles, &self.list);
+            let (p, list) = (&self.particles, &self.work.list);
             for c in 0..n_chunks {
                 // (Tests set `scan_all` to check the scan set against scanning all.)
-                if self.chunk_idle(c) && !self.scan_all {
+                if self.chunk_idle(c) && !self.work.scan_all {
                     continue; // nothing in it can move
                 }
                 for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
                     let moves = p.mobility[i] == Mobility::Free
-                        && (!self.sleep[i].asleep || self.wake_now[i].load(Relaxed));
+                        && (!self.sleep[i].asleep || self.work.wake_now[i].load(Relaxed));
                     if moves {
                         active[i] = true;
                     }
-                    if moves || self.scan_all {
+                    if moves || self.work.scan_all {
                         scan[i] = true;
                         chunk[c] = true;
                         for &o in &list.rev_owner[list.rev_range(i)] {
@@ -76,41 +78,41 @@ impl World {
             }
         }
         for (c, flag) in chunk.iter_mut().enumerate() {
-            *flag = self.chunk_gap[c] > closing || !*flag;
+            *flag = self.work.chunk_gap[c] > closing || !*flag;
         }
-        self.pair_active = active;
-        self.pair_scan = scan;
-        self.pair_skip = chunk;
+        self.work.pair_active = active;
+        self.work.pair_scan = scan;
+        self.work.pair_skip = chunk;
     }
 
     fn pass_pairs_with<L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
         let n = self.particles.len();
         let n_chunks = n.div_ceil(CHUNK);
-        let sleep_on = self.config.sleep.enabled;
+        let sleep_on = self.model.config.sleep.enabled;
         // Two particles have closed their gap by at most twice the largest displacement
         // since the build: an owner whose smallest gap is wider has nothing touching.
-        let closing = 2.0 * self.disp_bound2.sqrt() * (1.0 + 1e-9) + self.list.gap_margin;
+        let closing = 2.0 * self.work.disp_bound2.sqrt() * (1.0 + 1e-9) + self.work.list.gap_margin;
         self.mark_pair_scan(closing);
-        let skip = &self.pair_skip[..];
+        let skip = &self.work.pair_skip[..];
         if skip.iter().all(|&s| s) {
             // Nothing to compute (a bed at rest): no parallel pass at all.
             return vec![PairStats::default(); n_chunks];
         }
-        let dt = self.config.dt;
-        let nm = self.n_materials;
-        let params = &self.params;
-        let list = &mut self.list;
+        let dt = self.model.config.dt;
+        let nm = self.model.n_materials;
+        let params = &self.model.params;
+        let list = &mut self.work.list;
         let min_gap = &list.min_gap[..];
-        self.pair_out.resize(list.partner.len());
+        self.work.pair_out.resize(list.partner.len());
         let (offsets, partner) = (&list.offsets, &list.partner);
         // Each chunk of owners owns the contiguous run of list entries of its particles.
         let mut parts = Vec::with_capacity(n_chunks);
         {
             let mut hist: &mut [TangentialState] = &mut list.history;
             let mut touch: &mut [bool] = &mut list.touching;
-            let mut force: &mut [DVec3] = &mut self.pair_out.force;
-            let mut torque: &mut [[DVec3; 2]] = &mut self.pair_out.torque;
-            let mut torqued: &mut [bool] = &mut self.pair_out.torqued;
+            let mut force: &mut [DVec3] = &mut self.work.pair_out.force;
+            let mut torque: &mut [[DVec3; 2]] = &mut self.work.pair_out.torque;
+            let mut torqued: &mut [bool] = &mut self.work.pair_out.torqued;
             for c in 0..n_chunks {
                 let lo = offsets[c * CHUNK] as usize;
                 let hi = offsets[((c + 1) * CHUNK).min(n)] as usize;
@@ -143,8 +145,8 @@ impl World {
             &p.radius[..],
             &p.material[..],
         );
-        let pair_flag = &self.pair_flag;
-        let (active, scan) = (&self.pair_active[..], &self.pair_scan[..]);
+        let pair_flag = &self.work.pair_flag;
+        let (active, scan) = (&self.work.pair_active[..], &self.work.pair_scan[..]);
         parts
             .into_par_iter()
             .enumerate()
