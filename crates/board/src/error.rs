@@ -56,12 +56,7 @@ pub struct FieldError {
 }
 
 fn location(path: &Option<PathBuf>, line: &Option<usize>) -> String {
-    match (path, line) {
-        (Some(p), Some(l)) => format!("{}:{l}: ", p.display()),
-        (Some(p), None) => format!("{}: ", p.display()),
-        (None, Some(l)) => format!("line {l}: "),
-        (None, None) => String::new(),
-    }
+    carve_io::location(path.as_deref(), *line)
 }
 
 impl From<carve_io::ReadError> for BoardError {

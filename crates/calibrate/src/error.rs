@@ -94,11 +94,12 @@ pub enum CalibrateError {
     },
 }
 
+/// `file:line: ` before a message (carve-io's [`carve_io::location`]); a value given in
+/// code has neither.
 fn located(path: &Option<PathBuf>, line: &Option<usize>) -> String {
-    match (path, line) {
-        (Some(p), Some(l)) => format!("{}:{l}: ", p.display()),
-        (Some(p), None) => format!("{}: ", p.display()),
-        _ => String::new(),
+    match path {
+        Some(p) => carve_io::location(Some(p), *line),
+        None => String::new(),
     }
 }
 

@@ -24,7 +24,9 @@ pub mod read;
 
 #[cfg(feature = "ron")]
 pub use read::parse_ron;
-pub use read::{check, check_interval, locate_field, read_text, ParseError, ReadError, Violation};
+pub use read::{
+    check, check_interval, locate_field, location, read_text, ParseError, ReadError, Violation,
+};
 
 /// The step of an atomic write that failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

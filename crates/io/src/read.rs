@@ -135,6 +135,17 @@ pub fn check_interval(
     check(field, v, ok, &format!("{open}{lo}, {hi}]{unit}"))
 }
 
+/// The prefix a located message starts with: `file:line: `, `file: ` without a line,
+/// `line N: ` without a file, nothing without either.
+pub fn location(path: Option<&Path>, line: Option<usize>) -> String {
+    match (path, line) {
+        (Some(p), Some(l)) => format!("{}:{l}: ", p.display()),
+        (Some(p), None) => format!("{}: ", p.display()),
+        (None, Some(l)) => format!("line {l}: "),
+        (None, None) => String::new(),
+    }
+}
+
 /// Finds the 1-based line of a dotted field path (`nose.angle_deg`) in RON text: each
 /// segment is searched as `name :` after the previous one, outside `//` comments; an
 /// index (`free[0]`) is ignored. `None` when a segment is not written in the text (a
@@ -207,6 +218,10 @@ mod tests {
         assert!(check_interval("c", 1.0, 0.0, 1.0, false, "").is_ok());
         assert_eq!(v.clone().prefixed("x.").field, "x.c");
         assert_eq!(v.line_in("(\n\n c: 2.0)"), Some(3));
+        assert_eq!(location(Some(Path::new("a.ron")), Some(3)), "a.ron:3: ");
+        assert_eq!(location(Some(Path::new("a.ron")), None), "a.ron: ");
+        assert_eq!(location(None, Some(3)), "line 3: ");
+        assert_eq!(location(None, None), "");
     }
 
     #[test]
