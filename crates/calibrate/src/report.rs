@@ -76,7 +76,7 @@ pub fn write_outputs(
             if res.converged { "converged" } else { "NOT converged" },
             res.stop_reason
         ),
-        "Fields: crates/calibrate/src/material.rs (SnowMaterial), SI units.".to_string(),
+        "Fields: crates/bed/src/material.rs (SnowMaterial), SI units.".to_string(),
     ];
     write(material_path, &m.to_ron(&header))?;
 
