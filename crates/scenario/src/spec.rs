@@ -138,8 +138,8 @@ pub enum SnowModel {
         /// come from the board file as given). Default 0.01. Range [0.001, 0.05].
         #[serde(default = "default_contact_mesh")]
         contact_mesh_m: f64,
-        /// A snow material file (`carve-calibrate`'s `SnowMaterial`, as written by
-        /// `cargo xtask calibrate`, e.g. `scenarios/calibrated/snow.ron`), relative to the
+        /// A snow material file (`carve_bed::SnowMaterial`, as written by `carve
+        /// calibrate`, e.g. `scenarios/calibrated/snow.ron`), relative to the
         /// scenario file. When given, its particle radius, mass, contact parameters and
         /// contact law replace the bed's. Default none.
         #[serde(default)]
