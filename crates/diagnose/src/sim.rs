@@ -137,8 +137,9 @@ impl Simulator {
                 self.from_disk.fetch_add(1, Ordering::Relaxed);
                 return Ok(s);
             }
+            // A failed run is not counted as a run (as when it fails now), so the
+            // report is the same whether the failure was cached or not.
             Some(Cached::Failed(why)) if !setting.iter().all(|(_, t)| *t == 0.0) => {
-                self.from_disk.fetch_add(1, Ordering::Relaxed);
                 return Err(RunFailure::Cached(why));
             }
             _ => {}
