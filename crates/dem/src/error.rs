@@ -68,7 +68,7 @@ pub enum DemError {
         ratio: f64,
     },
     /// The simulation blew up.
-    #[error("simulation blew up at t = {time:.6} s (step {step}): {cause} (particle {particle})")]
+    #[error("simulation blew up at t = {time:.6} s (step {step}): {cause} (particle {particle}); {}", checkpoint_note(.checkpoint))]
     BlowUp {
         /// Simulated time (s).
         time: f64,
@@ -78,6 +78,9 @@ pub enum DemError {
         particle: usize,
         /// What happened.
         cause: String,
+        /// The last good checkpoint of this world, where one was written
+        /// ([`crate::World::save_state`], [`crate::World::set_last_checkpoint`]).
+        checkpoint: Option<std::path::PathBuf>,
     },
     /// A triangle mesh that cannot be used.
     #[error("invalid mesh for {what}: {reason}")]
@@ -107,6 +110,14 @@ pub enum DemError {
         /// How many exist.
         count: usize,
     },
+}
+
+/// The blow-up message's last part: where to resume from.
+fn checkpoint_note(checkpoint: &Option<std::path::PathBuf>) -> String {
+    match checkpoint {
+        Some(p) => format!("last good checkpoint: {}", p.display()),
+        None => "no checkpoint was written".into(),
+    }
 }
 
 /// Checks that `value` is finite and strictly positive.

@@ -280,6 +280,26 @@ impl World {
         }
     }
 
+    /// Writes the state to `path` ([`DemState::write`]: temporary file, synced, renamed)
+    /// and remembers `path` as the last good checkpoint, which a later blow-up names.
+    pub fn save_state(&mut self, path: &std::path::Path) -> Result<(), crate::StateFileError> {
+        self.state().write(path)?;
+        self.checkpoint = Some(path.to_path_buf());
+        Ok(())
+    }
+
+    /// Sets the last good checkpoint that blow-ups name, for a run loop that writes the
+    /// state into a checkpoint of its own (with the board's and recorders' state); `None`
+    /// forgets it.
+    pub fn set_last_checkpoint(&mut self, path: Option<std::path::PathBuf>) {
+        self.checkpoint = path;
+    }
+
+    /// The last good checkpoint, if one was written or set.
+    pub fn last_checkpoint(&self) -> Option<&std::path::Path> {
+        self.checkpoint.as_deref()
+    }
+
     /// Restores a state taken ([`World::state`]) from a world built from the same model:
     /// the same particles (radii, masses, materials, mobility), walls and bodies. Checks
     /// every size, index, order and value first and leaves the world unchanged when one

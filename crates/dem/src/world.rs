@@ -211,6 +211,9 @@ pub struct World {
     pub(crate) chunk_dormant: Vec<bool>,
     /// Rebuilt from the state, never saved.
     pub(crate) work: Workspace,
+    /// The last good checkpoint written of this world, named by blow-ups (neither model
+    /// nor state: bookkeeping of the run).
+    pub(crate) checkpoint: Option<std::path::PathBuf>,
 }
 
 impl World {
@@ -438,6 +441,7 @@ impl World {
                     .map(|_| std::sync::atomic::AtomicBool::new(false))
                     .collect(),
             },
+            checkpoint: None,
         };
         world.rebuild_list();
         world.check_initial_overlaps()?;
@@ -684,6 +688,7 @@ impl Clone for World {
                 wake_now: copy(&self.work.wake_now),
                 chunk_wake_now: copy(&self.work.chunk_wake_now),
             },
+            checkpoint: self.checkpoint.clone(),
         }
     }
 }

@@ -303,3 +303,65 @@ proptest! {
         })?;
     }
 }
+
+/// Two particles over a floor, one shot into it at 400 m/s: it blows up within 100 steps.
+fn doomed() -> World {
+    let mut ps = one(DVec3::new(0.0, 0.0, R + 1e-4));
+    ps.push(ParticleSpec::at_rest(
+        DVec3::new(0.5, 0.0, R + 1e-3),
+        R,
+        M,
+        0,
+    ))
+    .unwrap();
+    ps.velocity[1] = DVec3::new(0.0, 0.0, -400.0);
+    world(
+        WorldConfig::default(),
+        ContactParams::paper_particle(),
+        ps,
+        floor(),
+    )
+}
+
+/// Steps until the blow-up; its message and the step it happened at.
+fn blow_up(w: &mut World) -> (String, u64) {
+    for _ in 0..200 {
+        if let Err(e) = w.step() {
+            assert!(matches!(e, carve_dem::DemError::BlowUp { .. }), "{e}");
+            return (e.to_string(), w.steps());
+        }
+    }
+    panic!("no blow-up");
+}
+
+#[test]
+fn a_blow_up_names_the_last_good_checkpoint_which_reproduces_it() {
+    let (msg, _) = blow_up(&mut doomed());
+    assert!(msg.contains("no checkpoint was written"), "{msg}");
+    let dir = std::env::temp_dir().join(format!("carve-dem-blowup-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.bin");
+    let mut w = doomed();
+    w.save_state(&path).unwrap();
+    assert_eq!(w.last_checkpoint(), Some(path.as_path()));
+    let (msg, step) = blow_up(&mut w);
+    assert!(
+        msg.contains(&format!("last good checkpoint: {}", path.display())),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("particle 1") && msg.contains("overlap"),
+        "{msg}"
+    );
+    // Resuming from it blows up at the same step, with the same message but for the
+    // checkpoint, which the fresh world was not told of.
+    let mut again = doomed();
+    again.restore(&DemState::read(&path).unwrap()).unwrap();
+    let (msg2, step2) = blow_up(&mut again);
+    assert_eq!(step2, step);
+    assert_eq!(
+        msg2.replace("no checkpoint was written", ""),
+        msg.replace(&format!("last good checkpoint: {}", path.display()), "")
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -34,6 +34,7 @@ impl World {
                 step: self.steps,
                 particle: i,
                 cause: "position or velocity became non-finite".into(),
+                checkpoint: self.checkpoint.clone(),
             });
         }
         let worst = s.overlap.merge(body_worst);
@@ -46,6 +47,7 @@ impl World {
                     "overlap reached {:.3} of the radius, beyond max_overlap_ratio {} (time step too large, or too fast an impact)",
                     worst.ratio, self.model.config.max_overlap_ratio
                 ),
+                checkpoint: self.checkpoint.clone(),
             });
         }
         // A sleeping particle does not move, so its displacement is the one measured when
