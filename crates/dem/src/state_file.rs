@@ -96,7 +96,7 @@ pub enum StateFileError {
     Field {
         /// The file.
         path: PathBuf,
-        /// The field, e.g. "particles.velocity[12]".
+        /// The field, e.g. `particles.velocity[12]`.
         field: String,
         /// Where in the payload it starts (bytes).
         offset: usize,
