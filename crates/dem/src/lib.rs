@@ -56,7 +56,8 @@ mod world;
 
 pub use body::{BodyMotion, RigidBody};
 pub use contact::{
-    ContactLaw, DampingModel, NormalModel, RollingModel, TangentialModel, TangentialState,
+    ContactLaw, DampingModel, FrictionCapNormal, NormalModel, RollingModel, TangentialModel,
+    TangentialState,
 };
 pub use error::DemError;
 pub use material::{ContactParams, MaterialId, MaterialTable};

@@ -327,3 +327,57 @@ fn moving_wall_drags_by_friction() {
     assert_relative_eq!(w.particles().velocity[0].x, 0.05, max_relative = 1e-6);
     let _ = PlaneWall::new(DVec3::ZERO, DVec3::X, 1).unwrap();
 }
+
+/// While the dashpot pulls harder than the spring pushes (a pair parting fast), the
+/// normal force is negative: the compressive cap gives no friction, the absolute one
+/// (LAMMPS, LIGGGHTS) slides at μ_d |F_n|, under both tangential readings.
+#[test]
+fn cap_normal_readings_differ_only_for_a_pulling_contact() {
+    use carve_dem::{ContactLaw, FrictionCapNormal, TangentialState};
+    let p = ContactParams::paper_particle();
+    let n = DVec3::Z;
+    let delta = 1e-5;
+    for tangential in [
+        TangentialModel::HistorySpringCap,
+        TangentialModel::HistoryTotalCap,
+    ] {
+        let law = |cap_normal| ContactLaw {
+            tangential,
+            cap_normal,
+            ..ContactLaw::default()
+        };
+        let (compressive, absolute) = (
+            law(FrictionCapNormal::Compressive),
+            law(FrictionCapNormal::Absolute),
+        );
+        // Parting at 1 m/s along n and sliding at 1 m/s across it: the elastic
+        // 8910 × 1e-5 = 0.0891 N against 1.90 N of dashpot, F_n = −1.8109 N. The spring
+        // is already stretched 1 mm along the sliding (3.18 N), past either cap.
+        let v = DVec3::new(1.0, 0.0, 1.0);
+        let f_n = p.k_n * delta - p.eta_n * 1.0;
+        assert!(f_n < 0.0);
+        let stretched = TangentialState {
+            xi: DVec3::new(1e-3, 0.0, 0.0),
+            sliding: true,
+        };
+        let (mut s1, mut s2) = (stretched, stretched);
+        let c1 = compressive.force(&p, &mut s1, n, delta, v, 1e-5);
+        let c2 = absolute.force(&p, &mut s2, n, delta, v, 1e-5);
+        assert_relative_eq!(c1.normal, f_n, max_relative = 1e-12);
+        assert_eq!(c1.tangential, DVec3::ZERO, "{tangential:?}");
+        assert_relative_eq!(
+            c2.tangential.length(),
+            p.mu_dynamic * f_n.abs(),
+            max_relative = 1e-12
+        );
+        assert!(c2.tangential.x < 0.0, "friction opposes the sliding");
+        // Pushing (approaching): both give the same bits.
+        let v_in = DVec3::new(1.0, 0.0, -0.01);
+        let (mut s1, mut s2) = (TangentialState::default(), TangentialState::default());
+        let a = compressive.force(&p, &mut s1, n, delta, v_in, 1e-5);
+        let b = absolute.force(&p, &mut s2, n, delta, v_in, 1e-5);
+        assert!(a.normal > 0.0);
+        assert_eq!(a, b);
+        assert_eq!(s1, s2);
+    }
+}

@@ -12,7 +12,7 @@ mod tangential;
 pub use damping::DampingModel;
 pub use normal::NormalModel;
 pub use rolling::RollingModel;
-pub use tangential::{TangentialModel, TangentialParams, TangentialState};
+pub use tangential::{FrictionCapNormal, TangentialModel, TangentialParams, TangentialState};
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -35,6 +35,9 @@ pub struct ContactLaw {
     /// Rolling resistance.
     #[serde(default)]
     pub rolling: RollingModel,
+    /// Which normal force the Coulomb cap multiplies.
+    #[serde(default)]
+    pub cap_normal: FrictionCapNormal,
 }
 
 /// The force of one contact on the particle it belongs to.
@@ -90,9 +93,9 @@ impl ContactLaw {
             mu_static: p.mu_static,
             mu_dynamic: p.mu_dynamic,
         };
-        let f_t = self
-            .tangential
-            .force_with(state, &tp, n, v_t, f_n, dt, in_plane);
+        let f_t =
+            self.tangential
+                .force_with(state, &tp, n, v_t, self.cap_normal.of(f_n), dt, in_plane);
         ContactForce {
             force: f_n * n + f_t,
             tangential: f_t,

@@ -19,6 +19,32 @@ pub enum TangentialModel {
     None,
 }
 
+/// Which normal force the Coulomb cap μ·F multiplies. The two differ only while a
+/// contact's dashpot pulls harder than its spring pushes (F_n < 0: the particles are
+/// parting fast), which is where the readings of the codes part ways.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum FrictionCapNormal {
+    /// μ·max(F_n, 0): a pulling contact has no friction (friction needs compression).
+    /// carve's default, kept so that results of earlier versions stand.
+    #[default]
+    Compressive,
+    /// μ·|F_n|: what LAMMPS `gran/hooke/history` (`fn = xmu * fabs(ccel*r)`) and
+    /// LIGGGHTS 3.8 `tangential history` (`Ft_friction = xmu * fabs(Fn)`) compute.
+    Absolute,
+}
+
+impl FrictionCapNormal {
+    /// The normal force the cap is taken from, for the contact's normal force `f_n` (N;
+    /// the tangential law clamps it at zero, so `Compressive` passes it on as it is).
+    #[inline(always)]
+    pub fn of(self, f_n: f64) -> f64 {
+        match self {
+            FrictionCapNormal::Compressive => f_n,
+            FrictionCapNormal::Absolute => f_n.abs(),
+        }
+    }
+}
+
 /// What a contact remembers between steps: the tangential spring's stretch and whether
 /// it is sliding.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]

@@ -28,7 +28,9 @@ pub(crate) mod pairs;
 
 use serde::Serialize;
 
-use crate::contact::{ContactLaw, DampingModel, NormalModel, RollingModel, TangentialModel};
+use crate::contact::{
+    ContactLaw, DampingModel, FrictionCapNormal, NormalModel, RollingModel, TangentialModel,
+};
 use crate::error::DemError;
 use crate::world::World;
 
@@ -133,11 +135,13 @@ impl LawOf for DefaultLaw {
             damping: DampingModel::Viscous,
             tangential: TangentialModel::HistorySpringCap,
             rolling: RollingModel::PaperThreshold,
+            cap_normal: FrictionCapNormal::Compressive,
         }
     }
 }
 
-/// The default law with the cap on spring + dashpot (LAMMPS `gran/hooke/history`).
+/// The default law with the cap on spring + dashpot (LAMMPS `gran/hooke/history`'s
+/// reading, with carve's μ·max(F_n, 0)).
 #[derive(Clone, Copy)]
 pub(crate) struct TotalCapLaw;
 
