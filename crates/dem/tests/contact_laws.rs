@@ -381,3 +381,40 @@ fn cap_normal_readings_differ_only_for_a_pulling_contact() {
         assert_eq!(s1, s2);
     }
 }
+
+/// Under either cap reading the paper's μ_r = 28.6 keeps a sliding contact from
+/// turning its particle, also while the contact pulls: the rolling threshold reads the
+/// same normal force as the cap.
+#[test]
+fn paper_rolling_threshold_reads_the_caps_normal_force() {
+    use carve_dem::{ContactLaw, FrictionCapNormal, TangentialState};
+    let p = ContactParams::paper_particle();
+    let n = DVec3::Z;
+    for cap_normal in [FrictionCapNormal::Compressive, FrictionCapNormal::Absolute] {
+        let law = ContactLaw {
+            tangential: TangentialModel::HistoryTotalCap,
+            cap_normal,
+            ..ContactLaw::default()
+        };
+        for v_n in [1.0, -0.01] {
+            let mut s = TangentialState {
+                xi: DVec3::new(1e-3, 0.0, 0.0),
+                sliding: true,
+            };
+            let c = law.force(&p, &mut s, n, 1e-5, DVec3::new(1.0, 0.0, v_n), 1e-5);
+            let t = law.torque(&c, n, R, p.mu_roll);
+            assert_eq!(t, DVec3::ZERO, "{cap_normal:?}, v_n {v_n}: {t}");
+        }
+        // Without rolling resistance the same contact does turn it (where it has friction).
+        let free = ContactLaw {
+            rolling: RollingModel::None,
+            ..law
+        };
+        let mut s = TangentialState {
+            xi: DVec3::new(1e-3, 0.0, 0.0),
+            sliding: true,
+        };
+        let c = free.force(&p, &mut s, n, 1e-5, DVec3::new(1.0, 0.0, -0.01), 1e-5);
+        assert!(free.torque(&c, n, R, p.mu_roll).length() > 0.0);
+    }
+}

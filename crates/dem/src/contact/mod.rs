@@ -110,19 +110,22 @@ impl ContactLaw {
     /// and the same `n` and `f_t`: the sign works out.
     #[inline(always)]
     pub fn torque(&self, c: &ContactForce, n: DVec3, lever: f64, mu_roll: f64) -> DVec3 {
+        // The rolling threshold M_t = μ_r r F_n reads the same normal force as the
+        // Coulomb cap: with |F_n| for both, |r F_s| ≤ μ r |F_n| < M_t still holds, so the
+        // paper's μ_r keeps a particle from turning under either reading.
+        let f_n = self.cap_normal.of(c.normal);
         if self.rolling == RollingModel::PaperThreshold {
             // |lever n × F_t|² ≤ lever² |n|² |F_t|²: when that bound is well inside M_t²
             // (by far more than round-off), the law's answer is zero, and the cross
             // product need not be made. Same result, bit for bit.
-            let m_t = mu_roll * lever * c.normal.max(0.0);
+            let m_t = mu_roll * lever * f_n.max(0.0);
             let bound = lever * lever * n.length_squared() * c.tangential.length_squared();
             if bound * (1.0 + 1e-6) < m_t * m_t {
                 return DVec3::ZERO;
             }
         }
         let from_tangential = -lever * n.cross(c.tangential);
-        self.rolling
-            .torque(from_tangential, lever, c.normal, mu_roll)
+        self.rolling.torque(from_tangential, lever, f_n, mu_roll)
     }
 
     /// Elastic energy of the normal spring at overlap `delta` (J).
