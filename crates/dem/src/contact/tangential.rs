@@ -13,7 +13,8 @@ pub enum TangentialModel {
     #[default]
     HistorySpringCap,
     /// Spring with history plus dashpot; the cap applies to their sum
-    /// (LAMMPS `gran/hooke/history`).
+    /// (LAMMPS `gran/hooke/history`, which also takes the cap from |F_n|:
+    /// [`FrictionCapNormal::Absolute`]).
     HistoryTotalCap,
     /// No tangential force at all.
     None,

@@ -1,0 +1,344 @@
+//! The dam-break angle-of-repose test of `scenarios/calibration/default.ron` (a
+//! quasi-2D slot, Table 2 spheres behind a division plate that is lifted) run from the
+//! same settled packings by carve under several contact-law readings and by LAMMPS
+//! `gran/hooke/history`, so that each reading can be checked against the code it is
+//! named after (`docs/bench/peers/README.md`, "dam-break"; driver
+//! `docs/bench/peers/run_dambreak.sh`).
+//!
+//!   cargo run --release -p carve-calibrate --example dam_break_peers -- export DIR [SEEDS] [FLOW_S] [SNOW.ron]
+//!   (LAMMPS runs each DIR/seed-N.data with docs/bench/peers/in.dambreak.lmp)
+//!   cargo run --release -p carve-calibrate --example dam_break_peers -- measure DIR
+//!
+//! `export` settles each seed's fill with every particle integrated (no sleeping, as
+//! LAMMPS has none) under the LAMMPS reading, writes the settled packing as a LAMMPS data
+//! file and the plate's box and motion as `DIR/seed-N.vars` (LAMMPS `-var` arguments),
+//! then runs carve's flow of `FLOW_S` seconds (default 1.5) from that packing under each
+//! reading and writes the measured angles to `DIR/carve.json`. `SNOW.ron` replaces the
+//! calibration file's Table 2 material (e.g. `scenarios/calibrated/snow.ron`). `measure` reads LAMMPS's
+//! final dumps (`DIR/seed-N.dump`), measures them with the same `measure` function and
+//! prints the table.
+
+use std::path::{Path, PathBuf};
+
+use carve_calibrate::{build_world, measure, Calibration, PlateRemoval, SnowMaterial};
+use carve_dem::{ContactLaw, FrictionCapNormal, RollingModel, TangentialModel, World};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// A contact-law reading of the comparison.
+struct Reading {
+    name: &'static str,
+    law: ContactLaw,
+}
+
+fn readings() -> Vec<Reading> {
+    let law = |tangential, cap_normal| ContactLaw {
+        tangential,
+        cap_normal,
+        rolling: RollingModel::PaperThreshold,
+        ..ContactLaw::default()
+    };
+    vec![
+        // What LAMMPS gran/hooke/history + fix nve computes: the cap on spring + dashpot,
+        // mu |F_n|; no rotation (the paper's mu_r never lets a particle turn under this
+        // cap, and fix nve does not integrate rotation).
+        Reading {
+            name: "HistoryTotalCap, abs(F_n) (LAMMPS reading)",
+            law: law(
+                TangentialModel::HistoryTotalCap,
+                FrictionCapNormal::Absolute,
+            ),
+        },
+        Reading {
+            name: "HistoryTotalCap, max(F_n, 0)",
+            law: law(
+                TangentialModel::HistoryTotalCap,
+                FrictionCapNormal::Compressive,
+            ),
+        },
+        Reading {
+            name: "HistorySpringCap, max(F_n, 0) (carve default)",
+            law: law(
+                TangentialModel::HistorySpringCap,
+                FrictionCapNormal::Compressive,
+            ),
+        },
+    ]
+}
+
+/// The longest settling behind the plate (s).
+const SETTLE_MAX_S: f64 = 1.0;
+
+fn config_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/calibration/default.ron")
+}
+
+fn material(start: &SnowMaterial, law: ContactLaw) -> SnowMaterial {
+    SnowMaterial {
+        law,
+        ..start.clone()
+    }
+}
+
+/// The plate's box and lift: (lower corner, upper corner, speed m/s, time it moves s).
+fn plate_motion(world: &World, cal: &Calibration) -> Result<(DVec3, DVec3, f64, f64), String> {
+    let (lo, hi) = world.bodies()[0].world_aabb();
+    let p = &cal.test.plate;
+    if p.removal != PlateRemoval::Lift {
+        return Err("only the Lift plate removal is exported to LAMMPS".into());
+    }
+    // As carve's calibration: the plate rises its own height, then stops.
+    Ok((lo, hi, p.speed_m_s, (hi.z - lo.z) / p.speed_m_s))
+}
+
+/// Settles seed `seed` behind the plate: until every particle is slower than the settle
+/// rest speed for its rest time, or for `SETTLE_MAX_S` (without sleeping, a rattler in
+/// the packing may never fall below 5 mm/s; what LAMMPS starts from is this state either
+/// way).
+fn settle(cal: &Calibration, mat: &SnowMaterial, seed: u64) -> Result<World, String> {
+    let mut w = build_world(&cal.test, mat, seed).map_err(|e| e.to_string())?;
+    let rest = &cal.test.settle;
+    let mut quiet_since = None;
+    loop {
+        let s = w.step().map_err(|e| e.to_string())?;
+        let t = w.time();
+        if s.max_speed < rest.rest_speed_m_s {
+            let since = *quiet_since.get_or_insert(t);
+            if t >= rest.min_time_s && t - since >= rest.rest_time_s {
+                return Ok(w);
+            }
+        } else {
+            quiet_since = None;
+        }
+        if t >= SETTLE_MAX_S {
+            eprintln!(
+                "seed {seed}: settled for {t:.2} s, max speed {:.2e} m/s",
+                s.max_speed
+            );
+            return Ok(w);
+        }
+    }
+}
+
+/// Lifts the plate and runs `flow_s` seconds; returns the heap's angle (degrees) and the
+/// largest speed at the end (m/s).
+fn flow(w: &mut World, cal: &Calibration, flow_s: f64) -> Result<(f64, f64), String> {
+    let (_, _, speed, t_clear) = plate_motion(w, cal)?;
+    let dt = w.config().dt;
+    let steps = (flow_s / dt).round() as u64;
+    let mut max_speed = 0.0;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        w.body_mut(0).map_err(|e| e.to_string())?.velocity = if t < t_clear {
+            DVec3::Z * speed
+        } else {
+            DVec3::ZERO
+        };
+        max_speed = w.step().map_err(|e| e.to_string())?.max_speed;
+    }
+    let p = w.particles();
+    let fit = measure(&p.position, &p.radius, &cal.test.measure).map_err(|e| e.to_string())?;
+    Ok((fit.angle_deg, max_speed))
+}
+
+fn export(dir: &Path, seeds: u64, flow_s: f64, snow: Option<&Path>) -> Result<(), String> {
+    let mut cal = Calibration::load(&config_path()).map_err(|e| e.to_string())?;
+    if let Some(path) = snow {
+        cal.start = SnowMaterial::load(path).map_err(|e| e.to_string())?;
+    }
+    cal.test.sleep = false;
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let rs = readings();
+    let rows: Vec<Result<serde_json::Value, String>> = (1..=seeds)
+        .into_par_iter()
+        .map(|seed| {
+            let packing = settle(&cal, &material(&cal.start, rs[0].law), seed)?;
+            let data = dir.join(format!("seed-{seed}.data"));
+            carve_dem::lammps::write_data(&data, packing.particles(), 2, 0.05)
+                .map_err(|e| e.to_string())?;
+            let (lo, hi, speed, t_clear) = plate_motion(&packing, &cal)?;
+            let m = &cal.start;
+            let floor_mu = cal.test.boundaries.floor_mu.unwrap_or(m.mu_dynamic);
+            let vars = format!(
+                "-var data {data} -var out {out} -var kn {kn} -var kt {kt} \
+                 -var gn {gn} -var gt {gt} -var gnw {gnw} -var gtw {gtw} -var mu {mu} \
+                 -var mu_floor {floor_mu} -var mu_wall {mu_wall} -var mu_plate {mu_plate} \
+                 -var length {len} -var depth {depth} \
+                 -var pxlo {} -var pxhi {} -var pylo {} -var pyhi {} -var pzlo {} -var pzhi {} \
+                 -var speed {speed} -var tclear {t_clear} -var dt {dt} -var nsteps {n}",
+                lo.x,
+                hi.x,
+                lo.y,
+                hi.y,
+                lo.z,
+                hi.z,
+                data = data.display(),
+                out = dir.join(format!("seed-{seed}.dump")).display(),
+                kn = m.k_n,
+                kt = m.k_s,
+                // LAMMPS's dashpots are m_eff * gamma: m/2 for a pair, m against a wall.
+                gn = m.eta_n / (m.mass_kg / 2.0),
+                gt = m.eta_s / (m.mass_kg / 2.0),
+                gnw = m.eta_n / m.mass_kg,
+                gtw = m.eta_s / m.mass_kg,
+                mu = m.mu_dynamic,
+                mu_wall = cal.test.boundaries.wall_mu.unwrap_or(m.mu_dynamic),
+                mu_plate = cal.test.boundaries.plate_mu.unwrap_or(m.mu_dynamic),
+                len = cal.test.container.length_m,
+                depth = cal.test.container.depth_m,
+                dt = cal.test.dt_s,
+                n = (flow_s / cal.test.dt_s).round() as u64,
+            );
+            std::fs::write(dir.join(format!("seed-{seed}.vars")), vars + "\n")
+                .map_err(|e| e.to_string())?;
+            let state = packing.export_state();
+            let mut angles = Vec::new();
+            for r in &rs {
+                let mut w = build_world(&cal.test, &material(&cal.start, r.law), seed)
+                    .map_err(|e| e.to_string())?;
+                w.import_state(&state).map_err(|e| e.to_string())?;
+                let (angle, v_end) = flow(&mut w, &cal, flow_s)?;
+                eprintln!("seed {seed}: {}: {angle:.2} deg (max speed at the end {v_end:.2e} m/s)", r.name);
+                angles.push(serde_json::json!({"reading": r.name, "angle_deg": angle, "max_speed_end_m_s": v_end}));
+            }
+            Ok(serde_json::json!({"seed": seed, "particles": packing.particles().len(), "carve": angles}))
+        })
+        .collect();
+    let rows: Vec<serde_json::Value> = rows.into_iter().collect::<Result<_, _>>()?;
+    let out = serde_json::json!({
+        "flow_s": flow_s,
+        "material": snow.map_or("Table 2 (scenarios/calibration/default.ron)".to_string(), |p| p.display().to_string()),
+        "seeds": rows,
+    });
+    std::fs::write(
+        dir.join("carve.json"),
+        serde_json::to_string_pretty(&out).unwrap(),
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// Positions and radii of a LAMMPS `write_dump ... custom id x y z radius` file.
+fn read_dump(path: &Path) -> Result<(Vec<DVec3>, Vec<f64>), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let mut pos = Vec::new();
+    let mut rad = Vec::new();
+    for l in lines.by_ref() {
+        if l.starts_with("ITEM: ATOMS") {
+            break;
+        }
+    }
+    for (k, l) in lines.enumerate() {
+        let v: Vec<f64> = l
+            .split_whitespace()
+            .map(|s| s.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| format!("{} atom line {}: {e}", path.display(), k + 1))?;
+        if v.len() < 5 {
+            return Err(format!(
+                "{} atom line {}: {} fields, want id x y z radius",
+                path.display(),
+                k + 1,
+                v.len()
+            ));
+        }
+        pos.push(DVec3::new(v[1], v[2], v[3]));
+        rad.push(v[4]);
+    }
+    Ok((pos, rad))
+}
+
+fn mean_sd(a: &[f64]) -> (f64, f64) {
+    let n = a.len() as f64;
+    let m = a.iter().sum::<f64>() / n;
+    let v = a.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, v.sqrt())
+}
+
+fn measure_dir(dir: &Path) -> Result<(), String> {
+    let cal = Calibration::load(&config_path()).map_err(|e| e.to_string())?;
+    let path = dir.join("carve.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let carve: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    let seeds = carve["seeds"].as_array().ok_or("carve.json: no seeds")?;
+    let names: Vec<String> = seeds[0]["carve"]
+        .as_array()
+        .ok_or("carve.json: no readings")?
+        .iter()
+        .map(|r| r["reading"].as_str().unwrap_or("?").to_string())
+        .collect();
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len() + 1];
+    println!(
+        "| seed | LAMMPS gran/hooke/history | {} |",
+        names.join(" | ")
+    );
+    println!("|---:|---:|{}", "---:|".repeat(names.len()));
+    for s in seeds {
+        let seed = s["seed"].as_u64().ok_or("carve.json: seed")?;
+        let (pos, rad) = read_dump(&dir.join(format!("seed-{seed}.dump")))?;
+        let lmp = measure(&pos, &rad, &cal.test.measure).map_err(|e| e.to_string())?;
+        columns[0].push(lmp.angle_deg);
+        let mut row = format!("| {seed} | {:.2} |", lmp.angle_deg);
+        for (k, r) in s["carve"]
+            .as_array()
+            .ok_or("carve.json: readings")?
+            .iter()
+            .enumerate()
+        {
+            let a = r["angle_deg"].as_f64().ok_or("carve.json: angle")?;
+            columns[k + 1].push(a);
+            row += &format!(" {a:.2} |");
+        }
+        println!("{row}");
+    }
+    let stats: Vec<(f64, f64)> = columns.iter().map(|c| mean_sd(c)).collect();
+    println!(
+        "| mean ± sd | {:.2} ± {:.2} |{}",
+        stats[0].0,
+        stats[0].1,
+        stats[1..]
+            .iter()
+            .map(|(m, s)| format!(" {m:.2} ± {s:.2} |"))
+            .collect::<String>()
+    );
+    // Paired by packing: each reading minus LAMMPS, mean and its 95 % interval.
+    let n = columns[0].len() as f64;
+    let t95 = [
+        12.71, 4.30, 3.18, 2.78, 2.57, 2.45, 2.36, 2.31, 2.26, 2.23, 2.20, 2.18, 2.16, 2.14,
+    ];
+    let t = t95[(columns[0].len().saturating_sub(2)).min(t95.len() - 1)];
+    print!("| minus LAMMPS, paired (95 %) | – |");
+    for c in &columns[1..] {
+        let d: Vec<f64> = c.iter().zip(&columns[0]).map(|(a, b)| a - b).collect();
+        let (m, s) = mean_sd(&d);
+        print!(" {m:+.2} ± {:.2} |", t * s / n.sqrt());
+    }
+    println!();
+    Ok(())
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: dam_break_peers export DIR [SEEDS] [FLOW_S] [SNOW.ron] | measure DIR";
+    let result = match args.first().map(String::as_str) {
+        Some("export") if args.len() >= 2 => {
+            let seeds = args
+                .get(2)
+                .map_or(Ok(10), |s| s.parse())
+                .map_err(|e| format!("SEEDS: {e}"));
+            let flow_s = args
+                .get(3)
+                .map_or(Ok(1.5), |s| s.parse())
+                .map_err(|e| format!("FLOW_S: {e}"));
+            let snow = args.get(4).map(Path::new);
+            seeds.and_then(|n| flow_s.and_then(|f| export(Path::new(&args[1]), n, f, snow)))
+        }
+        Some("measure") if args.len() >= 2 => measure_dir(Path::new(&args[1])),
+        _ => Err(usage.to_string()),
+    };
+    if let Err(e) = result {
+        eprintln!("dam_break_peers: {e}");
+        std::process::exit(1);
+    }
+}
