@@ -16,13 +16,12 @@
 //!   its text);
 //! - the measurement flaws, the rig's rates, the time grid and the observation options.
 //!
-//! A file is written to a temporary name and renamed, so a crash never leaves a
-//! half-written run under the real name; a truncated or corrupt file (checksum) is
+//! A file is written atomically (`carve_io::write_atomic`: a temporary name, synced,
+//! renamed), so a crash never leaves a half-written run under the real name; a truncated or corrupt file (checksum) is
 //! ignored and rewritten. A failed candidate run is cached with its reason, so a re-run
 //! reports the same failure without simulating it.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
 
 use crate::channels::{Series, N_CHANNELS};
@@ -99,20 +98,11 @@ impl RunCache {
         decode(&bytes, key)
     }
 
-    /// Stores an entry under `key` (temporary file, then rename). Failing to write is
-    /// not an error of the diagnosis: the run is simply not cached.
-    pub fn store(&self, key: &str, entry: &Cached) -> std::io::Result<()> {
-        std::fs::create_dir_all(&self.dir)?;
-        let path = self.path_for(key);
-        let bytes = encode(key, entry);
-        static CALLS: AtomicU64 = AtomicU64::new(0);
-        let call = CALLS.fetch_add(1, Ordering::Relaxed);
-        let tmp = path.with_extension(format!("tmp.{}.{call}", std::process::id()));
-        let written = std::fs::write(&tmp, &bytes).and_then(|()| std::fs::rename(&tmp, &path));
-        if written.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        written
+    /// Stores an entry under `key`, atomically (`carve_io::write_atomic`: a temporary
+    /// file, synced, then renamed), creating the folder. Failing to write is not an
+    /// error of the diagnosis: the run is simply not cached.
+    pub fn store(&self, key: &str, entry: &Cached) -> Result<(), carve_io::WriteError> {
+        carve_io::write_atomic_in_new_dir(self.path_for(key), encode(key, entry))
     }
 }
 
