@@ -28,8 +28,8 @@ pub struct DiagnoseArgs {
     #[arg(long)]
     pub force: bool,
     /// The candidate effects to consider, comma-separated (default: the whole
-    /// catalogue: drag, speed_friction, friction, damping, slope_angle, cog_x, cog_y,
-    /// time_offset, plastic).
+    /// catalogue: drag, speed_friction, static_friction, static_decay, friction,
+    /// damping, slope_angle, cog_x, cog_y, time_offset, plastic, marker_z).
     #[arg(long, value_delimiter = ',')]
     pub effects: Vec<String>,
     /// Spacing of the compared time grid, s.
