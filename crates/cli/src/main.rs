@@ -12,6 +12,7 @@ use carve_jobs::{JobError, Threads};
 use clap::{Parser, Subcommand};
 
 mod board_cmd;
+mod checkpoint;
 mod diagnose_cmd;
 mod output;
 mod run_cmd;

@@ -29,9 +29,29 @@ pub struct RunArgs {
     /// times in `board.pvd` and `particles.pvd`; docs/outputs.md).
     #[arg(long, value_name = "S", value_parser = positive_seconds)]
     pub vtk_every: Option<f64>,
+    /// Write `DIR/checkpoint.bin` every S seconds of wall time (atomically), so that
+    /// `--resume` can continue the run; 0 turns checkpoints off. The file is removed
+    /// when the run completes (docs/outputs.md).
+    #[arg(long, value_name = "S", default_value_t = 60.0, value_parser = seconds_or_zero)]
+    pub checkpoint_every: f64,
+    /// Continue the run from `DIR/checkpoint.bin` (same scenario, same `--out`); the
+    /// outputs are byte-identical to an uninterrupted run's, `wall_s` aside.
+    #[arg(long)]
+    pub resume: bool,
+    /// Testing: stop after N steps with a checkpoint, as an interrupted run would.
+    #[arg(long, value_name = "N", hide = true)]
+    pub stop_after_steps: Option<u64>,
     /// Worker threads.
     #[command(flatten)]
     pub threads: carve_jobs::Threads,
+}
+
+/// Parses a finite number of seconds, zero or more.
+fn seconds_or_zero(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("`{s}` is not a number of seconds (0 or more)")),
+    }
 }
 
 /// Parses a positive, finite number of seconds.
@@ -66,6 +86,9 @@ pub enum RunCmdError {
     /// The ParaView series could not be set up (the message names the file).
     #[error("--vtk-every: {0}")]
     Series(String),
+    /// A checkpoint could not be written, read or used (the message names the file).
+    #[error(transparent)]
+    Checkpoint(#[from] crate::checkpoint::CheckpointError),
     /// Serialising the summary failed.
     #[error("summary.json: {0}")]
     Json(#[from] serde_json::Error),
@@ -73,14 +96,72 @@ pub enum RunCmdError {
 
 /// Runs `carve run`.
 pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
-    // Refuse a non-empty output directory before the (possibly long) run.
-    crate::output::check(&args.out, args.force)?;
+    use crate::checkpoint::{Checkpoint, CheckpointError};
+    let ckpt_path = args.out.join(crate::checkpoint::FILE_NAME);
+    // Refuse a non-empty output directory before the (possibly long) run; a resumed
+    // run continues in its own directory.
+    if !args.resume {
+        crate::output::check(&args.out, args.force)?;
+    }
     // A relative bed cache folder is the shared one under the data root, wherever the
     // command runs (carve_jobs::paths).
     let mut scenario = carve_scenario::load(&args.scenario)?;
     carve_jobs::paths::anchor_cache(&mut scenario);
+    let mut kind = crate::checkpoint::snow_state_kind(&scenario);
+    if args.vtk_every.is_some() && kind.is_ok() {
+        kind = Err("--vtk-every's series is not saved in checkpoints yet".into());
+    }
+    let unsupported = |reason: &String| CheckpointError::Unsupported {
+        scenario: args.scenario.clone(),
+        reason: reason.clone(),
+    };
+    if args.resume || args.stop_after_steps.is_some() {
+        kind.as_ref().map_err(unsupported)?;
+    }
     let mut prepared = scenario.prepare(&args.scenario)?;
-    crate::output::prepare(&args.out, args.force)?;
+    let hash = crate::checkpoint::scenario_hash(&prepared);
+    let resume = if args.resume {
+        let c = Checkpoint::read(&ckpt_path)?;
+        if c.scenario_hash != hash {
+            return Err(CheckpointError::ScenarioChanged {
+                path: ckpt_path,
+                scenario: args.scenario.clone(),
+                saved: c.scenario_hash,
+                now: hash,
+            }
+            .into());
+        }
+        let k = kind.as_ref().map_err(unsupported)?;
+        if *k != c.snow_kind {
+            return Err(CheckpointError::Damaged {
+                path: ckpt_path,
+                field: "snow_kind",
+                message: format!("{:?}, this scenario's snow saves {k:?}", c.snow_kind),
+            }
+            .into());
+        }
+        eprintln!(
+            "resuming {} from step {} (t = {} s)",
+            ckpt_path.display(),
+            c.run.step,
+            c.run.step as f64 * prepared.config.dt
+        );
+        Some(c)
+    } else {
+        crate::output::prepare(&args.out, args.force)?;
+        None
+    };
+    let checkpoint_every = match &kind {
+        Ok(_) if args.checkpoint_every > 0.0 => Some(args.checkpoint_every),
+        Ok(_) => None,
+        Err(reason) => {
+            if args.checkpoint_every > 0.0 {
+                eprintln!("note: no checkpoints for this run: {reason}");
+            }
+            None
+        }
+    };
+    let wall_before = resume.as_ref().map_or(0.0, |c| c.wall_s);
     let series = match args.vtk_every {
         Some(every) => Some(
             crate::vtk_series::install(&mut prepared, &args.out, every)
@@ -102,7 +183,11 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
         prepared.snow.name()
     ));
     let started = Instant::now();
-    let result = {
+    let mut last_checkpoint = Instant::now();
+    let mut checkpoint_err: Option<CheckpointError> = None;
+    let mut written: Option<(u64, usize, f64)> = None;
+    let snow_kind = kind.as_ref().ok().copied();
+    let outcome = {
         let bar = &bar;
         let mut on_progress = |p: &carve_ride::Progress| {
             bar.set_position(p.step);
@@ -117,20 +202,74 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
                 p.t, p.speed
             ));
         };
-        carve_ride::run(
+        let mut control = |k: u64, snapshot: &dyn Fn() -> carve_ride::LoopState| {
+            let stop = args.stop_after_steps == Some(k);
+            let due = checkpoint_every
+                .is_some_and(|every| last_checkpoint.elapsed().as_secs_f64() >= every);
+            if let (Some(snow_kind), true) = (snow_kind, stop || due) {
+                let t0 = Instant::now();
+                let c = Checkpoint {
+                    scenario_hash: hash,
+                    wall_s: wall_before + started.elapsed().as_secs_f64(),
+                    snow_kind,
+                    snow: Vec::new(),
+                    run: snapshot(),
+                };
+                let bytes = c.to_bytes();
+                match carve_io::write_atomic(&ckpt_path, &bytes) {
+                    Ok(()) => written = Some((k, bytes.len(), t0.elapsed().as_secs_f64())),
+                    Err(e) => {
+                        checkpoint_err = Some(e.into());
+                        return carve_ride::Control::Stop;
+                    }
+                }
+                last_checkpoint = Instant::now();
+            }
+            if stop {
+                carve_ride::Control::Stop
+            } else {
+                carve_ride::Control::Continue
+            }
+        };
+        carve_ride::run_controlled(
             &prepared.body,
             prepared.snow.as_mut(),
             &prepared.start,
             &prepared.config,
+            resume.map(|c| c.run),
             &mut on_progress,
+            &mut control,
         )
     };
-    let wall_s = started.elapsed().as_secs_f64();
+    let wall_s = wall_before + started.elapsed().as_secs_f64();
     bar.finish_and_clear();
-    let result = result.map_err(|source| RunCmdError::Run {
+    let outcome = outcome.map_err(|source| RunCmdError::Run {
         path: args.scenario.clone(),
         source,
     })?;
+    if let Some(e) = checkpoint_err {
+        return Err(e.into());
+    }
+    let result = match outcome {
+        carve_ride::RunOutcome::Finished(r) => r,
+        carve_ride::RunOutcome::Stopped(state) => {
+            if let Some((_, bytes, write_s)) = written {
+                eprintln!(
+                    "stopped after step {} (t = {} s); checkpoint {} ({bytes} bytes, \
+                     written in {write_s:.4} s); continue with: carve run {} --out {} --resume",
+                    state.step,
+                    state.step as f64 * prepared.config.dt,
+                    ckpt_path.display(),
+                    args.scenario.display(),
+                    args.out.display()
+                );
+            }
+            return Ok(());
+        }
+    };
+    if let Some((k, bytes, write_s)) = written {
+        eprintln!("last checkpoint at step {k}: {bytes} bytes, written in {write_s:.4} s");
+    }
 
     let csv_path = args.out.join("timeseries.csv");
     let mut w = carve_io::AtomicFile::create(&csv_path)?;
@@ -183,6 +322,11 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
                 "board.pvd"
             }
         );
+    }
+
+    // The run is complete: its checkpoint has nothing left to continue.
+    if ckpt_path.exists() {
+        std::fs::remove_file(&ckpt_path).map_err(io_err(&ckpt_path))?;
     }
 
     let fmt = |v: &serde_json::Value, scale: f64, unit: &str| {

@@ -16,6 +16,7 @@
 mod body;
 mod effects;
 mod error;
+mod loop_state;
 mod posture;
 mod run;
 mod slope;
@@ -24,7 +25,11 @@ mod snow;
 pub use body::{BoardState, Pose, RigidBody, Wrench};
 pub use effects::{BodyEffects, SPEED_FRICTION_SLIP_SPEED_M_S};
 pub use error::RideError;
+pub use loop_state::{LoopState, LoopStateError, LOOP_STATE_VERSION};
 pub use posture::{orientation_from_angles, wrap_angle, Posture};
-pub use run::{run, EndReason, Progress, RunConfig, RunResult, Sample, SlopeBounds, StartState};
+pub use run::{
+    run, run_controlled, Control, EndReason, Progress, RunConfig, RunOutcome, RunResult, Sample,
+    SlopeBounds, StartState,
+};
 pub use slope::{Slope, STANDARD_GRAVITY_M_S2};
 pub use snow::{stable_step_limit, Snow, SnowError, StableStep};

@@ -19,6 +19,7 @@ use glam::DVec3;
 use crate::body::{BoardState, Pose, RigidBody, Wrench};
 use crate::effects::BodyEffects;
 use crate::error::RideError;
+use crate::loop_state::LoopState;
 use crate::posture::Posture;
 use crate::snow::Snow;
 
@@ -200,6 +201,53 @@ pub fn run(
     cfg: &RunConfig,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<RunResult, RideError> {
+    match run_controlled(body, snow, start, cfg, None, progress, &mut |_, _| {
+        Control::Continue
+    })? {
+        RunOutcome::Finished(r) => Ok(r),
+        // The control above never stops.
+        RunOutcome::Stopped(s) => Err(RideError::InvalidConfig {
+            field: "control",
+            message: format!("run stopped at step {}", s.step),
+        }),
+    }
+}
+
+/// What the run loop does after a step ([`run_controlled`]'s `control`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// Take the next step.
+    Continue,
+    /// Stop here; the run returns [`RunOutcome::Stopped`] with the loop's state.
+    Stop,
+}
+
+/// How a [`run_controlled`] run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunOutcome {
+    /// The run reached its end.
+    Finished(RunResult),
+    /// The control stopped it between two steps; with the snow model's state this
+    /// continues the run (pass it as `resume`).
+    Stopped(LoopState),
+}
+
+/// [`run`], continuing from `resume` (a [`LoopState`] taken from a run of the same
+/// scenario, with `snow` restored to the same step; settling is then skipped) and
+/// asking `control` after every step whether to go on. `control` gets the step count
+/// and a function that builds the loop's state at that point (for a checkpoint; it
+/// copies the samples, so call it only when a checkpoint is due). With a control that
+/// always continues it is [`run`], bit for bit; a run stopped and resumed gives the
+/// same samples, bit for bit, as one that was not.
+pub fn run_controlled(
+    body: &RigidBody,
+    snow: &mut dyn Snow,
+    start: &StartState,
+    cfg: &RunConfig,
+    resume: Option<LoopState>,
+    progress: &mut dyn FnMut(&Progress),
+    control: &mut dyn FnMut(u64, &dyn Fn() -> LoopState) -> Control,
+) -> Result<RunOutcome, RideError> {
     check_positive("dt", cfg.dt)?;
     check_positive("duration", cfg.duration)?;
     check_positive("output_interval", cfg.output_interval)?;
@@ -234,7 +282,9 @@ pub fn run(
         source,
     };
 
-    let pose = if start.settle {
+    let pose = if let Some(r) = &resume {
+        r.start_pose
+    } else if start.settle {
         snow.settle(body, cfg.gravity, start.pose)
             .map_err(snow_err)?
     } else {
@@ -276,6 +326,23 @@ pub fn run(
     let mut max_abs_edge = 0.0_f64;
     let mut max_abs_attack = 0.0_f64;
     let mut k: u64 = 0;
+    if let Some(r) = resume {
+        if !r.state.is_finite() || r.step > total_steps {
+            return Err(RideError::InvalidConfig {
+                field: "resume",
+                message: format!(
+                    "the saved state (step {} of {total_steps}) does not continue this run",
+                    r.step
+                ),
+            });
+        }
+        k = r.step;
+        state = r.state;
+        samples = r.samples;
+        at_report = r.at_report;
+        max_abs_edge = r.max_abs_edge;
+        max_abs_attack = r.max_abs_attack;
+    }
     let end_reason;
     loop {
         let t = k as f64 * dt;
@@ -345,9 +412,21 @@ pub fn run(
                 step: k,
             });
         }
+        let snapshot = || LoopState {
+            step: k,
+            state,
+            samples: samples.clone(),
+            at_report,
+            max_abs_edge,
+            max_abs_attack,
+            start_pose: pose,
+        };
+        if control(k, &snapshot) == Control::Stop {
+            return Ok(RunOutcome::Stopped(snapshot()));
+        }
     }
 
-    Ok(RunResult {
+    Ok(RunOutcome::Finished(RunResult {
         samples,
         end_reason,
         t_end: k as f64 * dt,
@@ -357,5 +436,5 @@ pub fn run(
         max_abs_attack,
         start_pose: pose,
         dt_max: stable.dt_max,
-    })
+    }))
 }

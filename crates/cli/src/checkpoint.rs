@@ -1,0 +1,234 @@
+//! `DIR/checkpoint.bin`: what `carve run --resume` continues from (docs/outputs.md).
+//!
+//! Layout (little-endian): the magic `CARVECKP`, the format version (u32), the hash of
+//! the resolved scenario (u64, [`scenario_hash`]), the wall time spent so far (f64
+//! bits), the snow state's kind (u8, [`SnowStateKind`]) and length (u64) and bytes, the
+//! run loop's state's length (u64) and bytes ([`carve_ride::LoopState::to_bytes`]), and
+//! an FNV-1a 64 checksum (u64) of everything before it.
+
+use std::path::{Path, PathBuf};
+
+use carve_ride::LoopState;
+
+/// The checkpoint's file name inside the output directory.
+pub const FILE_NAME: &str = "checkpoint.bin";
+
+const MAGIC: &[u8; 8] = b"CARVECKP";
+const VERSION: u32 = 1;
+
+/// What the snow part of a checkpoint holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SnowStateKind {
+    /// The snow model keeps no state between steps (the linear spring model without a
+    /// hardness): its wrench depends on the board's state alone, so nothing is saved.
+    Stateless = 0,
+}
+
+/// A checkpoint's contents.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    /// Hash of the resolved scenario it was taken from ([`scenario_hash`]).
+    pub scenario_hash: u64,
+    /// Wall time the run spent before this checkpoint, s (all sessions together).
+    pub wall_s: f64,
+    /// The snow state's kind.
+    pub snow_kind: SnowStateKind,
+    /// The snow model's state (empty for [`SnowStateKind::Stateless`]).
+    pub snow: Vec<u8>,
+    /// The run loop's state.
+    pub run: LoopState,
+}
+
+/// Why a checkpoint could not be written, read or used.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// Writing the checkpoint failed (the error names the file); the previous
+    /// checkpoint, if any, is still whole under its name.
+    #[error(transparent)]
+    Write(#[from] carve_io::WriteError),
+    /// `--resume` found no checkpoint.
+    #[error("{}: cannot read the checkpoint to resume from: {source}", path.display())]
+    Read {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The file is not a whole checkpoint of this carve.
+    #[error("{}: damaged checkpoint, field `{field}`: {message}", path.display())]
+    Damaged {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// The field that could not be read.
+        field: &'static str,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The checkpoint was taken from another scenario (or another board, or the same
+    /// file since edited).
+    #[error(
+        "{}: the checkpoint was taken from a different scenario (hash {saved:016x}, \
+         {} resolves to {now:016x}); run without --resume into a new directory",
+        path.display(), scenario.display()
+    )]
+    ScenarioChanged {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// The scenario file given now.
+        scenario: PathBuf,
+        /// The hash in the checkpoint.
+        saved: u64,
+        /// The hash of the scenario given now.
+        now: u64,
+    },
+    /// This run cannot be checkpointed.
+    #[error("{}: checkpoints are not available for this run: {reason}", scenario.display())]
+    Unsupported {
+        /// The scenario file.
+        scenario: PathBuf,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// FNV-1a 64 of `bytes`, continuing from `h` (start from [`FNV_OFFSET`]).
+pub fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// FNV-1a 64's offset basis.
+pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// Hash of the resolved scenario: the scenario as loaded (its JSON form, bed cache
+/// folder anchored), the board file's bytes and carve's version. Any change to a
+/// scenario field, the board or the program changes it.
+pub fn scenario_hash(prepared: &carve_scenario::Prepared) -> u64 {
+    let json = serde_json::to_string(&prepared.scenario).unwrap_or_default();
+    let board = std::fs::read(&prepared.board_path).unwrap_or_default();
+    let mut h = fnv1a(FNV_OFFSET, env!("CARGO_PKG_VERSION").as_bytes());
+    h = fnv1a(h, &[0]);
+    h = fnv1a(h, json.as_bytes());
+    h = fnv1a(h, &[0]);
+    fnv1a(h, &board)
+}
+
+impl Checkpoint {
+    /// The checkpoint as bytes (the layout in the module docs).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let run = self.run.to_bytes();
+        let mut b = Vec::with_capacity(64 + self.snow.len() + run.len());
+        b.extend_from_slice(MAGIC);
+        b.extend_from_slice(&VERSION.to_le_bytes());
+        b.extend_from_slice(&self.scenario_hash.to_le_bytes());
+        b.extend_from_slice(&self.wall_s.to_bits().to_le_bytes());
+        b.push(self.snow_kind as u8);
+        b.extend_from_slice(&(self.snow.len() as u64).to_le_bytes());
+        b.extend_from_slice(&self.snow);
+        b.extend_from_slice(&(run.len() as u64).to_le_bytes());
+        b.extend_from_slice(&run);
+        let sum = fnv1a(FNV_OFFSET, &b);
+        b.extend_from_slice(&sum.to_le_bytes());
+        b
+    }
+
+    /// Decodes a checkpoint read from `path` (named in errors).
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, CheckpointError> {
+        let damaged = |field: &'static str, message: String| CheckpointError::Damaged {
+            path: path.to_path_buf(),
+            field,
+            message,
+        };
+        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+            return Err(damaged("magic", "not a carve checkpoint".into()));
+        }
+        if bytes.len() < 8 + 8 {
+            return Err(damaged(
+                "checksum",
+                format!("truncated at {} bytes", bytes.len()),
+            ));
+        }
+        let (body, tail) = bytes.split_at(bytes.len() - 8);
+        let saved = u64::from_le_bytes(tail.try_into().unwrap_or([0; 8]));
+        let sum = fnv1a(FNV_OFFSET, body);
+        if saved != sum {
+            return Err(damaged(
+                "checksum",
+                format!("stored {saved:016x}, contents give {sum:016x} (truncated or altered)"),
+            ));
+        }
+        let mut at = MAGIC.len();
+        let mut take = |field: &'static str, n: usize| -> Result<&[u8], CheckpointError> {
+            if body.len() - at < n {
+                return Err(damaged(field, "truncated".into()));
+            }
+            let s = &body[at..at + n];
+            at += n;
+            Ok(s)
+        };
+        let u64_of = |s: &[u8]| u64::from_le_bytes(s.try_into().unwrap_or([0; 8]));
+        let version = u32::from_le_bytes(take("version", 4)?.try_into().unwrap_or([0; 4]));
+        if version != VERSION {
+            return Err(damaged(
+                "version",
+                format!("format {version}, this carve reads {VERSION}"),
+            ));
+        }
+        let scenario_hash = u64_of(take("scenario_hash", 8)?);
+        let wall_s = f64::from_bits(u64_of(take("wall_s", 8)?));
+        let snow_kind = match take("snow_kind", 1)?[0] {
+            0 => SnowStateKind::Stateless,
+            k => return Err(damaged("snow_kind", format!("unknown kind {k}"))),
+        };
+        let n = u64_of(take("snow_len", 8)?);
+        let snow = take("snow", usize::try_from(n).unwrap_or(usize::MAX))?.to_vec();
+        let n = u64_of(take("run_len", 8)?);
+        let run_bytes = take("run", usize::try_from(n).unwrap_or(usize::MAX))?;
+        let run = LoopState::from_bytes(run_bytes).map_err(|e| damaged("run", e.to_string()))?;
+        if at != body.len() {
+            return Err(damaged(
+                "end",
+                format!("{} bytes after the run state", body.len() - at),
+            ));
+        }
+        Ok(Self {
+            scenario_hash,
+            wall_s,
+            snow_kind,
+            snow,
+            run,
+        })
+    }
+
+    /// Reads the checkpoint at `path`.
+    pub fn read(path: &Path) -> Result<Self, CheckpointError> {
+        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_bytes(&bytes, path)
+    }
+}
+
+/// The kind of snow state this scenario's run would save, or why it cannot be
+/// checkpointed.
+pub fn snow_state_kind(scenario: &carve_scenario::Scenario) -> Result<SnowStateKind, String> {
+    match &scenario.snow {
+        carve_scenario::SnowModel::LinearSpring {
+            hardness_pa: None, ..
+        } => Ok(SnowStateKind::Stateless),
+        carve_scenario::SnowModel::LinearSpring { .. } => Err(
+            "the linear spring model with a hardness keeps a groove that carve-terrain \
+             does not expose for saving yet"
+                .into(),
+        ),
+        _ => Err(
+            "the DEM bed's particle state cannot be restored into carve-bed's \
+                  DemSnow yet (it exposes its World read-only)"
+                .into(),
+        ),
+    }
+}
