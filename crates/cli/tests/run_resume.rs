@@ -186,3 +186,75 @@ fn dem_checkpoint_is_refused_with_the_reason() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Measurement, run by hand (`cargo test -p carve --test run_resume -- --ignored
+/// --nocapture`): the size and write time of the DEM quick bed's solver state
+/// (`carve_dem::DemState`, what a DEM checkpoint would hold besides the run loop's
+/// state) after 20 ms of riding, with the board's contact histories in it.
+#[test]
+#[ignore]
+fn dem_quick_state_size_and_write_time() {
+    let dir = tmp("dem-cost");
+    let board = std::fs::canonicalize(root().join("scenarios/boards/r600.ron")).unwrap();
+    let text = std::fs::read_to_string(root().join("scenarios/paper/r600-dem-quick.ron"))
+        .unwrap()
+        .replace(
+            "\"../boards/r600.ron\"",
+            &format!("{:?}", board.display().to_string()),
+        )
+        .replace("duration_s: 0.85", "duration_s: 0.02");
+    let path = dir.join("dem.ron");
+    std::fs::write(&path, text).unwrap();
+    let mut scenario = carve_scenario::load(&path).unwrap();
+    carve_jobs::paths::anchor_cache(&mut scenario);
+    let prepared = scenario.prepare(&path).unwrap();
+    let carve_scenario::SnowModel::Dem {
+        bed,
+        board_contact,
+        contact_mesh_m,
+        ..
+    } = &scenario.snow
+    else {
+        panic!("not a DEM scenario")
+    };
+    let mut coarse = prepared.board.spec.clone();
+    coarse.resolution_m = *contact_mesh_m;
+    let contact = carve_board::Board::from_spec(coarse).unwrap();
+    let mut massive = prepared.board.clone();
+    massive.mass.cog = prepared.body.cog;
+    let mut dem = carve_bed::DemSnow::new(
+        bed,
+        &scenario.slope.geometry(),
+        scenario.gravity(),
+        scenario.time_step_s,
+        &massive,
+        &contact,
+        *board_contact,
+        std::path::Path::new("."),
+        &mut |_| {},
+    )
+    .unwrap();
+    let r = carve_ride::run(
+        &prepared.body,
+        &mut dem,
+        &prepared.start,
+        &prepared.config,
+        &mut |_| {},
+    )
+    .unwrap();
+    let t0 = std::time::Instant::now();
+    let state = dem.world().state();
+    let snap_s = t0.elapsed().as_secs_f64();
+    let file = dir.join("dem-state.bin");
+    let t1 = std::time::Instant::now();
+    state.write(&file).unwrap();
+    let write_s = t1.elapsed().as_secs_f64();
+    let bytes = std::fs::metadata(&file).unwrap().len();
+    eprintln!(
+        "DEM quick bed after {} steps: {} particles, state {bytes} bytes, taken in \
+         {snap_s:.4} s, written (atomic, synced) in {write_s:.4} s",
+        r.steps,
+        dem.world().particles().len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
