@@ -53,6 +53,13 @@ pub mod timestep;
 pub mod vtk;
 pub mod wall;
 mod world;
+pub mod writers;
+
+/// The vector and quaternion types of the API (glam 0.33), re-exported so that a
+/// downstream crate uses the very version carve-dem was built with.
+pub use glam;
+/// The geometry crate behind mesh bodies (parry3d-f64 0.31), re-exported likewise.
+pub use parry3d_f64;
 
 pub use body::{BodyMotion, RigidBody};
 pub use contact::{

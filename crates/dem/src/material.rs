@@ -100,6 +100,8 @@ pub struct MaterialTable {
     names: Vec<String>,
     /// Upper-triangular table, `pairs[index(a, b)]`.
     pairs: Vec<Option<ContactParams>>,
+    /// Per material: whether its particles' rotation is locked.
+    locked: Vec<bool>,
 }
 
 impl MaterialTable {
@@ -121,7 +123,26 @@ impl MaterialTable {
             }
         }
         self.pairs = pairs;
+        self.locked.push(false);
         (n - 1) as MaterialId
+    }
+
+    /// Locks (or frees) the rotation of every particle of material `id`: its angular
+    /// velocity is held at zero whatever torque its contacts exert, so it only slides.
+    /// Under the paper's rolling law with μ_r = 28.6 particles never turn anyway with
+    /// the total-cap reading; with the spring-cap reading a sticking contact's dashpot
+    /// can exceed the threshold and turn them (`docs/dem-contact.md`). Locking makes "never
+    /// rotates" hold under any law, as LAMMPS's `fix nve` does.
+    pub fn lock_rotation(&mut self, id: MaterialId, locked: bool) -> Result<(), DemError> {
+        self.check_id(id, "lock_rotation")?;
+        self.locked[id as usize] = locked;
+        Ok(())
+    }
+
+    /// Whether the rotation of material `id`'s particles is locked (false when out of
+    /// range).
+    pub fn rotation_locked(&self, id: MaterialId) -> bool {
+        self.locked.get(id as usize).copied().unwrap_or(false)
     }
 
     /// Sets the contact parameters of the pair (a, b), in either order.

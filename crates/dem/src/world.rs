@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::body::{BodyMotion, RigidBody};
 use crate::contact::{ContactLaw, TangentialModel, TangentialState};
 use crate::error::{finite_vec, positive, DemError};
-use crate::material::{ContactParams, MaterialTable};
+use crate::material::{ContactParams, MaterialId, MaterialTable};
 use crate::neighbor::NeighborList;
 use crate::particles::{Mobility, Particles};
 use crate::timestep::{self, Candidate, StepLimit};
@@ -126,6 +126,8 @@ pub(crate) struct Model {
     pub n_materials: usize,
     /// The stable step and what limits it.
     pub limit: StepLimit,
+    /// Per material: rotation locked (`MaterialTable::lock_rotation`).
+    pub locked: Vec<bool>,
 }
 
 /// The workspace: neighbour list, per-step scratch and flags, rebuilt from the model and
@@ -214,6 +216,9 @@ pub struct World {
     /// The last good checkpoint written of this world, named by blow-ups (neither model
     /// nor state: bookkeeping of the run).
     pub(crate) checkpoint: Option<std::path::PathBuf>,
+    /// The worker threads the steps run on, when the world has its own
+    /// (`World::set_threads`); the global rayon pool otherwise (bookkeeping too).
+    pub(crate) pool: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 impl World {
@@ -388,6 +393,20 @@ impl World {
             });
         }
         let wall_stride = walls.len().max(1);
+        let locked: Vec<bool> = (0..nm)
+            .map(|m| materials.rotation_locked(m as MaterialId))
+            .collect();
+        // A locked particle starts without spin, as it will go on.
+        let mut particles = particles;
+        for (w, &m) in particles
+            .angular_velocity
+            .iter_mut()
+            .zip(&particles.material)
+        {
+            if locked[m as usize] {
+                *w = DVec3::ZERO;
+            }
+        }
         let mut world = Self {
             model: Model {
                 config,
@@ -395,6 +414,7 @@ impl World {
                 params,
                 n_materials: nm,
                 limit,
+                locked,
             },
             particles,
             walls,
@@ -442,6 +462,7 @@ impl World {
                     .collect(),
             },
             checkpoint: None,
+            pool: None,
         };
         world.rebuild_list();
         world.check_initial_overlaps()?;
@@ -636,6 +657,44 @@ impl World {
         e
     }
 
+    /// Runs this world's steps on `threads` worker threads of its own, instead of the
+    /// global rayon pool (which `RAYON_NUM_THREADS` sizes). Results do not depend on it:
+    /// every sum is taken in an order fixed by indices and chunks, never by threads.
+    /// Refused for zero threads or when the pool cannot be started.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), DemError> {
+        let refuse = |valid| DemError::InvalidParameter {
+            what: "threads".into(),
+            value: threads as f64,
+            valid,
+        };
+        if threads == 0 {
+            return Err(refuse("at least 1"));
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("carve-dem-{i}"))
+            .build()
+            .map_err(|_| refuse("a number of threads the system can start"))?;
+        self.pool = Some(std::sync::Arc::new(pool));
+        Ok(())
+    }
+
+    /// The worker threads this world's steps run on: its own pool's
+    /// ([`World::set_threads`]), else the global pool's.
+    pub fn threads(&self) -> usize {
+        self.pool
+            .as_ref()
+            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+    }
+
+    /// Runs `f` on this world's pool, if it has one.
+    pub(crate) fn on_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| f(self)),
+            None => f(self),
+        }
+    }
+
     /// Gravitational potential energy −Σ m g·x of the free particles (J).
     pub fn potential_energy(&self) -> f64 {
         let p = &self.particles;
@@ -689,6 +748,7 @@ impl Clone for World {
                 chunk_wake_now: copy(&self.work.chunk_wake_now),
             },
             checkpoint: self.checkpoint.clone(),
+            pool: self.pool.clone(),
         }
     }
 }

@@ -418,3 +418,59 @@ fn paper_rolling_threshold_reads_the_caps_normal_force() {
         assert!(free.torque(&c, n, R, p.mu_roll).length() > 0.0);
     }
 }
+
+/// A material whose rotation is locked slides like a block down an incline steep enough
+/// to slip, where the same sphere free to turn (no rolling resistance) spins up; a spin
+/// it was given at the start is taken away when the world is built.
+#[test]
+fn a_locked_material_slides_without_turning() {
+    let mu = 0.3;
+    let th = 50.0_f64.to_radians();
+    let g = 9.81;
+    let p = ContactParams::paper_particle().with_friction(mu);
+    let cfg = WorldConfig {
+        gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
+        dt: 2e-6,
+        law: carve_dem::ContactLaw {
+            rolling: RollingModel::None,
+            ..Default::default()
+        },
+        ..WorldConfig::default()
+    };
+    for locked in [false, true] {
+        let mut table = materials(p);
+        table.lock_rotation(0, locked).unwrap();
+        assert_eq!(table.rotation_locked(0), locked);
+        let mut ps = one(DVec3::new(0.0, 0.0, R - M * g * th.cos() / p.k_n));
+        ps.angular_velocity[0] = DVec3::new(0.0, 3.0, 0.0);
+        let mut w = carve_dem::World::new(cfg, table, ps, floor(), vec![]).unwrap();
+        assert_eq!(
+            w.particles().angular_velocity[0] == DVec3::ZERO,
+            locked,
+            "a locked particle starts without spin"
+        );
+        w.run(2_000).unwrap();
+        let (v0, w0) = (
+            w.particles().velocity[0].x,
+            w.particles().angular_velocity[0],
+        );
+        w.run(2_500).unwrap(); // 5 ms
+        let (v1, w1) = (
+            w.particles().velocity[0].x,
+            w.particles().angular_velocity[0],
+        );
+        if locked {
+            assert_eq!((w0, w1), (DVec3::ZERO, DVec3::ZERO));
+            // A sliding block: a = g (sin θ − μ cos θ).
+            let a = g * (th.sin() - mu * th.cos());
+            assert_relative_eq!((v1 - v0) / 5e-3, a, max_relative = 1e-3);
+        } else {
+            assert!(w1.y > w0.y + 1.0, "free to turn, it spins up: {w0} -> {w1}");
+        }
+    }
+    let mut table = materials(p);
+    assert!(
+        table.lock_rotation(7, true).is_err(),
+        "an unknown material is refused"
+    );
+}

@@ -61,6 +61,7 @@ impl World {
             inertia: &p.inertia,
             material: &p.material,
             mobility: &p.mobility,
+            locked: &self.model.locked,
             n,
         };
         p.position
@@ -136,6 +137,8 @@ struct ParticleCtx<'a> {
     mass: &'a [f64],
     inertia: &'a [f64],
     material: &'a [crate::material::MaterialId],
+    /// Per material: rotation locked.
+    locked: &'a [bool],
     mobility: &'a [Mobility],
     n: usize,
 }
@@ -317,7 +320,9 @@ impl ParticleCtx<'_> {
             let x_new = x + v_new * dt;
             // A zero torque (every particle under the paper's rolling law) changes ω by
             // exactly ±0: adding t itself gives the same bits without the division.
-            let mut w_new = if t == DVec3::ZERO {
+            let mut w_new = if self.locked[material[l] as usize] {
+                DVec3::ZERO
+            } else if t == DVec3::ZERO {
                 w + t
             } else {
                 w + t / inertia[l] * dt

@@ -169,20 +169,27 @@ impl LawOf for AnyLaw {
 impl World {
     /// Advances the world by one step of `config().dt`.
     pub fn step(&mut self) -> Result<StepStats, DemError> {
+        self.on_pool(Self::step_here)
+    }
+
+    /// Takes `n` steps and returns the statistics of the last one.
+    pub fn run(&mut self, n: u64) -> Result<StepStats, DemError> {
+        self.on_pool(|w| {
+            let mut last = StepStats::default();
+            for _ in 0..n {
+                last = w.step_here()?;
+            }
+            Ok(last)
+        })
+    }
+
+    /// One step on the current thread pool.
+    fn step_here(&mut self) -> Result<StepStats, DemError> {
         let rebuilt = self.refresh_neighbours();
         let (body_contacts, body_worst) = self.pass_bodies();
         let pairs = self.pass_pairs();
         let chunks = self.pass_particles(pairs);
         self.advance_walls_and_bodies();
         self.check(&chunks, body_contacts, body_worst, rebuilt)
-    }
-
-    /// Takes `n` steps and returns the statistics of the last one.
-    pub fn run(&mut self, n: u64) -> Result<StepStats, DemError> {
-        let mut last = StepStats::default();
-        for _ in 0..n {
-            last = self.step()?;
-        }
-        Ok(last)
     }
 }
