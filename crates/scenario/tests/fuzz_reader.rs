@@ -34,54 +34,7 @@ fn parse_it(text: &str) -> Result<carve_scenario::Scenario, ScenarioError> {
     parse(text, Path::new(PATH))
 }
 
-/// Byte ranges of the number literals in `text` outside `//` comments.
-fn numbers(text: &str) -> Vec<(usize, usize)> {
-    let b = text.as_bytes();
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'/' && b.get(i + 1) == Some(&b'/') {
-            while i < b.len() && b[i] != b'\n' {
-                i += 1;
-            }
-            continue;
-        }
-        if b[i] == b'"' {
-            i += 1;
-            while i < b.len() && b[i] != b'"' {
-                i += 1;
-            }
-            i += 1;
-            continue;
-        }
-        let starts = b[i].is_ascii_digit()
-            && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_'));
-        if starts {
-            let s = if i > 0 && b[i - 1] == b'-' { i - 1 } else { i };
-            let mut j = i;
-            while j < b.len()
-                && (b[j].is_ascii_alphanumeric()
-                    || b[j] == b'.'
-                    || ((b[j] == b'-' || b[j] == b'+') && matches!(b[j - 1], b'e' | b'E')))
-            {
-                j += 1;
-            }
-            out.push((s, j));
-            i = j;
-        } else {
-            i += 1;
-        }
-    }
-    out
-}
-
-fn floor_boundary(s: &str, mut k: usize) -> usize {
-    k = k.min(s.len());
-    while !s.is_char_boundary(k) {
-        k -= 1;
-    }
-    k
-}
+use carve_io::mutate::{floor_char_boundary as floor_boundary, number_spans as numbers};
 
 #[test]
 fn every_seed_parses_and_has_numbers() {
