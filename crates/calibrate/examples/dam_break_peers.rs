@@ -76,7 +76,7 @@ fn config_path() -> PathBuf {
 fn material(start: &SnowMaterial, law: ContactLaw) -> SnowMaterial {
     SnowMaterial {
         law,
-        ..start.clone()
+        ..*start
     }
 }
 
