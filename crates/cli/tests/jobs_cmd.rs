@@ -12,10 +12,6 @@ fn carve() -> Command {
     Command::new(env!("CARGO_BIN_EXE_carve"))
 }
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("carve-jobs-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -23,43 +19,12 @@ fn temp(name: &str) -> PathBuf {
     d
 }
 
-/// A scenarios folder holding only R600 on the linear spring model (its board path made
-/// absolute): the DEM model is reported as not run, so the comparison takes seconds.
 fn spring_only(dir: &Path) -> PathBuf {
-    let sc = dir.join("scenarios");
-    std::fs::create_dir_all(&sc).unwrap();
-    let board = std::fs::canonicalize(root().join("scenarios/boards/r600.ron")).unwrap();
-    let text = std::fs::read_to_string(root().join("scenarios/paper/r600-spring.ron"))
-        .unwrap()
-        .replace(
-            "\"../boards/r600.ron\"",
-            &format!("{:?}", board.display().to_string()),
-        );
-    std::fs::write(sc.join("r600-spring.ron"), text).unwrap();
-    sc
+    carve_jobs::fixtures::spring_only_scenarios(dir).unwrap()
 }
 
-/// summary.json without what differs between two runs of the same comparison: wall
-/// times and the output folder.
 fn normalised(path: &Path) -> serde_json::Value {
-    fn strip(v: &mut serde_json::Value) {
-        match v {
-            serde_json::Value::Object(m) => {
-                m.remove("wall_s");
-                m.values_mut().for_each(strip);
-            }
-            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
-            _ => {}
-        }
-    }
-    let mut v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    strip(&mut v);
-    v["options"]
-        .as_object_mut()
-        .expect("summary.json has options")
-        .remove("out");
-    v
+    carve_jobs::fixtures::comparable_summary(path).unwrap()
 }
 
 #[derive(Parser)]

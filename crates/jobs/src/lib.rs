@@ -18,6 +18,7 @@
 
 pub mod bench;
 pub mod calibrate;
+pub mod fixtures;
 pub mod paths;
 pub mod validate;
 
