@@ -74,10 +74,7 @@ fn config_path() -> PathBuf {
 }
 
 fn material(start: &SnowMaterial, law: ContactLaw) -> SnowMaterial {
-    SnowMaterial {
-        law,
-        ..*start
-    }
+    SnowMaterial { law, ..*start }
 }
 
 /// The plate's box and lift: (lower corner, upper corner, speed m/s, time it moves s).
