@@ -528,20 +528,15 @@ pub fn diagnose_boards(
             .map(|t| channels::observe_trial(t, &set.meta, &grid, &opts.observe))
             .collect();
         let model = ModelKind::of(&scenario);
-        let mut sim = Simulator::new(
+        let sim = Simulator::for_set(
             scenario.clone(),
             &case.scenario,
             grid,
             opts.observe,
-            channels::Rig {
-                camera_rate_hz: set.meta.camera_rate_hz,
-                imu_rate_hz: set.meta.imu_rate_hz,
-                accelerometer: with_accel,
-            },
+            &set.meta,
+            with_accel,
+            opts.run_cache.as_deref(),
         );
-        if let Some(dir) = &opts.run_cache {
-            sim = sim.with_run_cache(dir);
-        }
         let baseline = sim.eval(&[])?;
         let ids: Vec<String> = set.trials.iter().map(|t| t.id.clone()).collect();
         let data = Data::new(ids.clone(), trials, &baseline, chans, &opts.floors);

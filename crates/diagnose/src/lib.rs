@@ -150,20 +150,15 @@ pub fn diagnose(
         t_end,
         opts.observe.grid_step_s
     ));
-    let mut sim = Simulator::new(
+    let sim = Simulator::for_set(
         scenario.clone(),
         &opts.scenario,
         grid,
         opts.observe,
-        channels::Rig {
-            camera_rate_hz: set.meta.camera_rate_hz,
-            imu_rate_hz: set.meta.imu_rate_hz,
-            accelerometer: with_accel,
-        },
+        &set.meta,
+        with_accel,
+        opts.run_cache.as_deref(),
     );
-    if let Some(dir) = &opts.run_cache {
-        sim = sim.with_run_cache(dir);
-    }
     let baseline = sim.eval(&[])?;
     let data = Data::new(
         diag.trials.clone(),

@@ -63,6 +63,30 @@ impl Simulator {
         }
     }
 
+    /// A simulator of `base` for a recording set whose metadata is `meta`: observed by
+    /// the set's rig (its camera and motion-sensor rates; `accelerometer` when the set has
+    /// those columns) on `grid`, with finished runs kept under `run_cache` when given.
+    pub fn for_set(
+        base: Scenario,
+        path: &Path,
+        grid: Vec<f64>,
+        opts: ObserveOptions,
+        meta: &carve_harness::recording::Metadata,
+        accelerometer: bool,
+        run_cache: Option<&Path>,
+    ) -> Self {
+        let rig = Rig {
+            camera_rate_hz: meta.camera_rate_hz,
+            imu_rate_hz: meta.imu_rate_hz,
+            accelerometer,
+        };
+        let sim = Self::new(base, path, grid, opts, rig);
+        match run_cache {
+            Some(dir) => sim.with_run_cache(dir),
+            None => sim,
+        }
+    }
+
     /// Reuses finished runs from, and stores new ones in, the run cache in `dir`
     /// ([`crate::runcache`]).
     pub fn with_run_cache(mut self, dir: &Path) -> Self {
