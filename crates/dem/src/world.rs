@@ -156,6 +156,10 @@ pub(crate) struct Workspace {
     pub chunk_gap: Vec<f64>,
     /// Bit w set when wall w was within reach of the particle at the last list build.
     pub wall_near: Vec<u64>,
+    /// Per wall, the axis its normal lies along (two components exactly zero), if any;
+    /// set at each list build (a wall's normal changes only through `walls_mut`, which
+    /// forces one).
+    pub wall_axis: Vec<Option<usize>>,
     /// Largest particle radius at the last list build (m).
     pub r_max: f64,
     /// Largest squared displacement of any particle since the last list build, as
@@ -448,6 +452,7 @@ impl World {
                 scan_all: false,
                 chunk_gap: Vec::new(),
                 wall_near: vec![0; n],
+                wall_axis: Vec::new(),
                 r_max: 0.0,
                 disp_bound2: 0.0,
                 body_scratch: Default::default(),
@@ -738,6 +743,7 @@ impl Clone for World {
                 scan_all: self.work.scan_all,
                 chunk_gap: self.work.chunk_gap.clone(),
                 wall_near: self.work.wall_near.clone(),
+                wall_axis: self.work.wall_axis.clone(),
                 r_max: self.work.r_max,
                 disp_bound2: self.work.disp_bound2,
                 body_scratch: Default::default(),

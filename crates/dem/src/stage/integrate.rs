@@ -45,17 +45,7 @@ impl World {
             chunk_wake_now: &self.work.chunk_wake_now,
             chunk_wake_next: &self.chunk_wake_next,
             wall_near: &self.work.wall_near,
-            wall_axis: self
-                .walls
-                .iter()
-                .map(|w| {
-                    let n = w.normal.to_array();
-                    let zeros = n.iter().filter(|c| **c == 0.0).count();
-                    (zeros == 2)
-                        .then(|| n.iter().position(|c| *c != 0.0))
-                        .flatten()
-                })
-                .collect(),
+            wall_axis: &self.work.wall_axis,
             radius: &p.radius,
             mass: &p.mass,
             inertia: &p.inertia,
@@ -132,7 +122,7 @@ struct ParticleCtx<'a> {
     chunk_wake_next: &'a [AtomicBool],
     wall_near: &'a [u64],
     /// Per wall, the axis its normal lies along (two components exactly zero), if any.
-    wall_axis: Vec<Option<usize>>,
+    wall_axis: &'a [Option<usize>],
     radius: &'a [f64],
     mass: &'a [f64],
     inertia: &'a [f64],

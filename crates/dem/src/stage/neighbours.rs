@@ -34,6 +34,17 @@ impl World {
         self.work.r_max = self.particles.max_radius();
         self.work.disp_bound2 = 0.0;
         self.work.chunk_gap = self.work.list.chunk_min_gap(CHUNK);
+        self.work.wall_axis = self
+            .walls
+            .iter()
+            .map(|w| {
+                let n = w.normal.to_array();
+                let zeros = n.iter().filter(|c| **c == 0.0).count();
+                (zeros == 2)
+                    .then(|| n.iter().position(|c| *c != 0.0))
+                    .flatten()
+            })
+            .collect();
         // Walls a particle can reach before the next build (it moves less than half the
         // skin meanwhile); moving walls are always checked.
         let skin = self.model.config.skin;
