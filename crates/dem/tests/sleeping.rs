@@ -7,33 +7,15 @@ use std::sync::Arc;
 
 use carve_dem::lattice::hex_monolayer;
 use carve_dem::mesh::box_mesh;
-use carve_dem::{
-    ContactParams, MaterialTable, MeshShape, ParticleSpec, Particles, PlaneWall, RigidBody,
-    SleepConfig, World, WorldConfig,
-};
+use carve_dem::{MeshShape, ParticleSpec, Particles, PlaneWall, RigidBody, World};
 use common::*;
 use glam::{DQuat, DVec3};
 
 /// A monolayer on a 23° slope with a kinematic block that will plough a furrow.
 fn bed(sleep: bool) -> World {
-    let th = 23f64.to_radians();
-    let cfg = WorldConfig {
-        gravity: DVec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos()),
-        sleep: SleepConfig {
-            enabled: sleep,
-            ..SleepConfig::default()
-        },
-        ..WorldConfig::default()
-    };
-    let mut m = MaterialTable::new();
-    let snow = m.add("snow");
-    let base = m.add("base");
-    let steel = m.add("steel");
-    let p = ContactParams::paper_particle();
-    m.set_pair(snow, snow, p).unwrap();
-    m.set_pair(snow, base, p.with_friction(0.5)).unwrap();
-    m.set_pair(snow, steel, ContactParams::paper_board())
-        .unwrap();
+    let cfg = slope_config(sleep);
+    let m = snow_base_steel();
+    let (snow, base, steel) = (0, 1, 2);
     let (sites, _) = hex_monolayer(800, R, 0.6, 0.3, R).unwrap();
     let mut ps = Particles::new();
     for x in sites {

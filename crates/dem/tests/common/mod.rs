@@ -85,3 +85,31 @@ pub fn cloud(n: usize, s: f64, v: f64, seed: u64) -> Particles {
     }
     p
 }
+
+/// A 23° slope's gravity (slope frame) with sleeping on or off.
+pub fn slope_config(sleep: bool) -> WorldConfig {
+    let th = 23f64.to_radians();
+    WorldConfig {
+        gravity: DVec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos()),
+        sleep: carve_dem::SleepConfig {
+            enabled: sleep,
+            ..carve_dem::SleepConfig::default()
+        },
+        ..WorldConfig::default()
+    }
+}
+
+/// Materials "snow" (0), "base" (1) and "steel" (2): Table 2 between particles, base
+/// friction 0.5, the paper's board contact against steel.
+pub fn snow_base_steel() -> MaterialTable {
+    let mut m = MaterialTable::new();
+    let snow = m.add("snow");
+    let base = m.add("base");
+    let steel = m.add("steel");
+    let p = ContactParams::paper_particle();
+    m.set_pair(snow, snow, p).unwrap();
+    m.set_pair(snow, base, p.with_friction(0.5)).unwrap();
+    m.set_pair(snow, steel, ContactParams::paper_board())
+        .unwrap();
+    m
+}
