@@ -246,11 +246,9 @@ fn read_dump(path: &Path) -> Result<(Vec<DVec3>, Vec<f64>), String> {
     Ok((pos, rad))
 }
 
-fn mean_sd(a: &[f64]) -> (f64, f64) {
-    let n = a.len() as f64;
-    let m = a.iter().sum::<f64>() / n;
-    let v = a.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0).max(1.0);
-    (m, v.sqrt())
+/// Mean, sample sd and 95 % half-width (Student t) of `a`.
+fn mean_ci95(a: &[f64]) -> Result<carve_harness::stats::MeanCi, String> {
+    carve_harness::stats::mean_ci95(a).ok_or_else(|| "at least two seeds are needed".into())
 }
 
 fn measure_dir(dir: &Path) -> Result<(), String> {
@@ -289,27 +287,18 @@ fn measure_dir(dir: &Path) -> Result<(), String> {
         }
         println!("{row}");
     }
-    let stats: Vec<(f64, f64)> = columns.iter().map(|c| mean_sd(c)).collect();
-    println!(
-        "| mean ± sd | {:.2} ± {:.2} |{}",
-        stats[0].0,
-        stats[0].1,
-        stats[1..]
-            .iter()
-            .map(|(m, s)| format!(" {m:.2} ± {s:.2} |"))
-            .collect::<String>()
-    );
+    let mut row = "| mean ± sd |".to_string();
+    for c in &columns {
+        let ci = mean_ci95(c)?;
+        row += &format!(" {:.2} ± {:.2} |", ci.mean, ci.sd);
+    }
+    println!("{row}");
     // Paired by packing: each reading minus LAMMPS, mean and its 95 % interval.
-    let n = columns[0].len() as f64;
-    let t95 = [
-        12.71, 4.30, 3.18, 2.78, 2.57, 2.45, 2.36, 2.31, 2.26, 2.23, 2.20, 2.18, 2.16, 2.14,
-    ];
-    let t = t95[(columns[0].len().saturating_sub(2)).min(t95.len() - 1)];
     print!("| minus LAMMPS, paired (95 %) | – |");
     for c in &columns[1..] {
         let d: Vec<f64> = c.iter().zip(&columns[0]).map(|(a, b)| a - b).collect();
-        let (m, s) = mean_sd(&d);
-        print!(" {m:+.2} ± {:.2} |", t * s / n.sqrt());
+        let ci = mean_ci95(&d)?;
+        print!(" {:+.2} ± {:.2} |", ci.mean, ci.half_width);
     }
     println!();
     Ok(())
