@@ -57,7 +57,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ];
 
     // The world checks the step against its stable limit and refuses one above it.
-    let mut world = World::new(WorldConfig::default(), materials, particles, walls, vec![])?;
+    let mut world = World::builder()
+        .config(WorldConfig::default())
+        .materials(materials)
+        .particles(particles)
+        .walls(walls)
+        .build()?;
     println!(
         "stable step {:.3e} s ({})",
         world.step_limit().dt,

@@ -8,32 +8,39 @@
 //! - [`ContactLaw`]: the paper's eq. (1)-(4) assembled from sub-models (normal spring,
 //!   dashpot, tangential spring with history and Coulomb cap, rolling resistance).
 //! - [`PlaneWall`] and [`RigidBody`] (triangle meshes, kinematic or free in 6 DOF).
-//! - [`World`]: a model (configuration, materials, contact law, stable step), a state
-//!   ([`DemState`]: saved and restored bit for bit, [`DemState::write`]) and a workspace;
-//!   Verlet lists built from a cell grid, rayon parallelism with results
-//!   independent of the thread count, the stable step computed and enforced, blow-up
-//!   detection, per-step [`StepStats`], VTK snapshots ([`vtk`]).
+//! - [`World`], built by [`World::builder`] ([`WorldBuilder`]): a model (configuration,
+//!   materials, contact law, stable step), a state ([`DemState`]: saved and restored bit
+//!   for bit, [`DemState::write`]) and a workspace; Verlet lists built from a cell grid,
+//!   rayon parallelism with results independent of the thread count, the stable step
+//!   computed and enforced, blow-up detection, per-step [`StepStats`], VTK snapshots
+//!   ([`vtk`]).
 //!
 //! ```
 //! use carve_dem::{ContactParams, MaterialTable, Particles, ParticleSpec, PlaneWall, World, WorldConfig};
-//! use glam::DVec3;
+//! use carve_dem::glam::DVec3;
 //!
 //! let mut materials = MaterialTable::new();
 //! let snow = materials.add("snow");
 //! let floor = materials.add("floor");
-//! materials.set_pair(snow, snow, ContactParams::paper_particle()).unwrap();
-//! materials.set_pair(snow, floor, ContactParams::paper_particle()).unwrap();
+//! materials.set_pair(snow, snow, ContactParams::paper_particle())?;
+//! materials.set_pair(snow, floor, ContactParams::paper_particle())?;
 //! let mut particles = Particles::new();
-//! particles.push(ParticleSpec::at_rest(DVec3::new(0.0, 0.0, 0.0071), 0.007, 1.1e-4, snow)).unwrap();
-//! let walls = vec![PlaneWall::new(DVec3::ZERO, DVec3::Z, floor).unwrap()];
-//! let mut world = World::new(WorldConfig::default(), materials, particles, walls, vec![]).unwrap();
-//! world.run(20_000).unwrap();
+//! particles.push(ParticleSpec::at_rest(DVec3::new(0.0, 0.0, 0.0071), 0.007, 1.1e-4, snow))?;
+//! let mut world = World::builder()
+//!     .config(WorldConfig::default())
+//!     .materials(materials)
+//!     .particles(particles)
+//!     .wall(PlaneWall::new(DVec3::ZERO, DVec3::Z, floor)?)
+//!     .build()?;
+//! world.run(20_000)?;
 //! // At rest, the sphere sinks m g / k_n into the floor.
 //! let sink = 0.007 - world.particles().position[0].z;
 //! assert!((sink - 1.1e-4 * 9.81 / 8.91e3).abs() < 1e-9);
+//! # Ok::<(), carve_dem::DemError>(())
 //! ```
 
 pub mod body;
+mod builder;
 pub mod contact;
 pub mod error;
 pub mod lammps;
@@ -55,6 +62,12 @@ pub mod wall;
 mod world;
 pub mod writers;
 
+/// The crate README's examples, compiled and run by `cargo test --doc` (the README is
+/// what a newcomer copies first, so it must build).
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
+
 /// The vector and quaternion types of the API (glam 0.33), re-exported so that a
 /// downstream crate uses the very version carve-dem was built with.
 pub use glam;
@@ -62,6 +75,7 @@ pub use glam;
 pub use parry3d_f64;
 
 pub use body::{BodyMotion, RigidBody};
+pub use builder::WorldBuilder;
 pub use contact::{
     ContactLaw, DampingModel, FrictionCapNormal, NormalModel, RollingModel, TangentialModel,
     TangentialState,

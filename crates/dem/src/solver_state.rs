@@ -5,7 +5,7 @@
 //! - the *model*: the configuration, the material pair table, the contact law, the
 //!   particles' radii, masses, inertias, materials and mobility, the walls' and bodies'
 //!   materials and shapes, and the stable-step limit; built and checked once, by
-//!   [`World::new`];
+//!   [`World::builder`] (or [`World::new`]);
 //! - the *state* ([`DemState`]): what changes as the run goes on (below); it is what a
 //!   restart file holds ([`DemState::write`], [`DemState::read`]);
 //! - the *workspace*: the neighbour list and its transposed index, the cell grid, the

@@ -13,6 +13,8 @@ use crate::particles::{Mobility, Particles};
 use crate::timestep::{self, Candidate, StepLimit};
 use crate::wall::PlaneWall;
 
+use crate::builder::WorldBuilder;
+
 /// Settings of a run. Every field has a documented default (`WorldConfig::default`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -228,7 +230,36 @@ pub struct World {
 impl World {
     /// Builds a world after checking everything: parameters, materials of every pair
     /// that can meet, the time step against its stable limit, and initial overlaps.
+    ///
+    /// The positional form of [`World::builder`], kept for the callers that have every
+    /// piece at hand: `World::new(c, m, p, w, b)` is
+    /// `World::builder().config(c).materials(m).particles(p).walls(w).bodies(b).build()`.
     pub fn new(
+        config: WorldConfig,
+        materials: MaterialTable,
+        particles: Particles,
+        walls: Vec<PlaneWall>,
+        bodies: Vec<RigidBody>,
+    ) -> Result<Self, DemError> {
+        Self::builder()
+            .config(config)
+            .materials(materials)
+            .particles(particles)
+            .walls(walls)
+            .bodies(bodies)
+            .build()
+    }
+
+    /// A builder with the default configuration and no materials, particles, walls or
+    /// bodies ([`WorldBuilder`]).
+    pub fn builder() -> WorldBuilder {
+        WorldBuilder::default()
+    }
+
+    /// Everything [`World::new`] does but the check of initial overlaps, which a world
+    /// rebuilt from a running one (removal, reordering) must not repeat: a loaded bed's
+    /// overlaps are the contacts' own, not a placement error.
+    pub(crate) fn assemble(
         config: WorldConfig,
         materials: MaterialTable,
         particles: Particles,
@@ -470,7 +501,6 @@ impl World {
             pool: None,
         };
         world.rebuild_list();
-        world.check_initial_overlaps()?;
         Ok(world)
     }
 
@@ -561,7 +591,7 @@ impl World {
         Ok(())
     }
 
-    fn check_initial_overlaps(&self) -> Result<(), DemError> {
+    pub(crate) fn check_initial_overlaps(&self) -> Result<(), DemError> {
         let p = &self.particles;
         let ratio = self.model.config.initial_overlap_ratio;
         for (i, k) in self.list_pairs() {
