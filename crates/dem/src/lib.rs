@@ -83,7 +83,7 @@ pub use contact::{
 pub use error::DemError;
 pub use material::{ContactParams, MaterialId, MaterialTable};
 pub use mesh::MeshShape;
-pub use particles::{Mobility, ParticleSpec, Particles};
+pub use particles::{Mobility, ParticleSpec, Particles, ParticlesMut};
 pub use solver_state::{
     BodyHistory, BodyState, DemState, History, PairHistory, ParticleState, SleepFlags, WallHistory,
     WallState,

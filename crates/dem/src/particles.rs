@@ -50,6 +50,14 @@ impl ParticleSpec {
 }
 
 /// All particles, one array per property. Index `i` is the same particle in every array.
+///
+/// A `Particles` is what a world is built from ([`crate::World::builder`]); once a world
+/// owns it, it is read through [`crate::World::particles`] and changed through
+/// [`crate::World::particles_mut`], a [`ParticlesMut`] view that cannot change the
+/// number of particles (the world's contact histories are kept by index, so a filtered
+/// array would attach them to the wrong particles). Particles are removed or reordered
+/// by the world's own methods ([`crate::World::remove_particles`],
+/// [`crate::World::reorder_particles`]), which carry the histories along.
 #[derive(Clone, Debug, Default)]
 pub struct Particles {
     /// Centre positions (m).
@@ -157,5 +165,83 @@ impl Particles {
             acc + 0.5 * self.mass[i] * self.velocity[i].length_squared()
                 + 0.5 * self.inertia[i] * self.angular_velocity[i].length_squared()
         })
+    }
+}
+
+/// Mutable access to a world's particles that cannot change how many there are: the
+/// kinematic state as mutable slices, the model properties (radius, mass, inertia,
+/// material, mobility) read-only.
+///
+/// Why the split: the world keeps every contact history, sleep counter and wall slot by
+/// particle index, and its stable step, pair table and listing reach were checked against
+/// the radii, masses, materials and mobility it was built with. Slices can be written but
+/// not resized, so an index keeps meaning the same particle; the model properties are
+/// changed by building a world again (or removing particles,
+/// [`crate::World::remove_particles`]).
+///
+/// Made by [`crate::World::particles_mut`], which marks the neighbour list for a full
+/// rebuild and wakes every particle, since positions may have jumped.
+#[derive(Debug)]
+#[non_exhaustive]
+pub struct ParticlesMut<'a> {
+    /// Centre positions (m).
+    pub position: &'a mut [DVec3],
+    /// Velocities (m/s).
+    pub velocity: &'a mut [DVec3],
+    /// Angular velocities (rad/s).
+    pub angular_velocity: &'a mut [DVec3],
+    /// Radii (m), read-only.
+    pub radius: &'a [f64],
+    /// Masses (kg), read-only.
+    pub mass: &'a [f64],
+    /// Moments of inertia about the centre (kg·m²), read-only.
+    pub inertia: &'a [f64],
+    /// Material ids, read-only.
+    pub material: &'a [MaterialId],
+    /// Free or fixed, read-only.
+    pub mobility: &'a [Mobility],
+    /// Total contact force of the last step (N), read-only: the next step writes it.
+    pub force: &'a [DVec3],
+    /// Total contact torque of the last step (N·m), read-only likewise.
+    pub torque: &'a [DVec3],
+}
+
+impl<'a> ParticlesMut<'a> {
+    /// The view of `p`: its fields split into disjoint borrows.
+    pub(crate) fn new(p: &'a mut Particles) -> Self {
+        let Particles {
+            position,
+            velocity,
+            angular_velocity,
+            radius,
+            mass,
+            inertia,
+            material,
+            mobility,
+            force,
+            torque,
+        } = p;
+        Self {
+            position,
+            velocity,
+            angular_velocity,
+            radius,
+            mass,
+            inertia,
+            material,
+            mobility,
+            force,
+            torque,
+        }
+    }
+
+    /// Number of particles (fixed for the life of the view).
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
     }
 }

@@ -9,7 +9,7 @@ use crate::contact::{ContactLaw, TangentialModel, TangentialState};
 use crate::error::{finite_vec, positive, DemError};
 use crate::material::{ContactParams, MaterialId, MaterialTable};
 use crate::neighbor::NeighborList;
-use crate::particles::{Mobility, Particles};
+use crate::particles::{Mobility, Particles, ParticlesMut};
 use crate::timestep::{self, Candidate, StepLimit};
 use crate::wall::PlaneWall;
 
@@ -519,14 +519,18 @@ impl World {
         &self.particles
     }
 
-    /// Mutable access to the particles' state. The neighbour list is rebuilt before the
-    /// next step (history of pairs that stay within reach is kept).
-    pub fn particles_mut(&mut self) -> &mut Particles {
+    /// Mutable access to the particles' positions, velocities and angular velocities
+    /// ([`ParticlesMut`]: slices, so the number of particles cannot change, and the
+    /// model properties read-only). The neighbour list is rebuilt in full before the
+    /// next step (history of pairs that stay within reach is kept) and every particle is
+    /// woken. To remove or reorder particles, with their histories, see
+    /// [`World::remove_particles`] and [`World::reorder_particles`].
+    pub fn particles_mut(&mut self) -> ParticlesMut<'_> {
         self.work.list.stale = true;
-        // Radii and mobility may change too: every particle is searched again.
+        // Positions may jump anywhere: every particle is searched again.
         self.work.list.full_next = true;
         self.wake_all();
-        &mut self.particles
+        ParticlesMut::new(&mut self.particles)
     }
 
     /// The walls.
