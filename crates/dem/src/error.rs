@@ -110,6 +110,25 @@ pub enum DemError {
         /// How many exist.
         count: usize,
     },
+    /// An index given more than once where each must appear once (particles to remove,
+    /// a reordering).
+    #[error("{what} {index} is given more than once (each index at most once)")]
+    DuplicateIndex {
+        /// What kind of thing.
+        what: &'static str,
+        /// The repeated index.
+        index: usize,
+    },
+    /// A list of indices of the wrong length: a reordering names every particle once.
+    #[error("{what}: {len} indices given, {expected} expected (every index exactly once)")]
+    WrongCount {
+        /// What the list is, e.g. "particle order".
+        what: &'static str,
+        /// How many were given.
+        len: usize,
+        /// How many are needed.
+        expected: usize,
+    },
 }
 
 /// The blow-up message's last part: where to resume from.

@@ -14,6 +14,11 @@
 //!   rayon parallelism with results independent of the thread count, the stable step
 //!   computed and enforced, blow-up detection, per-step [`StepStats`], VTK snapshots
 //!   ([`vtk`]).
+//! - Editing a built world without losing a contact history: [`World::particles_mut`]
+//!   ([`ParticlesMut`]: positions and velocities as slices, so the number of particles
+//!   cannot change), [`World::remove_particles`], [`World::retain_particles`],
+//!   [`World::reorder_particles`], [`World::sort_particles_spatially`] and
+//!   [`World::remove_walls`], which say where each index went ([`Renumbering`]).
 //!
 //! ```
 //! use carve_dem::{ContactParams, MaterialTable, Particles, ParticleSpec, PlaneWall, World, WorldConfig};
@@ -26,6 +31,7 @@
 //! materials.set_pair(snow, floor, ContactParams::paper_particle())?;
 //! let mut particles = Particles::new();
 //! particles.push(ParticleSpec::at_rest(DVec3::new(0.0, 0.0, 0.0071), 0.007, 1.1e-4, snow))?;
+//! particles.push(ParticleSpec::at_rest(DVec3::new(0.05, 0.0, 0.0071), 0.007, 1.1e-4, snow))?;
 //! let mut world = World::builder()
 //!     .config(WorldConfig::default())
 //!     .materials(materials)
@@ -36,12 +42,20 @@
 //! // At rest, the sphere sinks m g / k_n into the floor.
 //! let sink = 0.007 - world.particles().position[0].z;
 //! assert!((sink - 1.1e-4 * 9.81 / 8.91e3).abs() < 1e-9);
+//! // Nudge one by hand: slices, so indices keep their particles.
+//! world.particles_mut().velocity[1].x = 0.01;
+//! // Remove the first; the second becomes particle 0, its wall history with it.
+//! let renumbering = world.remove_particles(&[0])?;
+//! assert_eq!(renumbering.new_of(1), Some(0));
+//! assert_eq!(world.particles().len(), 1);
+//! world.run(10)?;
 //! # Ok::<(), carve_dem::DemError>(())
 //! ```
 
 pub mod body;
 mod builder;
 pub mod contact;
+mod edit;
 pub mod error;
 pub mod lammps;
 pub mod lattice;
@@ -80,6 +94,7 @@ pub use contact::{
     ContactLaw, DampingModel, FrictionCapNormal, NormalModel, RollingModel, TangentialModel,
     TangentialState,
 };
+pub use edit::Renumbering;
 pub use error::DemError;
 pub use material::{ContactParams, MaterialId, MaterialTable};
 pub use mesh::MeshShape;
