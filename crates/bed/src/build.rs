@@ -327,15 +327,13 @@ pub fn laid_world(
         PlaneWall::new(DVec3::new(0.0, -hw, 0.0), DVec3::Y, ids.wall)?,
         PlaneWall::new(DVec3::new(0.0, hw, 0.0), -DVec3::Y, ids.wall)?,
     ];
-    let config = WorldConfig {
-        gravity,
-        dt,
-        law: spec.law,
-        skin: spec.skin_m,
-        sleep: spec.sleep,
-        max_overlap_ratio: spec.max_overlap_ratio,
-        ..WorldConfig::default()
-    };
+    let config = WorldConfig::default()
+        .with_gravity(gravity)
+        .with_dt(dt)
+        .with_law(spec.law)
+        .with_skin(spec.skin_m)
+        .with_sleep(spec.sleep)
+        .with_max_overlap_ratio(spec.max_overlap_ratio);
     Ok((World::new(config, table, ps, walls, bodies)?, ids))
 }
 

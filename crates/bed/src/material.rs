@@ -76,15 +76,15 @@ impl SnowMaterial {
 
     /// The particle–particle contact parameters for carve-dem.
     pub fn contact(&self) -> ContactParams {
-        ContactParams {
-            k_n: self.k_n,
-            k_s: self.k_s,
-            eta_n: self.eta_n,
-            eta_s: self.eta_s,
-            mu_static: self.mu_static,
-            mu_dynamic: self.mu_dynamic,
-            mu_roll: self.mu_roll,
-        }
+        // Every field carve-dem has today is set; one it may add keeps its default.
+        ContactParams::default()
+            .with_k_n(self.k_n)
+            .with_k_s(self.k_s)
+            .with_eta_n(self.eta_n)
+            .with_eta_s(self.eta_s)
+            .with_mu_static(self.mu_static)
+            .with_mu_dynamic(self.mu_dynamic)
+            .with_mu_roll(self.mu_roll)
     }
 
     /// Checks every field; field names are prefixed with `prefix` (e.g. `start.`).

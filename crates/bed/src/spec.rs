@@ -147,10 +147,7 @@ impl Default for BedSpec {
             settle_dt_s: 1e-5,
             skin_m: 1e-3,
             max_overlap_ratio: 0.2,
-            sleep: SleepConfig {
-                enabled: true,
-                ..SleepConfig::default()
-            },
+            sleep: SleepConfig::default().with_enabled(true),
             cache_dir: ".carve/beds".into(),
         }
     }

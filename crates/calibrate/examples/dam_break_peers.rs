@@ -32,11 +32,11 @@ struct Reading {
 }
 
 fn readings() -> Vec<Reading> {
-    let law = |tangential, cap_normal| ContactLaw {
-        tangential,
-        cap_normal,
-        rolling: RollingModel::PaperThreshold,
-        ..ContactLaw::default()
+    let law = |tangential, cap_normal| {
+        ContactLaw::default()
+            .with_tangential(tangential)
+            .with_cap_normal(cap_normal)
+            .with_rolling(RollingModel::PaperThreshold)
     };
     vec![
         // What LAMMPS gran/hooke/history + fix nve computes: the cap on spring + dashpot,

@@ -696,5 +696,7 @@ pub fn tangential_name(m: &SnowMaterial) -> &'static str {
         TangentialModel::HistorySpringCap => "HistorySpringCap (LIGGGHTS)",
         TangentialModel::HistoryTotalCap => "HistoryTotalCap (LAMMPS)",
         TangentialModel::None => "None",
+        // The enum is non-exhaustive: a model carve-dem adds later is named by its file.
+        _ => "another model (see the material file)",
     }
 }

@@ -181,15 +181,10 @@ pub fn build_world(
     let (v, t) = box_mesh(h);
     let shape = Arc::new(MeshShape::new(v, t, "division plate").map_err(&err)?);
     let body = RigidBody::kinematic(shape, plate, centre, DQuat::IDENTITY);
-    let config = WorldConfig {
-        dt: test.dt_s,
-        law: mat.law,
-        sleep: SleepConfig {
-            enabled: test.sleep,
-            ..SleepConfig::default()
-        },
-        ..WorldConfig::default()
-    };
+    let config = WorldConfig::default()
+        .with_dt(test.dt_s)
+        .with_law(mat.law)
+        .with_sleep(SleepConfig::default().with_enabled(test.sleep));
     World::new(config, table, particles, walls, vec![body]).map_err(&err)
 }
 

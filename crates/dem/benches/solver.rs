@@ -10,10 +10,8 @@ use glam::DVec3;
 
 fn slope_bed(count: usize) -> World {
     let th = 23f64.to_radians();
-    let cfg = WorldConfig {
-        gravity: DVec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos()),
-        ..WorldConfig::default()
-    };
+    let cfg =
+        WorldConfig::default().with_gravity(DVec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos()));
     let mut m = MaterialTable::new();
     let snow = m.add("snow");
     let base = m.add("base");

@@ -11,6 +11,7 @@ use crate::mesh::MeshShape;
 
 /// How a body moves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum BodyMotion {
     /// Moves with its set velocity and angular velocity, whatever pushes on it; the
     /// contact wrench is still measured (a board driven by an outer run loop, a plate

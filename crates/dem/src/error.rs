@@ -4,6 +4,7 @@ use thiserror::Error;
 
 /// Everything the solver refuses or detects.
 #[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum DemError {
     /// A parameter is outside its valid range.
     #[error("invalid {what}: {value} ({valid})")]

@@ -19,6 +19,10 @@
 //!   cannot change), [`World::remove_particles`], [`World::retain_particles`],
 //!   [`World::reorder_particles`], [`World::sort_particles_spatially`] and
 //!   [`World::remove_walls`], which say where each index went ([`Renumbering`]).
+//! - The configuration structs ([`WorldConfig`], [`SleepConfig`], [`ContactLaw`],
+//!   [`ContactParams`]) and the public enums are `#[non_exhaustive]`: a configuration is
+//!   made from its `Default` and `with_<field>` setters
+//!   (`WorldConfig::default().with_dt(5e-6)`), and a `match` needs a `_` arm.
 //!
 //! ```
 //! use carve_dem::{ContactParams, MaterialTable, Particles, ParticleSpec, PlaneWall, World, WorldConfig};
@@ -51,6 +55,28 @@
 //! world.run(10)?;
 //! # Ok::<(), carve_dem::DemError>(())
 //! ```
+
+/// One chainable `with_<field>` setter per field of a configuration struct: outside this
+/// crate such a struct cannot be written as a literal (it is `#[non_exhaustive]`, so that
+/// a field can be added without breaking callers), and is built from its `Default` or a
+/// named constructor and these.
+macro_rules! with_setters {
+    ($ty:ident { $($name:ident => $field:ident : $t:ty),* $(,)? }) => {
+        impl $ty {
+            $(
+                #[doc = concat!(
+                    "This value with `", stringify!($field), "` set to `value` (see [`",
+                    stringify!($ty), "::", stringify!($field), "`] for its meaning and unit)."
+                )]
+                #[must_use]
+                pub fn $name(mut self, value: $t) -> Self {
+                    self.$field = value;
+                    self
+                }
+            )*
+        }
+    };
+}
 
 pub mod body;
 mod builder;

@@ -15,6 +15,7 @@ pub type MaterialId = u16;
 /// ([`ContactParams::paper_particle`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct ContactParams {
     /// Normal spring stiffness k_n (N/m).
     pub k_n: f64,
@@ -32,6 +33,16 @@ pub struct ContactParams {
     /// Rolling friction coefficient μ_r of eq. (3)-(4) (dimensionless).
     pub mu_roll: f64,
 }
+
+with_setters!(ContactParams {
+    with_k_n => k_n: f64,
+    with_k_s => k_s: f64,
+    with_eta_n => eta_n: f64,
+    with_eta_s => eta_s: f64,
+    with_mu_static => mu_static: f64,
+    with_mu_dynamic => mu_dynamic: f64,
+    with_mu_roll => mu_roll: f64,
+});
 
 impl Default for ContactParams {
     fn default() -> Self {

@@ -53,6 +53,7 @@ impl std::fmt::Debug for MeshShape {
 
 /// Where on a triangle a closest point lies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Feature {
     /// Inside the face.
     Face,

@@ -7,6 +7,7 @@ use crate::material::MaterialId;
 
 /// How a particle moves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[non_exhaustive]
 pub enum Mobility {
     /// Integrated from the forces on it.
     #[default]

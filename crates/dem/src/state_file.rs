@@ -43,6 +43,7 @@ const HEADER: usize = 28;
 
 /// Why a state file could not be written or read. Every variant names the file.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum StateFileError {
     /// Writing failed (the temporary file, its sync or the rename).
     #[error(transparent)]

@@ -138,6 +138,7 @@ impl Snapshots {
 
 /// One point-data array of a `.vtp` file (as long as the points).
 #[derive(Clone, Copy, Debug)]
+#[non_exhaustive]
 pub enum PointData<'a> {
     /// One `Float64` per point.
     Scalars(&'a [f64]),

@@ -18,6 +18,7 @@ use crate::builder::WorldBuilder;
 /// Settings of a run. Every field has a documented default (`WorldConfig::default`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct WorldConfig {
     /// Gravitational acceleration (m/s²). Default (0, 0, −9.81).
     pub gravity: DVec3,
@@ -55,6 +56,7 @@ pub struct WorldConfig {
 /// moving part of a bed instead of its size.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct SleepConfig {
     /// Whether particles may sleep. Default false.
     pub enabled: bool,
@@ -80,6 +82,26 @@ impl Default for SleepConfig {
         }
     }
 }
+
+with_setters!(WorldConfig {
+    with_gravity => gravity: DVec3,
+    with_dt => dt: f64,
+    with_law => law: ContactLaw,
+    with_skin => skin: f64,
+    with_safety_factor => safety_factor: f64,
+    with_max_overlap_ratio => max_overlap_ratio: f64,
+    with_initial_overlap_ratio => initial_overlap_ratio: f64,
+    with_sleep => sleep: SleepConfig,
+    with_fixed_forces => fixed_forces: bool,
+});
+
+with_setters!(SleepConfig {
+    with_enabled => enabled: bool,
+    with_speed => speed: f64,
+    with_angular_speed => angular_speed: f64,
+    with_quiet_steps => quiet_steps: u32,
+    with_body_margin => body_margin: f64,
+});
 
 impl Default for WorldConfig {
     fn default() -> Self {

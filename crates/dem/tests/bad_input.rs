@@ -67,47 +67,21 @@ fn invalid_contact_parameters_are_refused() {
     let mut m = MaterialTable::new();
     let a = m.add("snow");
     for (params, needle) in [
+        (ContactParams::paper_particle().with_k_n(0.0), "k_n"),
+        (ContactParams::paper_particle().with_k_s(-3.0), "k_s"),
+        (ContactParams::paper_particle().with_eta_n(-1.0), "eta_n"),
         (
-            ContactParams {
-                k_n: 0.0,
-                ..ContactParams::paper_particle()
-            },
-            "k_n",
-        ),
-        (
-            ContactParams {
-                k_s: -3.0,
-                ..ContactParams::paper_particle()
-            },
-            "k_s",
-        ),
-        (
-            ContactParams {
-                eta_n: -1.0,
-                ..ContactParams::paper_particle()
-            },
-            "eta_n",
-        ),
-        (
-            ContactParams {
-                mu_static: -0.1,
-                mu_dynamic: -0.1,
-                ..ContactParams::paper_particle()
-            },
+            ContactParams::paper_particle()
+                .with_mu_static(-0.1)
+                .with_mu_dynamic(-0.1),
             "mu_",
         ),
         (
-            ContactParams {
-                mu_dynamic: 0.3,
-                ..ContactParams::paper_particle()
-            },
+            ContactParams::paper_particle().with_mu_dynamic(0.3),
             "mu_dynamic",
         ),
         (
-            ContactParams {
-                mu_roll: f64::NAN,
-                ..ContactParams::paper_particle()
-            },
+            ContactParams::paper_particle().with_mu_roll(f64::NAN),
             "mu_roll",
         ),
     ] {
@@ -122,10 +96,7 @@ fn invalid_contact_parameters_are_refused() {
 
 #[test]
 fn unstable_step_is_refused_with_both_numbers() {
-    let cfg = WorldConfig {
-        dt: 1e-4,
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default().with_dt(1e-4);
     let e = World::new(
         cfg,
         materials(ContactParams::paper_particle()),
@@ -174,10 +145,7 @@ fn initial_overlaps_are_refused() {
     ))
     .unwrap();
     let e = World::new(
-        WorldConfig {
-            gravity: DVec3::ZERO,
-            ..WorldConfig::default()
-        },
+        WorldConfig::default().with_gravity(DVec3::ZERO),
         materials(ContactParams::paper_particle()),
         ps,
         vec![],

@@ -9,22 +9,17 @@ use common::*;
 use glam::DVec3;
 
 fn no_gravity(law: ContactLaw, dt: f64) -> WorldConfig {
-    WorldConfig {
-        gravity: DVec3::ZERO,
-        dt,
-        law,
-        ..WorldConfig::default()
-    }
+    WorldConfig::default()
+        .with_gravity(DVec3::ZERO)
+        .with_dt(dt)
+        .with_law(law)
 }
 
 /// With gravity and walls off, a colliding cloud (friction, damping, no rolling
 /// resistance) conserves total linear and angular momentum to round-off.
 #[test]
 fn colliding_cloud_conserves_momentum() {
-    let law = ContactLaw {
-        rolling: RollingModel::None,
-        ..ContactLaw::default()
-    };
+    let law = ContactLaw::default().with_rolling(RollingModel::None);
     let p = ContactParams::paper_particle().with_friction(0.5);
     let ps = cloud(6, 2.05 * R, 0.5, 7);
     let mut w = world(no_gravity(law, 1e-5), p, ps, vec![]);
@@ -60,14 +55,10 @@ fn colliding_cloud_conserves_momentum() {
 /// is still conserved.
 #[test]
 fn rolling_resistance_conserves_linear_momentum_only() {
-    let law = ContactLaw {
-        rolling: RollingModel::PaperThreshold,
-        ..ContactLaw::default()
-    };
-    let p = ContactParams {
-        mu_roll: 0.05,
-        ..ContactParams::paper_particle().with_friction(0.5)
-    };
+    let law = ContactLaw::default().with_rolling(RollingModel::PaperThreshold);
+    let p = ContactParams::paper_particle()
+        .with_friction(0.5)
+        .with_mu_roll(0.05);
     let ps = cloud(5, 2.05 * R, 0.5, 11);
     let mut w = world(no_gravity(law, 1e-5), p, ps, vec![]);
     let p0 = w.particles().linear_momentum();
@@ -80,17 +71,14 @@ fn rolling_resistance_conserves_linear_momentum_only() {
 /// instead of drifting.
 #[test]
 fn energy_is_conserved_without_dissipation() {
-    let law = ContactLaw {
-        damping: DampingModel::None,
-        tangential: TangentialModel::None,
-        rolling: RollingModel::None,
-        ..ContactLaw::default()
-    };
-    let p = ContactParams {
-        eta_n: 0.0,
-        eta_s: 0.0,
-        ..ContactParams::paper_particle().with_friction(0.0)
-    };
+    let law = ContactLaw::default()
+        .with_damping(DampingModel::None)
+        .with_tangential(TangentialModel::None)
+        .with_rolling(RollingModel::None);
+    let p = ContactParams::paper_particle()
+        .with_friction(0.0)
+        .with_eta_n(0.0)
+        .with_eta_s(0.0);
     // Contact time π √(m_eff / k_n) ≈ 2.5e-4 s; 1e-6 s resolves it with 250 steps.
     let ps = cloud(5, 2.05 * R, 0.5, 3);
     let mut w = world(no_gravity(law, 1e-6), p, ps, vec![]);

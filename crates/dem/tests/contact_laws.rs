@@ -73,11 +73,9 @@ fn restitution_matches_damped_oscillator() {
     let expected = (-zeta * std::f64::consts::PI / (1.0 - zeta * zeta).sqrt()).exp();
     let v0 = 0.5;
     let ps = head_on(v0);
-    let cfg = WorldConfig {
-        gravity: DVec3::ZERO,
-        dt: 1e-7,
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default()
+        .with_gravity(DVec3::ZERO)
+        .with_dt(1e-7);
     let mut w = world(cfg, p, ps, vec![]);
     w.run(20_000).unwrap();
     let v_after = w.particles().velocity[1].x;
@@ -93,11 +91,9 @@ fn over_damped_impact_does_not_bounce() {
     let p = ContactParams::paper_particle();
     let v0 = 0.5;
     let ps = head_on(v0);
-    let cfg = WorldConfig {
-        gravity: DVec3::ZERO,
-        dt: 1e-6,
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default()
+        .with_gravity(DVec3::ZERO)
+        .with_dt(1e-6);
     let mut w = world(cfg, p, ps, vec![]);
     w.run(20_000).unwrap();
     let rel = w.particles().velocity[1].x - w.particles().velocity[0].x;
@@ -107,13 +103,8 @@ fn over_damped_impact_does_not_bounce() {
     );
     // Clamping tension (LAMMPS limit_damping) lets them part with a small velocity: the
     // literal Voigt model is what gives zero.
-    let cfg2 = WorldConfig {
-        law: carve_dem::ContactLaw {
-            damping: DampingModel::ViscousNoTension,
-            ..Default::default()
-        },
-        ..cfg
-    };
+    let cfg2 =
+        cfg.with_law(carve_dem::ContactLaw::default().with_damping(DampingModel::ViscousNoTension));
     let ps2 = head_on(v0);
     let mut w2 = world(cfg2, p, ps2, vec![]);
     w2.run(20_000).unwrap();
@@ -133,10 +124,7 @@ fn incline_sticks_below_and_slides_above_the_friction_angle() {
     for (theta_deg, slides) in [(14.0_f64, false), (25.0, true), (40.0, true)] {
         let th = theta_deg.to_radians();
         let g = 9.81;
-        let cfg = WorldConfig {
-            gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
-            ..WorldConfig::default()
-        };
+        let cfg = WorldConfig::default().with_gravity(DVec3::new(g * th.sin(), 0.0, -g * th.cos()));
         let mut w = world(
             cfg,
             p,
@@ -171,17 +159,12 @@ fn incline_sticks_below_and_slides_above_the_friction_angle() {
 /// and atan μ_s; once pushed into sliding it slides at the dynamic rate.
 #[test]
 fn static_friction_holds_dynamic_friction_slides() {
-    let p = ContactParams {
-        mu_static: 0.167,
-        mu_dynamic: 0.122,
-        ..ContactParams::paper_particle()
-    };
+    let p = ContactParams::paper_particle()
+        .with_mu_static(0.167)
+        .with_mu_dynamic(0.122);
     let th = 8.0_f64.to_radians(); // tan = 0.1405: between 0.122 and 0.167
     let g = 9.81;
-    let cfg = WorldConfig {
-        gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default().with_gravity(DVec3::new(g * th.sin(), 0.0, -g * th.cos()));
     let start = DVec3::new(0.0, 0.0, R - M * g * th.cos() / p.k_n);
     let mut w = world(cfg, p, one(start), floor());
     w.run(5_000).unwrap();
@@ -237,15 +220,12 @@ fn sliding_sphere_spins_up_at_the_rolling_threshold_rate() {
     let th = 50.0_f64.to_radians();
     let g = 9.81;
     for (mu_r, spins) in [(0.05, true), (28.6, false)] {
-        let p = ContactParams {
-            mu_roll: mu_r,
-            ..ContactParams::paper_particle().with_friction(mu)
-        };
-        let cfg = WorldConfig {
-            gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
-            dt: 2e-6,
-            ..WorldConfig::default()
-        };
+        let p = ContactParams::paper_particle()
+            .with_friction(mu)
+            .with_mu_roll(mu_r);
+        let cfg = WorldConfig::default()
+            .with_gravity(DVec3::new(g * th.sin(), 0.0, -g * th.cos()))
+            .with_dt(2e-6);
         let mut w = world(
             cfg,
             p,
@@ -281,14 +261,9 @@ fn both_cap_readings_slide_at_coulomb() {
         let p = ContactParams::paper_particle().with_friction(mu);
         let th = 30.0_f64.to_radians();
         let g = 9.81;
-        let cfg = WorldConfig {
-            gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
-            law: carve_dem::ContactLaw {
-                tangential: model,
-                ..Default::default()
-            },
-            ..WorldConfig::default()
-        };
+        let cfg = WorldConfig::default()
+            .with_gravity(DVec3::new(g * th.sin(), 0.0, -g * th.cos()))
+            .with_law(carve_dem::ContactLaw::default().with_tangential(model));
         let mut w = world(
             cfg,
             p,
@@ -310,13 +285,8 @@ fn moving_wall_drags_by_friction() {
     let p = ContactParams::paper_particle().with_friction(0.5);
     let mut walls = floor();
     walls[0].velocity = DVec3::new(0.05, 0.0, 0.0);
-    let cfg = WorldConfig {
-        law: carve_dem::ContactLaw {
-            rolling: RollingModel::PaperThreshold,
-            ..Default::default()
-        },
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default()
+        .with_law(carve_dem::ContactLaw::default().with_rolling(RollingModel::PaperThreshold));
     let mut w = world(
         cfg,
         p,
@@ -341,10 +311,10 @@ fn cap_normal_readings_differ_only_for_a_pulling_contact() {
         TangentialModel::HistorySpringCap,
         TangentialModel::HistoryTotalCap,
     ] {
-        let law = |cap_normal| ContactLaw {
-            tangential,
-            cap_normal,
-            ..ContactLaw::default()
+        let law = |cap_normal| {
+            ContactLaw::default()
+                .with_tangential(tangential)
+                .with_cap_normal(cap_normal)
         };
         let (compressive, absolute) = (
             law(FrictionCapNormal::Compressive),
@@ -391,11 +361,9 @@ fn paper_rolling_threshold_reads_the_caps_normal_force() {
     let p = ContactParams::paper_particle();
     let n = DVec3::Z;
     for cap_normal in [FrictionCapNormal::Compressive, FrictionCapNormal::Absolute] {
-        let law = ContactLaw {
-            tangential: TangentialModel::HistoryTotalCap,
-            cap_normal,
-            ..ContactLaw::default()
-        };
+        let law = ContactLaw::default()
+            .with_tangential(TangentialModel::HistoryTotalCap)
+            .with_cap_normal(cap_normal);
         for v_n in [1.0, -0.01] {
             let mut s = TangentialState {
                 xi: DVec3::new(1e-3, 0.0, 0.0),
@@ -406,10 +374,7 @@ fn paper_rolling_threshold_reads_the_caps_normal_force() {
             assert_eq!(t, DVec3::ZERO, "{cap_normal:?}, v_n {v_n}: {t}");
         }
         // Without rolling resistance the same contact does turn it (where it has friction).
-        let free = ContactLaw {
-            rolling: RollingModel::None,
-            ..law
-        };
+        let free = law.with_rolling(RollingModel::None);
         let mut s = TangentialState {
             xi: DVec3::new(1e-3, 0.0, 0.0),
             sliding: true,
@@ -428,15 +393,10 @@ fn a_locked_material_slides_without_turning() {
     let th = 50.0_f64.to_radians();
     let g = 9.81;
     let p = ContactParams::paper_particle().with_friction(mu);
-    let cfg = WorldConfig {
-        gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
-        dt: 2e-6,
-        law: carve_dem::ContactLaw {
-            rolling: RollingModel::None,
-            ..Default::default()
-        },
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default()
+        .with_gravity(DVec3::new(g * th.sin(), 0.0, -g * th.cos()))
+        .with_dt(2e-6)
+        .with_law(carve_dem::ContactLaw::default().with_rolling(RollingModel::None));
     for locked in [false, true] {
         let mut table = materials(p);
         table.lock_rotation(0, locked).unwrap();

@@ -9,10 +9,7 @@ use glam::DVec3;
 
 /// A box of particles falling onto a floor: thousands of contacts, rebuilds, sliding.
 fn pour(skin: f64) -> World {
-    let cfg = WorldConfig {
-        skin,
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default().with_skin(skin);
     let mut ps: Particles = cloud(14, 2.1 * R, 0.3, 42);
     for x in ps.position.iter_mut() {
         *x += DVec3::new(0.0, 0.0, 2.0 * R);

@@ -300,10 +300,7 @@ fn sheared_row(n: usize) -> World {
     }
     let end = (n - 1) as f64 * gap;
     let mut w = World::builder()
-        .config(WorldConfig {
-            gravity: DVec3::ZERO,
-            ..WorldConfig::default()
-        })
+        .config(WorldConfig::default().with_gravity(DVec3::ZERO))
         .materials(materials(carve_dem::ContactParams::paper_particle()))
         .particles(ps)
         .wall(PlaneWall::new(DVec3::new(-R + 0.005 * R, 0.0, 0.0), DVec3::X, 1).unwrap())

@@ -11,10 +11,7 @@ use glam::DVec3;
 /// 25 hollows, a hair above where it would rest on four, each with a small seeded
 /// horizontal velocity; no walls, gravity straight down.
 fn pile(fixed_forces: bool) -> World {
-    let cfg = WorldConfig {
-        fixed_forces,
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default().with_fixed_forces(fixed_forces);
     let mut ps = Particles::new();
     for i in 0..6 {
         for j in 0..6 {

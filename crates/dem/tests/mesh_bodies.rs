@@ -115,10 +115,7 @@ fn mesh_plane_matches_plane_wall() {
     let p = ContactParams::paper_particle().with_friction(mu);
     let th = 30.0_f64.to_radians();
     let g = 9.81;
-    let cfg = WorldConfig {
-        gravity: DVec3::new(g * th.sin(), 0.0, -g * th.cos()),
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default().with_gravity(DVec3::new(g * th.sin(), 0.0, -g * th.cos()));
     let start = DVec3::new(-0.09, 0.013, R - M * g * th.cos() / p.k_n);
     // Analytic wall.
     let mut wall_world = world(cfg, p, one(start), floor());
@@ -222,10 +219,7 @@ fn particle_body_collision_conserves_momentum() {
     let mut s = ParticleSpec::at_rest(DVec3::new(-h.x - R - 1e-4, 0.01, 0.0), R, M, 0);
     s.velocity = DVec3::new(1.0, 0.2, 0.0);
     ps.push(s).unwrap();
-    let cfg = WorldConfig {
-        gravity: DVec3::ZERO,
-        ..WorldConfig::default()
-    };
+    let cfg = WorldConfig::default().with_gravity(DVec3::ZERO);
     let mut w = World::new(cfg, materials(p), ps, vec![], vec![body]).unwrap();
     let before = M * w.particles().velocity[0] + mass * w.bodies()[0].velocity;
     let mut touched = 0;

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 /// The viscous part of the normal force, and whether the total may pull.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum DampingModel {
     /// Linear dashpot −η_n v_n added to the spring, the total allowed to pull while the
     /// particles separate: the Voigt model taken literally. With it, an over-damped impact

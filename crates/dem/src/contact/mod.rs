@@ -22,6 +22,7 @@ use crate::material::ContactParams;
 /// Which sub-model serves each part of the contact force.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct ContactLaw {
     /// Normal spring.
     #[serde(default)]
@@ -39,6 +40,14 @@ pub struct ContactLaw {
     #[serde(default)]
     pub cap_normal: FrictionCapNormal,
 }
+
+with_setters!(ContactLaw {
+    with_normal => normal: NormalModel,
+    with_damping => damping: DampingModel,
+    with_tangential => tangential: TangentialModel,
+    with_rolling => rolling: RollingModel,
+    with_cap_normal => cap_normal: FrictionCapNormal,
+});
 
 /// The force of one contact on the particle it belongs to.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 /// The elastic part of the normal force.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum NormalModel {
     /// Linear (Hooke) spring, F = k_n δ: the Voigt model's spring (paper, Figure 3).
     #[default]

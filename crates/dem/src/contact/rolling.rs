@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// How the torque of the tangential force is resisted.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum RollingModel {
     /// The paper's eq. (3)-(4), literally: with M_t = μ_r r F_n, the torque is
     /// r F_s − M_t (in the direction of r F_s) when |r F_s| > M_t, else zero.

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 /// Where the Coulomb cap applies (DESIGN §3: the paper leaves it open; the two readings
 /// give visibly different angles of repose with Table 2's values).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum TangentialModel {
     /// Spring with history; the cap applies to the spring alone and the dashpot is added
     /// only while the contact sticks (LIGGGHTS 3.8 `tangential history`).
@@ -24,6 +25,7 @@ pub enum TangentialModel {
 /// contact's dashpot pulls harder than its spring pushes (F_n < 0: the particles are
 /// parting fast), which is where the readings of the codes part ways.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
 pub enum FrictionCapNormal {
     /// μ·max(F_n, 0): a pulling contact has no friction (friction needs compression).
     /// carve's default, kept so that results of earlier versions stand.

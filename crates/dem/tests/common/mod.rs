@@ -89,14 +89,9 @@ pub fn cloud(n: usize, s: f64, v: f64, seed: u64) -> Particles {
 /// A 23° slope's gravity (slope frame) with sleeping on or off.
 pub fn slope_config(sleep: bool) -> WorldConfig {
     let th = 23f64.to_radians();
-    WorldConfig {
-        gravity: DVec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos()),
-        sleep: carve_dem::SleepConfig {
-            enabled: sleep,
-            ..carve_dem::SleepConfig::default()
-        },
-        ..WorldConfig::default()
-    }
+    WorldConfig::default()
+        .with_gravity(DVec3::new(9.81 * th.sin(), 0.0, -9.81 * th.cos()))
+        .with_sleep(carve_dem::SleepConfig::default().with_enabled(sleep))
 }
 
 /// Materials "snow" (0), "base" (1) and "steel" (2): Table 2 between particles, base
