@@ -502,9 +502,14 @@ fn packing(sc: &Scenario, path: &Path) -> Result<(f64, f64, f64), String> {
         carve_scenario::apply_material(&mut bed, &folder.join(m))?;
     }
     let geom = sc.slope.geometry();
-    let (state, _) =
-        carve_bed::settled_state(&bed, &geom, geom.gravity(), Path::new("."), &mut |_| {})
-            .map_err(|e| e.to_string())?;
+    let (state, _) = carve_bed::settled_state(
+        &bed,
+        &geom,
+        geom.gravity(),
+        carve_scenario::bed_cache_root(),
+        &mut |_| {},
+    )
+    .map_err(|e| e.to_string())?;
     let r = bed.radius_m;
     let z: Vec<f64> = state.position[..bed.particles]
         .iter()

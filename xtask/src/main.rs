@@ -112,6 +112,7 @@ impl std::fmt::Display for Failure {
 }
 
 fn main() -> ExitCode {
+    carve_jobs::paths::install_cache_root();
     let (name, result) = match Task::parse() {
         Task::Bench(args) => ("bench", carve_jobs::bench::run(&args)),
         Task::Calibrate(args) => ("calibrate", carve_jobs::calibrate::run(&args)),

@@ -88,6 +88,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    carve_jobs::paths::install_cache_root();
     let cli = Cli::parse();
     match cli.command {
         Command::Board { args, threads } => on(threads, || board_cmd::run(&args)),

@@ -313,7 +313,7 @@ pub fn install(prepared: &mut Prepared, out: &Path, every_s: f64) -> Result<Hand
                 &massive,
                 &contact,
                 *board_contact,
-                Path::new("."),
+                carve_scenario::bed_cache_root(),
                 &mut |line| eprintln!("{line}"),
             )
             .map_err(|e| format!("{}: {e}", path.display()))?;

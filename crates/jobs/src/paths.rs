@@ -9,7 +9,9 @@
 //!   work from any folder.
 //! - The DEM bed cache: a scenario's `cache_dir` (default `.carve/beds`) is taken
 //!   relative to the shipped data root when it is relative, so every run of a bed shares
-//!   one cache wherever it is started ([`anchor_cache`]).
+//!   one cache wherever it is started: [`install_cache_root`] makes it the root of every
+//!   scenario the process prepares (the `carve` binary and `cargo xtask` call it first),
+//!   [`anchor_cache`] does it for a scenario a job reads itself.
 
 use std::path::{Path, PathBuf};
 
@@ -32,6 +34,14 @@ pub fn root() -> PathBuf {
 /// A shipped file or folder, `rel` relative to the shipped data root.
 pub fn shipped(rel: impl AsRef<Path>) -> PathBuf {
     root().join(rel)
+}
+
+/// Makes the data root the folder that every DEM scenario this process prepares takes a
+/// relative bed cache folder from ([`carve_scenario::set_bed_cache_root`]), so that
+/// `carve validate`, `calibrate`, `diagnose`, `synth` and `sweep` find the beds `carve
+/// run` finds, from any working directory.
+pub fn install_cache_root() {
+    carve_scenario::set_bed_cache_root(root());
 }
 
 /// Makes a DEM scenario's relative bed cache folder relative to the shipped data root

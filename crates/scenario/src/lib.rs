@@ -37,6 +37,8 @@ mod truth;
 pub use effects::{Drag, Effects, SpeedFriction};
 pub use error::ScenarioError;
 pub use friction_law::{FrictionLaw, FrictionLawSnow, FRICTION_LAW_SLIP_SPEED_M_S};
-pub use prepare::{apply_material, prepare_file, Prepared, REPORT_TIME_S};
+pub use prepare::{
+    apply_material, bed_cache_root, prepare_file, set_bed_cache_root, Prepared, REPORT_TIME_S,
+};
 pub use spec::{load, parse, Scenario, Slope, SnowModel, Start, MAX_OUTPUT_ROWS};
 pub use truth::{Scatter, Sensor};

@@ -59,6 +59,25 @@ impl std::fmt::Debug for Prepared {
     }
 }
 
+/// The folder that a DEM bed's relative `cache_dir` is taken from, set once per process
+/// ([`set_bed_cache_root`]).
+static BED_CACHE_ROOT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+
+/// Sets, for the whole process, the folder that a DEM bed's relative `cache_dir` is
+/// taken from when a scenario is prepared. The `carve` binary and `cargo xtask` set it
+/// to the data root (`$CARVE_HOME`, else the checkout), so that every command finds the
+/// same settled beds from any working directory. Only the first call takes effect; it
+/// returns whether this one did. Without a call, the working directory.
+pub fn set_bed_cache_root(root: PathBuf) -> bool {
+    BED_CACHE_ROOT.set(root).is_ok()
+}
+
+/// The folder a relative bed `cache_dir` is taken from ([`set_bed_cache_root`]; the
+/// working directory when it was never set).
+pub fn bed_cache_root() -> &'static Path {
+    BED_CACHE_ROOT.get_or_init(|| PathBuf::from("."))
+}
+
 /// Loads a scenario file and prepares it ([`crate::load`] then [`Scenario::prepare`]).
 pub fn prepare_file(path: &Path) -> Result<Prepared, ScenarioError> {
     let text = carve_io::read_text(path)?;
@@ -181,7 +200,7 @@ impl Scenario {
                         &massive,
                         &contact,
                         *board_contact,
-                        Path::new("."),
+                        bed_cache_root(),
                         &mut progress,
                     )
                     .map_err(bed_err)?,
