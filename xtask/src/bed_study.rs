@@ -416,7 +416,7 @@ fn run_into(
     }
     let text = ron::ser::to_string_pretty(&written, ron::ser::PrettyConfig::default())
         .map_err(|e| e.to_string())?;
-    std::fs::write(dir.join("scenario.ron"), text + "\n").map_err(|e| e.to_string())?;
+    carve_io::write_atomic(dir.join("scenario.ron"), text + "\n").map_err(|e| e.to_string())?;
 
     let t0 = Instant::now();
     let mut prepared = sc.prepare(&path).map_err(|e| e.to_string())?;
@@ -459,9 +459,10 @@ fn run_into(
         .map(|s| (s.state.origin.x, s.state.origin.y))
         .collect();
     let csv = dir.join("timeseries.csv");
-    let mut f = std::io::BufWriter::new(std::fs::File::create(&csv).map_err(|e| e.to_string())?);
-    carve_scenario::output::write_timeseries(&mut f, &result).map_err(|e| e.to_string())?;
-    drop(f);
+    let mut f = carve_io::AtomicFile::create(&csv).map_err(|e| e.to_string())?;
+    carve_scenario::output::write_timeseries(&mut f, &result)
+        .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+    f.commit().map_err(|e| e.to_string())?;
     prepared
         .snow
         .write_outputs(&dir, &path_xy)
@@ -482,7 +483,7 @@ fn run_into(
         .unwrap_or_default();
     row.groove_width_m = half_depth_width(&row.depth_by_offset);
     let summary = carve_scenario::output::summary(&prepared, &result, row.run_wall_s);
-    std::fs::write(
+    carve_io::write_atomic(
         dir.join("summary.json"),
         serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n",
     )
@@ -689,11 +690,7 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
         );
     }
     let write = |name: &str, text: String| {
-        let p = out.join(name);
-        let tmp = out.join(format!(".{name}.tmp"));
-        std::fs::write(&tmp, text)
-            .and_then(|()| std::fs::rename(&tmp, &p))
-            .map_err(|e| format!("cannot write {}: {e}", p.display()))
+        carve_io::write_atomic(out.join(name), text).map_err(|e| e.to_string())
     };
     write("study.md", md)?;
     write("study.csv", csv)?;

@@ -56,7 +56,7 @@ pub fn write_points(
             let _ = writeln!(s, "{:e} {:e} {:e}", x.x, x.y, x.z);
         }
     }
-    std::fs::write(path, s)
+    carve_io::write_atomic(path, s).map_err(io::Error::other)
 }
 
 /// Writes the particles as VTK polydata: radius, id, velocity, force, angular velocity.
@@ -90,7 +90,7 @@ pub fn write_body(path: &Path, b: &RigidBody) -> io::Result<()> {
     for tri in t {
         let _ = writeln!(s, "3 {} {} {}", tri[0], tri[1], tri[2]);
     }
-    std::fs::write(path, s)
+    carve_io::write_atomic(path, s).map_err(io::Error::other)
 }
 
 /// Writes snapshots every `interval` steps into a directory, numbered by step.

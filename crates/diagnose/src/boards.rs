@@ -960,7 +960,7 @@ pub fn write_boards_outputs(
     let mut files = Vec::new();
     let json = serde_json::to_string_pretty(d).map_err(|e| werr(dir, &e))?;
     let p = dir.join("report.json");
-    std::fs::write(&p, json).map_err(|e| werr(&p, &e))?;
+    carve_io::write_atomic(&p, json).map_err(|e| werr(&p, &e))?;
     files.push(p);
     let mut md = format!(
         "# carve diagnose: {} boards at once\n\n**Verdict:** {}\n\n",
@@ -1024,13 +1024,13 @@ pub fn write_boards_outputs(
         d.simulations
     ));
     let p = dir.join("report.md");
-    std::fs::write(&p, md).map_err(|e| werr(&p, &e))?;
+    carve_io::write_atomic(&p, md).map_err(|e| werr(&p, &e))?;
     files.push(p);
     for (b, s) in d.boards.iter().zip(&d.refitted) {
         let text = ron::ser::to_string_pretty(s, ron::ser::PrettyConfig::default())
             .map_err(|e| werr(dir, &e))?;
         let p = dir.join(format!("refitted-{}.ron", b.name));
-        std::fs::write(&p, text).map_err(|e| werr(&p, &e))?;
+        carve_io::write_atomic(&p, text).map_err(|e| werr(&p, &e))?;
         files.push(p);
     }
     Ok(files)

@@ -321,7 +321,7 @@ pub fn write_outputs(d: &Diagnosis, out: &Path) -> Result<Vec<PathBuf>, Diagnose
     let mut files = Vec::new();
     let mut write = |name: &str, text: String| -> Result<(), DiagnoseError> {
         let p = out.join(name);
-        std::fs::write(&p, text).map_err(|e| err(&p, &e))?;
+        carve_io::write_atomic(&p, text).map_err(|e| err(&p, &e))?;
         files.push(p);
         Ok(())
     };

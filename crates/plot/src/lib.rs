@@ -30,6 +30,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use image::ImageEncoder;
 use plotters::coord::Shift;
 use plotters::element::{Circle, ErrorBar, PathElement, Polygon, Rectangle, TriangleMarker};
 use plotters::prelude::{
@@ -82,6 +83,9 @@ pub enum PlotError {
         /// What plotters reported.
         message: String,
     },
+    /// The finished file could not be put in place (the message names the file).
+    #[error(transparent)]
+    Write(#[from] carve_io::WriteError),
 }
 
 /// An sRGB colour.
@@ -791,18 +795,37 @@ impl Figure {
         }
     }
 
-    /// Writes the figure as PNG.
+    /// Writes the figure as PNG, atomically (`carve_io::write_atomic`): an interrupted
+    /// or failed write never leaves a partial image under `path`.
     pub fn save_png(&self, path: &Path) -> Result<(), PlotError> {
         self.validate()?;
-        let root = BitMapBackend::new(path, self.size()).into_drawing_area();
-        self.draw(root, path)
+        let (w, h) = self.size();
+        let mut rgb = vec![0u8; w as usize * h as usize * 3];
+        {
+            let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+            self.draw(root, path)?;
+        }
+        let mut png = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut png)
+            .write_image(&rgb, w, h, image::ColorType::Rgb8)
+            .map_err(|e| PlotError::Draw {
+                path: path.to_path_buf(),
+                message: format!("PNG encoding: {e}"),
+            })?;
+        Ok(carve_io::write_atomic(path, png)?)
     }
 
-    /// Writes the figure as SVG (text stays text, so labels are searchable).
+    /// Writes the figure as SVG (text stays text, so labels are searchable), atomically
+    /// like [`Figure::save_png`].
     pub fn save_svg(&self, path: &Path) -> Result<(), PlotError> {
-        self.validate()?;
-        let root = SVGBackend::new(path, self.size()).into_drawing_area();
-        self.draw(root, path)
+        let s = self.to_svg_string().map_err(|e| match e {
+            PlotError::Draw { message, .. } => PlotError::Draw {
+                path: path.to_path_buf(),
+                message,
+            },
+            other => other,
+        })?;
+        Ok(carve_io::write_atomic(path, s)?)
     }
 
     /// The figure as an SVG document in a string.

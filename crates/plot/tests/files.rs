@@ -113,6 +113,12 @@ fn chart_png_and_svg() {
     fig.save(&d.join("a.png")).unwrap();
     fig.save(&d.join("a.svg")).unwrap();
     check_png(&d.join("a.png"));
+    let mut names: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["a.png", "a.svg"], "no temporary file is left");
     let svg = std::fs::read_to_string(d.join("a.svg")).unwrap();
     assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(100)]);
     for text in [
@@ -164,8 +170,24 @@ fn bad_input_is_an_error_not_a_panic() {
         .line("l", vec![(f64::NAN, 1.0)], Rgb::BLUE)
         .x_range(f64::NAN, 1.0);
     Figure::single(nan).to_svg_string().unwrap();
-    // An unwritable path is a Draw error.
+    // An unwritable path is a write error that names the file.
     let r = Figure::single(sample_chart()).save(&d.join("missing-dir").join("a.png"));
-    assert!(matches!(r, Err(PlotError::Draw { .. })), "{r:?}");
+    match r {
+        Err(PlotError::Write(e)) => assert!(e.path.ends_with("missing-dir/a.png"), "{e}"),
+        other => panic!("{other:?}"),
+    }
+    // A figure that fails while drawing leaves no file, whole or partial, and no
+    // temporary file: the image is written under a temporary name and renamed at the end.
+    let bad_band = Chart::new("x").band("b", vec![0.0, 1.0], vec![0.0], vec![1.0, 2.0], Rgb::GREY);
+    for name in ["b.png", "b.svg"] {
+        let r = Figure::single(bad_band.clone()).save(&d.join(name));
+        assert!(matches!(r, Err(PlotError::Data { .. })), "{r:?}");
+    }
+    assert_eq!(
+        std::fs::read_dir(&d).unwrap().count(),
+        0,
+        "nothing left in {}",
+        d.display()
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
