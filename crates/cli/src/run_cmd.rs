@@ -202,7 +202,9 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
                 p.t, p.speed
             ));
         };
-        let mut control = |k: u64, snapshot: &dyn Fn() -> carve_ride::LoopState| {
+        let mut control = |k: u64,
+                           snapshot: &dyn Fn() -> carve_ride::LoopState,
+                           _snow: &mut dyn carve_ride::Snow| {
             let stop = args.stop_after_steps == Some(k);
             let due = checkpoint_every
                 .is_some_and(|every| last_checkpoint.elapsed().as_secs_f64() >= every);

@@ -28,8 +28,8 @@ pub use error::RideError;
 pub use loop_state::{LoopState, LoopStateError, LOOP_STATE_VERSION};
 pub use posture::{orientation_from_angles, wrap_angle, Posture};
 pub use run::{
-    run, run_controlled, Control, EndReason, Progress, RunConfig, RunOutcome, RunResult, Sample,
-    SlopeBounds, StartState,
+    run, run_controlled, Control, EndReason, Progress, RunConfig, RunControl, RunOutcome,
+    RunResult, Sample, SlopeBounds, StartState,
 };
 pub use slope::{Slope, STANDARD_GRAVITY_M_S2};
 pub use snow::{stable_step_limit, Snow, SnowError, StableStep};

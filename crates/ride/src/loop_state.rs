@@ -348,7 +348,7 @@ mod tests {
                 &cfg,
                 resume.take(),
                 &mut |_| {},
-                &mut |k, _| {
+                &mut |k, _, _| {
                     if k == stop {
                         Control::Stop
                     } else {
@@ -373,7 +373,7 @@ mod tests {
             &cfg,
             resume,
             &mut |_| {},
-            &mut |_, _| Control::Continue,
+            &mut |_, _, _| Control::Continue,
         )
         .unwrap();
         let RunOutcome::Finished(r) = rest else {
@@ -383,6 +383,97 @@ mod tests {
         assert_eq!(r, whole);
         let bits = |r: &crate::RunResult| r.samples.iter().map(|s| s.bits()).collect::<Vec<_>>();
         assert_eq!(bits(&r), bits(&whole));
+    }
+
+    /// A snow with memory: the vertical spring's rest height creeps down with the load
+    /// (a plastic sinkage integrated each step), so a continuation needs its state.
+    #[derive(Default)]
+    struct Creep {
+        sunk_m: f64,
+    }
+
+    impl Snow for Creep {
+        fn name(&self) -> &str {
+            "creep"
+        }
+        fn max_stable_step(&self, _: &RigidBody, _: DVec3) -> StableStep {
+            StableStep {
+                dt_max: 1.0,
+                reason: String::new(),
+            }
+        }
+        fn step(&mut self, s: &BoardState, dt: f64) -> Result<Wrench, SnowError> {
+            let f = (-2000.0 * (s.origin.z + self.sunk_m) - 5.0 * s.velocity.z).max(0.0);
+            self.sunk_m += dt * 1e-4 * f;
+            Ok(Wrench {
+                force: DVec3::new(0.0, 0.0, f),
+                moment: -0.5 * s.angular_velocity,
+            })
+        }
+        fn save_state(&self) -> Option<Vec<u8>> {
+            Some(self.sunk_m.to_bits().to_le_bytes().to_vec())
+        }
+        fn restore_state(&mut self, bytes: &[u8]) -> Result<(), SnowError> {
+            let b: [u8; 8] = bytes
+                .try_into()
+                .map_err(|_| SnowError("field `sunk_m`: not 8 bytes".into()))?;
+            self.sunk_m = f64::from_bits(u64::from_le_bytes(b));
+            Ok(())
+        }
+    }
+
+    /// A stateful snow saved through [`Snow::save_state`] at the stop and restored into
+    /// a fresh model continues bit for bit; a fresh model without its state does not
+    /// (so the test sees a missing restore).
+    #[test]
+    fn stateful_snow_continues_through_its_saved_state() {
+        let (body, start, cfg) = setup();
+        let whole = run(&body, &mut Creep::default(), &start, &cfg, &mut |_| {}).unwrap();
+        let mut saved = None;
+        let out = run_controlled(
+            &body,
+            &mut Creep::default(),
+            &start,
+            &cfg,
+            None,
+            &mut |_| {},
+            &mut |k, _, snow| {
+                if k == 220 {
+                    saved = snow.save_state();
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            },
+        )
+        .unwrap();
+        let RunOutcome::Stopped(s) = out else {
+            panic!("did not stop")
+        };
+        let saved = saved.expect("a stateful snow saves its state");
+        let finish = |snow: &mut Creep| match run_controlled(
+            &body,
+            snow,
+            &start,
+            &cfg,
+            Some(s.clone()),
+            &mut |_| {},
+            &mut |_, _, _| Control::Continue,
+        )
+        .unwrap()
+        {
+            RunOutcome::Finished(r) => r,
+            RunOutcome::Stopped(_) => panic!("did not finish"),
+        };
+        let mut restored = Creep::default();
+        restored.restore_state(&saved).unwrap();
+        assert_eq!(finish(&mut restored), whole);
+        assert_ne!(finish(&mut Creep::default()), whole, "the state matters");
+        assert!(Creep::default().restore_state(&saved[..5]).is_err());
+        // A stateless model accepts only the empty state.
+        assert!(Rocker.save_state().is_none());
+        assert!(Rocker.restore_state(&[]).is_ok());
+        assert!(Rocker.restore_state(&saved).is_err());
     }
 
     /// Truncated, extended or altered bytes are refused, naming the field.
@@ -396,7 +487,7 @@ mod tests {
             &cfg,
             None,
             &mut |_| {},
-            &mut |k, _| {
+            &mut |k, _, _| {
                 if k == 40 {
                     Control::Stop
                 } else {

@@ -201,7 +201,7 @@ pub fn run(
     cfg: &RunConfig,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<RunResult, RideError> {
-    match run_controlled(body, snow, start, cfg, None, progress, &mut |_, _| {
+    match run_controlled(body, snow, start, cfg, None, progress, &mut |_, _, _| {
         Control::Continue
     })? {
         RunOutcome::Finished(r) => Ok(r),
@@ -222,6 +222,10 @@ pub enum Control {
     Stop,
 }
 
+/// [`run_controlled`]'s `control`, asked after every step: the step count, a function
+/// that builds the loop's state there, and the snow model at the same step.
+pub type RunControl<'a> = dyn FnMut(u64, &dyn Fn() -> LoopState, &mut dyn Snow) -> Control + 'a;
+
 /// How a [`run_controlled`] run ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunOutcome {
@@ -234,11 +238,13 @@ pub enum RunOutcome {
 
 /// [`run`], continuing from `resume` (a [`LoopState`] taken from a run of the same
 /// scenario, with `snow` restored to the same step; settling is then skipped) and
-/// asking `control` after every step whether to go on. `control` gets the step count
-/// and a function that builds the loop's state at that point (for a checkpoint; it
-/// copies the samples, so call it only when a checkpoint is due). With a control that
-/// always continues it is [`run`], bit for bit; a run stopped and resumed gives the
-/// same samples, bit for bit, as one that was not.
+/// asking `control` after every step whether to go on. `control` gets the step count,
+/// a function that builds the loop's state at that point (for a checkpoint; it copies
+/// the samples, so call it only when a checkpoint is due) and the snow model at the
+/// same step, for saving its state ([`Snow::save_state`]) and telling it where the
+/// checkpoint went ([`Snow::checkpoint_written`]); the control must not step it. With
+/// a control that always continues it is [`run`], bit for bit; a run stopped and
+/// resumed gives the same samples, bit for bit, as one that was not.
 pub fn run_controlled(
     body: &RigidBody,
     snow: &mut dyn Snow,
@@ -246,7 +252,7 @@ pub fn run_controlled(
     cfg: &RunConfig,
     resume: Option<LoopState>,
     progress: &mut dyn FnMut(&Progress),
-    control: &mut dyn FnMut(u64, &dyn Fn() -> LoopState) -> Control,
+    control: &mut RunControl<'_>,
 ) -> Result<RunOutcome, RideError> {
     check_positive("dt", cfg.dt)?;
     check_positive("duration", cfg.duration)?;
@@ -421,7 +427,7 @@ pub fn run_controlled(
             max_abs_attack,
             start_pose: pose,
         };
-        if control(k, &snapshot) == Control::Stop {
+        if control(k, &snapshot, &mut *snow) == Control::Stop {
             return Ok(RunOutcome::Stopped(snapshot()));
         }
     }

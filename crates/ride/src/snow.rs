@@ -72,6 +72,43 @@ pub trait Snow: Send {
         let _ = (dir, path_xy);
         Ok(Vec::new())
     }
+
+    /// The model's own state between two steps, as bytes that [`Snow::restore_state`]
+    /// of a model built the same way (same scenario) turns back into this state, so
+    /// that the run continues bit for bit (for checkpoints).
+    ///
+    /// `None` (the default) when the model has no state it can save: either it keeps
+    /// none (its wrench depends on the board's state alone, as the linear spring model
+    /// without a hardness) or saving it is not supported. The caller, which knows the
+    /// scenario, tells the two apart.
+    fn save_state(&self) -> Option<Vec<u8>> {
+        None
+    }
+
+    /// Restores a state taken by [`Snow::save_state`] from a model built the same way,
+    /// before a continued run's first step (settling is not repeated). On an error the
+    /// model is unchanged; the message names the field that could not be used.
+    ///
+    /// The default, for a model without state, accepts only the empty state.
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), SnowError> {
+        if bytes.is_empty() {
+            Ok(())
+        } else {
+            Err(SnowError(format!(
+                "the {} snow model keeps no state, but {} bytes of it were given",
+                self.name(),
+                bytes.len()
+            )))
+        }
+    }
+
+    /// Tells the model that a checkpoint holding its state ([`Snow::save_state`]) was
+    /// written whole to `path` (or that a run resumed from it), so that a later failure
+    /// can name the last good checkpoint (the DEM bed's blow-up errors do). Default:
+    /// nothing.
+    fn checkpoint_written(&mut self, path: &std::path::Path) {
+        let _ = path;
+    }
 }
 
 /// Largest step of the run loop's semi-implicit Euler scheme for a linear system with
