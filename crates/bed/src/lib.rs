@@ -17,6 +17,7 @@ mod error;
 pub mod groove;
 mod material;
 mod snow;
+pub mod snow_state;
 mod spec;
 
 pub use build::{
@@ -27,4 +28,5 @@ pub use carve_ride::Slope;
 pub use error::{BedError, MaterialError};
 pub use material::SnowMaterial;
 pub use snow::{DemSnow, Placement};
+pub use snow_state::{DemSnowStateError, DEM_SNOW_STATE_VERSION};
 pub use spec::{Base, BedSpec, ContactSpec, Layout, SlopeGeometry, PAPER_PARTICLES};

@@ -10,6 +10,7 @@ use glam::DVec3;
 
 use crate::build::{self, Origin};
 use crate::error::BedError;
+use crate::snow_state::DemSnowStateError;
 use crate::spec::{BedSpec, Layout, SlopeGeometry};
 
 /// How the board is put down on the bed before the run (`docs/dem-bed.md`).
@@ -166,6 +167,52 @@ impl DemSnow {
         self.placement = p;
     }
 
+    /// The bed's state between two steps of a run, as bytes
+    /// ([`crate::snow_state`]'s layout): the solver's [`carve_dem::DemState`] (particles,
+    /// the board body, every contact history, sleep flags, time, steps) and what
+    /// [`Snow::settle`] set and the groove outputs read (the released positions, the
+    /// placement's sink and note). [`DemSnow::restore`] of a bed built from the same
+    /// scenario continues the run bit for bit.
+    pub fn save(&self) -> Vec<u8> {
+        crate::snow_state::encode(
+            &self.world.state(),
+            &self.released,
+            self.placement_sink,
+            self.placement_note.as_deref(),
+        )
+    }
+
+    /// Restores a state taken by [`DemSnow::save`] from a bed built from the same
+    /// scenario (same particles, walls and board). Checks everything first; on an error
+    /// the bed is unchanged and the error names the field.
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), DemSnowStateError> {
+        let saved = crate::snow_state::decode(bytes)?;
+        let n = self.world.particles().len();
+        if saved.released.len() != n {
+            return Err(DemSnowStateError {
+                field: "released".into(),
+                offset: 0,
+                message: format!(
+                    "{} positions, the bed has {n} particles (not the bed it was saved from)",
+                    saved.released.len()
+                ),
+            });
+        }
+        // World::restore checks the solver state against this world and leaves it
+        // unchanged when it does not fit, so nothing below runs half-way.
+        self.world
+            .restore(&saved.dem)
+            .map_err(|e| DemSnowStateError {
+                field: "dem_state".into(),
+                offset: 0,
+                message: e.to_string(),
+            })?;
+        self.released = saved.released;
+        self.placement_sink = saved.placement_sink_m;
+        self.placement_note = saved.placement_note;
+        Ok(())
+    }
+
     fn set_board(&mut self, state: &BoardState) -> Result<(), SnowError> {
         let b = self
             .world
@@ -280,6 +327,20 @@ impl Snow for DemSnow {
 
     fn write_outputs(&self, dir: &Path, path_xy: &[(f64, f64)]) -> Result<Vec<PathBuf>, SnowError> {
         crate::groove::write_outputs(self, dir, path_xy).map_err(|e| SnowError(e.to_string()))
+    }
+
+    fn save_state(&self) -> Option<Vec<u8>> {
+        Some(self.save())
+    }
+
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), SnowError> {
+        self.restore(bytes).map_err(|e| SnowError(e.to_string()))
+    }
+
+    /// Remembers `path` in the world, whose blow-up errors name it as the last good
+    /// checkpoint to go back to.
+    fn checkpoint_written(&mut self, path: &Path) {
+        self.world.set_last_checkpoint(Some(path.to_path_buf()));
     }
 
     fn max_stable_step(&self, _body: &RigidBody, _gravity: DVec3) -> StableStep {

@@ -164,4 +164,18 @@ impl Snow for FrictionLawSnow {
     ) -> Result<Vec<std::path::PathBuf>, SnowError> {
         self.inner.write_outputs(dir, path_xy)
     }
+
+    // The law itself keeps no state (its force depends on the board's state and the
+    // inner model's force alone): the state is the inner model's.
+    fn save_state(&self) -> Option<Vec<u8>> {
+        self.inner.save_state()
+    }
+
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), SnowError> {
+        self.inner.restore_state(bytes)
+    }
+
+    fn checkpoint_written(&mut self, path: &std::path::Path) {
+        self.inner.checkpoint_written(path)
+    }
 }

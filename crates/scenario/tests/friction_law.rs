@@ -181,3 +181,65 @@ fn off_is_bit_identical_and_on_moves_the_run_as_the_law_says() {
     let lost = x0 - xs;
     assert!(lost > 0.1 * bound && lost < bound, "{lost} vs {bound}");
 }
+
+/// The law keeps no state of its own: saving, restoring and the checkpoint notice go
+/// to the wrapped model (the DEM bed's state must reach a checkpoint through it).
+#[test]
+fn the_wrapper_forwards_the_inner_state() {
+    use carve_ride::Snow;
+    use std::sync::{Arc, Mutex};
+    #[derive(Default)]
+    struct Seen {
+        restored: Vec<u8>,
+        checkpoint: Option<PathBuf>,
+    }
+    struct Memory(Arc<Mutex<Seen>>);
+    impl Snow for Memory {
+        fn name(&self) -> &str {
+            "memory"
+        }
+        fn max_stable_step(&self, _: &carve_ride::RigidBody, _: DVec3) -> carve_ride::StableStep {
+            carve_ride::StableStep {
+                dt_max: f64::INFINITY,
+                reason: String::new(),
+            }
+        }
+        fn step(
+            &mut self,
+            _: &carve_ride::BoardState,
+            _: f64,
+        ) -> Result<carve_ride::Wrench, carve_ride::SnowError> {
+            Ok(carve_ride::Wrench::default())
+        }
+        fn save_state(&self) -> Option<Vec<u8>> {
+            Some(vec![1, 2, 3])
+        }
+        fn restore_state(&mut self, bytes: &[u8]) -> Result<(), carve_ride::SnowError> {
+            if bytes.len() != 3 {
+                return Err(carve_ride::SnowError("field `all`: not 3 bytes".into()));
+            }
+            self.0.lock().unwrap().restored = bytes.to_vec();
+            Ok(())
+        }
+        fn checkpoint_written(&mut self, path: &Path) {
+            self.0.lock().unwrap().checkpoint = Some(path.to_path_buf());
+        }
+    }
+    let seen = Arc::new(Mutex::new(Seen::default()));
+    let law = FrictionLaw {
+        static_excess: 0.05,
+        ..FrictionLaw::default()
+    };
+    let mut snow = FrictionLawSnow::new(Box::new(Memory(seen.clone())), law, 0.122);
+    assert_eq!(snow.save_state(), Some(vec![1, 2, 3]));
+    snow.restore_state(&[4, 5, 6]).unwrap();
+    let e = snow.restore_state(&[4]).unwrap_err();
+    assert!(e.to_string().contains("field `all`"), "{e}");
+    snow.checkpoint_written(Path::new("out/checkpoint.bin"));
+    let seen = seen.lock().unwrap();
+    assert_eq!(seen.restored, vec![4, 5, 6]);
+    assert_eq!(
+        seen.checkpoint.as_deref(),
+        Some(Path::new("out/checkpoint.bin"))
+    );
+}
