@@ -14,6 +14,8 @@ use carve_ride::LoopState;
 pub const FILE_NAME: &str = "checkpoint.bin";
 
 const MAGIC: &[u8; 8] = b"CARVECKP";
+/// Still 1 with the DEM kind added: the layout did not change, and a carve that predates
+/// the kind refuses it by name (field `snow_kind`) instead of misreading it.
 const VERSION: u32 = 1;
 
 /// What the snow part of a checkpoint holds.
@@ -22,6 +24,10 @@ pub enum SnowStateKind {
     /// The snow model keeps no state between steps (the linear spring model without a
     /// hardness): its wrench depends on the board's state alone, so nothing is saved.
     Stateless = 0,
+    /// The DEM bed: the bytes of [`carve_ride::Snow::save_state`] of a
+    /// [`carve_bed::DemSnow`] (its layout in `carve_bed::snow_state`: the solver's
+    /// `DemState`, the released positions, the placement's sink and note).
+    Dem = 1,
 }
 
 /// A checkpoint's contents.
@@ -33,7 +39,9 @@ pub struct Checkpoint {
     pub wall_s: f64,
     /// The snow state's kind.
     pub snow_kind: SnowStateKind,
-    /// The snow model's state (empty for [`SnowStateKind::Stateless`]).
+    /// The snow model's state (empty for [`SnowStateKind::Stateless`]; for
+    /// [`SnowStateKind::Dem`], the bed's own layout, restored by
+    /// [`carve_ride::Snow::restore_state`], which checks it field by field).
     pub snow: Vec<u8>,
     /// The run loop's state.
     pub run: LoopState,
@@ -181,6 +189,7 @@ impl Checkpoint {
         let wall_s = f64::from_bits(u64_of(take("wall_s", 8)?));
         let snow_kind = match take("snow_kind", 1)?[0] {
             0 => SnowStateKind::Stateless,
+            1 => SnowStateKind::Dem,
             k => return Err(damaged("snow_kind", format!("unknown kind {k}"))),
         };
         let n = u64_of(take("snow_len", 8)?);
@@ -225,10 +234,6 @@ pub fn snow_state_kind(scenario: &carve_scenario::Scenario) -> Result<SnowStateK
              does not expose for saving yet"
                 .into(),
         ),
-        _ => Err(
-            "the DEM bed's particle state cannot be restored into carve-bed's \
-                  DemSnow yet (it exposes its World read-only)"
-                .into(),
-        ),
+        carve_scenario::SnowModel::Dem { .. } => Ok(SnowStateKind::Dem),
     }
 }

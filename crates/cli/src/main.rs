@@ -91,7 +91,23 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Board { args, threads } => on(threads, || board_cmd::run(&args)),
-        Command::Run(args) => on(args.threads, || run_cmd::run(&args)),
+        Command::Run(args) => {
+            let result = args
+                .threads
+                .install(|| run_cmd::run(&args).map_err(Failure::Command));
+            // A run stopped by Ctrl-C (with its checkpoint) ends as a process ended by
+            // SIGINT does, 128 + 2, so scripts see it was not finished.
+            let interrupted = matches!(
+                result,
+                Err(Failure::Command(run_cmd::RunCmdError::Interrupted { .. }))
+            );
+            let code = finish(result);
+            if interrupted {
+                ExitCode::from(130)
+            } else {
+                code
+            }
+        }
         Command::Synth { args, threads } => on(threads, || synth_cmd::run(&args)),
         Command::Diagnose { args, threads } => on(threads, || diagnose_cmd::run(&args)),
         Command::Validate(args) => finish(carve_jobs::validate::run(&args)),

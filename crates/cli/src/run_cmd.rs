@@ -1,9 +1,13 @@
 //! `carve run SCENARIO --out DIR`: runs a scenario and writes `timeseries.csv` and
 //! `summary.json` (`docs/outputs.md`), with a progress bar on stderr; with
-//! `--vtk-every S` also a ParaView time series (`crate::vtk_series`).
+//! `--vtk-every S` also a ParaView time series (`crate::vtk_series`); with
+//! `--checkpoint-every S` / `--resume`, checkpoints and their continuation
+//! (`crate::checkpoint`), and Ctrl-C stops a run with a checkpoint.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use crate::output::io_err;
 use std::time::Instant;
@@ -30,8 +34,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "S", value_parser = positive_seconds)]
     pub vtk_every: Option<f64>,
     /// Write `DIR/checkpoint.bin` every S seconds of wall time (atomically), so that
-    /// `--resume` can continue the run; 0 turns checkpoints off. The file is removed
-    /// when the run completes (docs/outputs.md).
+    /// `--resume` can continue the run; 0 turns the periodic ones off (Ctrl-C still
+    /// writes one). The file is removed when the run completes (docs/outputs.md).
     #[arg(long, value_name = "S", default_value_t = 60.0, value_parser = seconds_or_zero)]
     pub checkpoint_every: f64,
     /// Continue the run from `DIR/checkpoint.bin` (same scenario, same `--out`); the
@@ -89,6 +93,24 @@ pub enum RunCmdError {
     /// A checkpoint could not be written, read or used (the message names the file).
     #[error(transparent)]
     Checkpoint(#[from] crate::checkpoint::CheckpointError),
+    /// Ctrl-C stopped the run after a step; its checkpoint was written whole.
+    #[error(
+        "interrupted after step {step} (t = {t_s} s): checkpoint {} written ({bytes} bytes); \
+         continue with: {command}",
+        checkpoint.display()
+    )]
+    Interrupted {
+        /// The steps done.
+        step: u64,
+        /// Simulated time reached, s.
+        t_s: f64,
+        /// The checkpoint written.
+        checkpoint: PathBuf,
+        /// Its size, bytes.
+        bytes: usize,
+        /// The command that resumes the run.
+        command: String,
+    },
     /// Serialising the summary failed.
     #[error("summary.json: {0}")]
     Json(#[from] serde_json::Error),
@@ -140,6 +162,17 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
             }
             .into());
         }
+        // The snow's own state (the DEM bed's particles); settling is not repeated.
+        prepared
+            .snow
+            .restore_state(&c.snow)
+            .map_err(|e| CheckpointError::Damaged {
+                path: ckpt_path.clone(),
+                field: "snow",
+                message: e.to_string(),
+            })?;
+        // The checkpoint resumed from is the last good one until the next is written.
+        prepared.snow.checkpoint_written(&ckpt_path);
         eprintln!(
             "resuming {} from step {} (t = {} s)",
             ckpt_path.display(),
@@ -187,6 +220,27 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
     let mut checkpoint_err: Option<CheckpointError> = None;
     let mut written: Option<(u64, usize, f64)> = None;
     let snow_kind = kind.as_ref().ok().copied();
+    // Ctrl-C: only where a checkpoint can be written; elsewhere it ends the process as
+    // it always did.
+    let interrupted = match snow_kind {
+        Some(_) => install_interrupt(),
+        None => None,
+    };
+    if interrupted.is_some() {
+        eprintln!(
+            "checkpoint {}: {}; Ctrl-C stops after the current step and writes it",
+            ckpt_path.display(),
+            match checkpoint_every {
+                Some(every) => format!("every {every} s of wall time"),
+                None => "no periodic ones".to_string(),
+            }
+        );
+    }
+    let is_interrupted = || {
+        interrupted
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::SeqCst))
+    };
     let outcome = {
         let bar = &bar;
         let mut on_progress = |p: &carve_ride::Progress| {
@@ -204,17 +258,35 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
         };
         let mut control = |k: u64,
                            snapshot: &dyn Fn() -> carve_ride::LoopState,
-                           _snow: &mut dyn carve_ride::Snow| {
-            let stop = args.stop_after_steps == Some(k);
+                           snow: &mut dyn carve_ride::Snow| {
+            let stop = args.stop_after_steps == Some(k) || is_interrupted();
             let due = checkpoint_every
                 .is_some_and(|every| last_checkpoint.elapsed().as_secs_f64() >= every);
             if let (Some(snow_kind), true) = (snow_kind, stop || due) {
                 let t0 = Instant::now();
+                let snow_bytes = match snow_kind {
+                    crate::checkpoint::SnowStateKind::Stateless => Vec::new(),
+                    crate::checkpoint::SnowStateKind::Dem => match snow.save_state() {
+                        Some(b) => b,
+                        // A model that should have state but gives none: a checkpoint
+                        // without it would resume into a different run.
+                        None => {
+                            checkpoint_err = Some(CheckpointError::Unsupported {
+                                scenario: args.scenario.clone(),
+                                reason: format!(
+                                    "the {} snow model gave no state to save",
+                                    snow.name()
+                                ),
+                            });
+                            return carve_ride::Control::Stop;
+                        }
+                    },
+                };
                 let c = Checkpoint {
                     scenario_hash: hash,
                     wall_s: wall_before + started.elapsed().as_secs_f64(),
                     snow_kind,
-                    snow: Vec::new(),
+                    snow: snow_bytes,
                     run: snapshot(),
                 };
                 let bytes = c.to_bytes();
@@ -225,6 +297,8 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
                         return carve_ride::Control::Stop;
                     }
                 }
+                // A later blow-up of the DEM bed names this file.
+                snow.checkpoint_written(&ckpt_path);
                 last_checkpoint = Instant::now();
             }
             if stop {
@@ -255,17 +329,24 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
     let result = match outcome {
         carve_ride::RunOutcome::Finished(r) => r,
         carve_ride::RunOutcome::Stopped(state) => {
-            if let Some((_, bytes, write_s)) = written {
-                eprintln!(
-                    "stopped after step {} (t = {} s); checkpoint {} ({bytes} bytes, \
-                     written in {write_s:.4} s); continue with: carve run {} --out {} --resume",
-                    state.step,
-                    state.step as f64 * prepared.config.dt,
-                    ckpt_path.display(),
-                    args.scenario.display(),
-                    args.out.display()
-                );
+            let command = resume_command(args);
+            let t_s = state.step as f64 * prepared.config.dt;
+            let (_, bytes, write_s) = written.unwrap_or_default();
+            if is_interrupted() {
+                return Err(RunCmdError::Interrupted {
+                    step: state.step,
+                    t_s,
+                    checkpoint: ckpt_path,
+                    bytes,
+                    command,
+                });
             }
+            eprintln!(
+                "stopped after step {} (t = {t_s} s); checkpoint {} ({bytes} bytes, \
+                 written in {write_s:.4} s); continue with: {command}",
+                state.step,
+                ckpt_path.display(),
+            );
             return Ok(());
         }
     };
@@ -352,4 +433,81 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
         json_path.display()
     );
     Ok(())
+}
+
+/// Installs the Ctrl-C handler of a run that can be checkpointed: the first Ctrl-C sets
+/// the flag that the run loop's control reads after each step (it then writes a
+/// checkpoint and stops); a second quits at once, which leaves the last checkpoint whole
+/// (each is written under a temporary name and renamed). `None`, with a note, when the
+/// handler cannot be installed: the run goes on with the default Ctrl-C.
+fn install_interrupt() -> Option<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let seen = Arc::clone(&flag);
+    let set = ctrlc::set_handler(move || {
+        if seen.swap(true, Ordering::SeqCst) {
+            eprintln!("\ninterrupted again: quitting without a new checkpoint");
+            // The conventional status of a process ended by SIGINT (128 + 2).
+            std::process::exit(130);
+        }
+        // While the board is still being put down on the bed, the run's first step is
+        // the next one to end.
+        eprintln!(
+            "\ninterrupted: stopping with a checkpoint after the run's current step \
+             (Ctrl-C again quits at once)"
+        );
+    });
+    match set {
+        Ok(()) => Some(flag),
+        Err(e) => {
+            eprintln!("note: Ctrl-C will end the run without a checkpoint: {e}");
+            None
+        }
+    }
+}
+
+/// The command that resumes this run: the same scenario, `--out` and the options that
+/// change how it goes on (`--checkpoint-every`, `--threads`), with `--resume`; paths
+/// quoted for a POSIX shell where they need it.
+fn resume_command(args: &RunArgs) -> String {
+    let mut c = format!(
+        "carve run {} --out {} --resume",
+        shell_quote(&args.scenario),
+        shell_quote(&args.out)
+    );
+    // 60 is the flag's default (`RunArgs::checkpoint_every`).
+    if args.checkpoint_every != 60.0 {
+        c += &format!(" --checkpoint-every {}", args.checkpoint_every);
+    }
+    if let Some(n) = args.threads.threads {
+        c += &format!(" --threads {n}");
+    }
+    c
+}
+
+/// `p` as one word of a POSIX shell: as it is when it holds only characters no shell
+/// treats specially, else in single quotes (a quote inside as `'\''`).
+fn shell_quote(p: &Path) -> String {
+    let s = p.display().to_string();
+    let plain = !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-+:,@".contains(c));
+    if plain {
+        s
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Plain paths stay as they are; others are single-quoted, quotes inside escaped.
+    #[test]
+    fn paths_are_quoted_for_the_shell() {
+        assert_eq!(shell_quote(Path::new("out/r600-dem")), "out/r600-dem");
+        assert_eq!(shell_quote(Path::new("my runs/a")), "'my runs/a'");
+        assert_eq!(shell_quote(Path::new("it's")), "'it'\\''s'");
+        assert_eq!(shell_quote(Path::new("")), "''");
+    }
 }

@@ -1,6 +1,7 @@
-//! `carve run --checkpoint-every / --resume`: a run stopped at a chosen step and resumed
-//! writes the same bytes as one that was not (summary.json's `wall_s` aside); a
-//! checkpoint from another scenario, or a damaged one, is refused naming the file.
+//! `carve run --checkpoint-every / --resume`: a run stopped at a chosen step (or by
+//! Ctrl-C) and resumed writes the same bytes as one that was not (summary.json's
+//! `wall_s` aside), on the spring model and on the DEM bed; a checkpoint from another
+//! scenario, or a damaged one, is refused naming the file and the field.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -161,36 +162,217 @@ fn resume_refuses_a_changed_scenario_and_a_damaged_checkpoint() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The DEM bed cannot be checkpointed through carve-bed's API yet: asking for a
-/// stop/resume is refused up front, naming the scenario and the reason.
-#[test]
-fn dem_checkpoint_is_refused_with_the_reason() {
-    let dir = tmp("dem");
+/// A short copy of the reduced DEM scenario (R600 on the 0.4 m strip bed, whose settled
+/// bed the shared cache holds), run for `duration` seconds.
+fn short_dem(dir: &Path, duration: &str) -> PathBuf {
     let board = std::fs::canonicalize(root().join("scenarios/boards/r600.ron")).unwrap();
     let text = std::fs::read_to_string(root().join("scenarios/paper/r600-dem-quick.ron"))
         .unwrap()
         .replace(
             "\"../boards/r600.ron\"",
             &format!("{:?}", board.display().to_string()),
-        );
-    let scenario = dir.join("dem.ron");
-    std::fs::write(&scenario, text).unwrap();
-    for extra in [&["--resume"][..], &["--stop-after-steps", "10"][..]] {
-        let o = carve(&scenario, &dir.join("out"), extra);
+        )
+        .replace("duration_s: 0.85", &format!("duration_s: {duration}"));
+    assert!(text.contains(&format!("duration_s: {duration}")));
+    let p = dir.join("dem.ron");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Every output file of a finished run, by name, with summary.json's `wall_s` line
+/// taken out (the only field that may differ between a whole and a resumed run).
+fn outputs(out: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            let name = e.file_name().to_string_lossy().to_string();
+            let bytes = if name == "summary.json" {
+                summary_without_wall(out).into_bytes()
+            } else {
+                std::fs::read(e.path()).unwrap()
+            };
+            (name, bytes)
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// Asserts that two finished runs wrote the same files with the same bytes.
+fn assert_same_outputs(whole: &Path, other: &Path, what: &str) {
+    let (a, b) = (outputs(whole), outputs(other));
+    let names = |f: &[(String, Vec<u8>)]| f.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&a), names(&b), "{what}: the files written");
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert_eq!(x.len(), y.len(), "{what}: {name} lengths");
+        assert!(x == y, "{what}: {name} differs");
+    }
+}
+
+/// FNV-1a 64, the checkpoint's checksum.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// `ckpt` with its trailing checksum made to fit its contents again, so that a change
+/// inside reaches the reader of the field it is in.
+fn resealed(mut ckpt: Vec<u8>) -> Vec<u8> {
+    let n = ckpt.len() - 8;
+    let sum = fnv1a(&ckpt[..n]);
+    ckpt[n..].copy_from_slice(&sum.to_le_bytes());
+    ckpt
+}
+
+fn u64_at(b: &[u8], at: usize) -> usize {
+    u64::from_le_bytes(b[at..at + 8].try_into().unwrap()) as usize
+}
+
+/// A DEM run stopped twice and resumed, and one stopped by Ctrl-C (SIGINT to the child
+/// process) and resumed, write the uninterrupted run's files byte for byte (summary.json's
+/// `wall_s` aside): timeseries.csv, summary.json and the groove outputs, which read the
+/// bed's released positions and placement. A damaged DEM checkpoint is refused, naming
+/// the file and the field; a blow-up after a resume names the checkpoint.
+#[test]
+fn dem_run_stopped_interrupted_and_resumed_is_byte_identical() {
+    let dir = tmp("dem");
+    // 1,500 steps of riding at 10 us after the board is put down on the bed.
+    let scenario = short_dem(&dir, "0.015");
+    let whole = dir.join("whole");
+    ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
+    assert!(whole.join("groove.json").exists());
+
+    let parts = dir.join("parts");
+    let err = ok(&carve(&scenario, &parts, &["--stop-after-steps", "400"]));
+    assert!(err.contains("--resume"), "says how to resume: {err}");
+    let ckpt = parts.join("checkpoint.bin");
+    let good = std::fs::read(&ckpt).unwrap();
+    assert!(!parts.join("timeseries.csv").exists());
+    assert!(!parts.join("groove.json").exists());
+    ok(&carve(
+        &scenario,
+        &parts,
+        &["--resume", "--stop-after-steps", "1100"],
+    ));
+    let err = ok(&carve(&scenario, &parts, &["--resume"]));
+    assert!(err.contains("resuming"), "{err}");
+    assert!(!ckpt.exists(), "a completed run removes its checkpoint");
+    assert_same_outputs(&whole, &parts, "stopped twice and resumed");
+
+    // Damaged DEM checkpoints (the step-400 one), each refused naming the file and the
+    // field; nothing is written. The snow section starts after the magic, version,
+    // scenario hash, wall time, kind and length (37 bytes); in it the bed's magic and
+    // version (12), the solver state's length (8) and bytes, then the released positions.
+    let snow = 37;
+    assert_eq!(good[snow - 9], 1, "snow kind DEM");
+    let dem_len = u64_at(&good, snow + 12);
+    let released = snow + 20 + dem_len;
+    let mut in_solver = good.clone();
+    in_solver[snow + 20 + 28 + 100] ^= 0x04;
+    let mut nan = good.clone();
+    let at = released + 8 + 24 * 5 + 16;
+    nan[at..at + 8].copy_from_slice(&f64::NAN.to_bits().to_le_bytes());
+    let mut flipped = good.clone();
+    flipped[released + 50] ^= 0x01;
+    for (bytes, want) in [
+        (
+            resealed(in_solver),
+            &["field `snow`", "field `dem_state`", "checksum"][..],
+        ),
+        (
+            resealed(nan),
+            &["field `snow`", "field `released[5]`", "not finite"][..],
+        ),
+        (flipped, &["field `checksum`"][..]),
+    ] {
+        std::fs::write(&ckpt, &bytes).unwrap();
+        let o = carve(&scenario, &parts, &["--resume"]);
         assert!(!o.status.success());
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(
-            err.contains("dem.ron") && err.contains("checkpoints are not available"),
-            "{err}"
-        );
+        assert!(err.contains("checkpoint.bin: damaged checkpoint"), "{err}");
+        for w in want {
+            assert!(err.contains(w), "wants {w}: {err}");
+        }
     }
+    // A checkpoint that reads well but puts the board 10 mm into the bed (the run loop's
+    // board state, after the snow section: its version, step, then the origin's x, y,
+    // z): the bed blows up on the first step, and the error names the checkpoint it
+    // resumed from as the last good one.
+    let run = snow + u64_at(&good, snow - 8) + 8;
+    let z_at = run + 8 + 8 + 16;
+    let z = f64::from_le_bytes(good[z_at..z_at + 8].try_into().unwrap());
+    let mut sunk = good.clone();
+    sunk[z_at..z_at + 8].copy_from_slice(&(z - 0.01).to_le_bytes());
+    std::fs::write(&ckpt, resealed(sunk)).unwrap();
+    let o = carve(&scenario, &parts, &["--resume"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("blew up")
+            && err.contains(&format!("last good checkpoint: {}", ckpt.display())),
+        "{err}"
+    );
+    std::fs::remove_file(&ckpt).unwrap();
+
+    // Ctrl-C: once the run says Ctrl-C writes a checkpoint, SIGINT stops it after the
+    // current step with one, and it exits with 130 and the command that resumes it.
+    let int = dir.join("interrupted");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_carve"))
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            int.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        let n = std::io::BufRead::read_line(&mut stderr, &mut line).unwrap();
+        assert!(
+            n > 0,
+            "the run ended before it said Ctrl-C would stop it: {seen}"
+        );
+        seen += &line;
+        if line.contains("Ctrl-C stops after the current step") {
+            break;
+        }
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    std::io::Read::read_to_string(&mut stderr, &mut seen).unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{seen}");
+    assert!(seen.contains("interrupted after step"), "{seen}");
+    let resume = format!(
+        "continue with: carve run {} --out {} --resume",
+        scenario.display(),
+        int.display()
+    );
+    assert!(seen.contains(&resume), "{seen}");
+    assert!(int.join("checkpoint.bin").exists(), "{seen}");
+    assert!(!int.join("timeseries.csv").exists(), "{seen}");
+    ok(&carve(&scenario, &int, &["--resume"]));
+    assert_same_outputs(&whole, &int, "interrupted by Ctrl-C and resumed");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Measurement, run by hand (`cargo test -p carve --test run_resume -- --ignored
 /// --nocapture`): the size and write time of the DEM quick bed's solver state
-/// (`carve_dem::DemState`, what a DEM checkpoint would hold besides the run loop's
-/// state) after 20 ms of riding, with the board's contact histories in it.
+/// (`carve_dem::DemState`) and of the whole bed state a DEM checkpoint holds besides the
+/// run loop's (`carve_bed::DemSnow::save`: the solver state, the released positions, the
+/// placement) after 20 ms of riding, with the board's contact histories in it.
 #[test]
 #[ignore]
 fn dem_quick_state_size_and_write_time() {
@@ -250,11 +432,45 @@ fn dem_quick_state_size_and_write_time() {
     state.write(&file).unwrap();
     let write_s = t1.elapsed().as_secs_f64();
     let bytes = std::fs::metadata(&file).unwrap().len();
+    let t2 = std::time::Instant::now();
+    let saved = dem.save();
+    let save_s = t2.elapsed().as_secs_f64();
+    let t3 = std::time::Instant::now();
+    carve_io::write_atomic(dir.join("bed-state.bin"), &saved).unwrap();
+    let save_write_s = t3.elapsed().as_secs_f64();
     eprintln!(
-        "DEM quick bed after {} steps: {} particles, state {bytes} bytes, taken in \
-         {snap_s:.4} s, written (atomic, synced) in {write_s:.4} s",
+        "DEM quick bed after {} steps: {} particles, solver state {bytes} bytes, taken in \
+         {snap_s:.4} s, written (atomic, synced) in {write_s:.4} s; bed state {} bytes, \
+         taken and encoded in {save_s:.4} s, written in {save_write_s:.4} s",
         r.steps,
-        dem.world().particles().len()
+        dem.world().particles().len(),
+        saved.len()
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Run by hand (`cargo test -p carve --test run_resume -- --ignored --nocapture`; about
+/// a minute alone, two DEM runs of 0.805 s): the reduced DEM bed run past the 0.8 s
+/// report step, stopped before it and after it and resumed each time, writes the
+/// uninterrupted run's files byte for byte (the `*_at_0_8` values of summary.json come
+/// from the sample saved in the checkpoint).
+#[test]
+#[ignore]
+fn dem_run_resumed_past_the_report_step_is_byte_identical() {
+    let dir = tmp("dem-report");
+    let scenario = short_dem(&dir, "0.805");
+    let whole = dir.join("whole");
+    ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
+    let text = std::fs::read_to_string(whole.join("summary.json")).unwrap();
+    assert!(!text.contains("\"x_at_0_8_m\": null"), "{text}");
+    let parts = dir.join("parts");
+    ok(&carve(&scenario, &parts, &["--stop-after-steps", "40000"]));
+    ok(&carve(
+        &scenario,
+        &parts,
+        &["--resume", "--stop-after-steps", "80200"],
+    ));
+    ok(&carve(&scenario, &parts, &["--resume"]));
+    assert_same_outputs(&whole, &parts, "stopped before and after 0.8 s, resumed");
     let _ = std::fs::remove_dir_all(&dir);
 }
