@@ -4,16 +4,12 @@
 
 mod common;
 
-use std::sync::Arc;
-
 use carve_dem::lattice::hex_monolayer;
-use carve_dem::mesh::box_mesh;
 use carve_dem::{
-    DemError, DemState, MeshShape, ParticleSpec, Particles, PlaneWall, Renumbering, RigidBody,
-    World, WorldConfig,
+    DemError, DemState, ParticleSpec, Particles, PlaneWall, Renumbering, World, WorldConfig,
 };
 use common::*;
-use glam::{DMat3, DQuat, DVec3};
+use glam::DVec3;
 
 /// Two layers on a 23° slope leaning on a wall across its lower end, and a free block
 /// sliding and turning on them: pair, wall and body contacts with sheared springs. With
@@ -38,27 +34,7 @@ fn sheared_bed(sleep: bool) -> World {
         .unwrap();
     }
     let x_max = ps.position.iter().map(|x| x.x).fold(f64::MIN, f64::max);
-    let h = DVec3::new(0.02, 0.02, 0.01);
-    let (v, t) = box_mesh(h);
-    let shape = Arc::new(MeshShape::new(v, t, "block").unwrap());
-    let mass = 0.05;
-    let inertia = DMat3::from_diagonal(
-        DVec3::new(
-            h.y * h.y + h.z * h.z,
-            h.x * h.x + h.z * h.z,
-            h.x * h.x + h.y * h.y,
-        ) * (4.0 * mass / 3.0),
-    );
-    let block = RigidBody::free(
-        shape,
-        steel,
-        mass,
-        DVec3::ZERO,
-        inertia,
-        DVec3::new(0.1, 0.1, 0.5),
-        DQuat::IDENTITY,
-    )
-    .unwrap();
+    let block = sliding_block(steel, DVec3::new(0.1, 0.1, 0.5));
     let mut w = World::builder()
         .config(cfg)
         .materials(snow_base_steel())

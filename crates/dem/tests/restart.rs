@@ -5,16 +5,13 @@
 mod common;
 
 use std::path::Path;
-use std::sync::Arc;
 
 use carve_dem::lattice::hex_monolayer;
-use carve_dem::mesh::box_mesh;
 use carve_dem::{
-    ContactParams, DemState, MeshShape, ParticleSpec, Particles, PlaneWall, RigidBody,
-    StateFileError, World, WorldConfig,
+    ContactParams, DemState, ParticleSpec, Particles, PlaneWall, StateFileError, World, WorldConfig,
 };
 use common::*;
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DQuat, DVec3};
 use proptest::prelude::*;
 
 /// A monolayer on a 23° slope, a side wall across its lower end, sleeping on, and a free
@@ -40,27 +37,7 @@ fn bed() -> World {
         // The lower end: the bed leans on it.
         PlaneWall::new(DVec3::new(x_max + R, 0.0, 0.0), -DVec3::X, base).unwrap(),
     ];
-    let h = DVec3::new(0.02, 0.02, 0.01);
-    let (v, t) = box_mesh(h);
-    let shape = Arc::new(MeshShape::new(v, t, "block").unwrap());
-    let mass = 0.05;
-    let inertia = DMat3::from_diagonal(
-        DVec3::new(
-            h.y * h.y + h.z * h.z,
-            h.x * h.x + h.z * h.z,
-            h.x * h.x + h.y * h.y,
-        ) * (4.0 * mass / 3.0),
-    );
-    let block = RigidBody::free(
-        shape,
-        steel,
-        mass,
-        DVec3::ZERO,
-        inertia,
-        DVec3::new(0.1, 0.15, 0.5),
-        DQuat::IDENTITY,
-    )
-    .unwrap();
+    let block = sliding_block(steel, DVec3::new(0.1, 0.15, 0.5));
     World::new(cfg, m, ps, walls, vec![block]).unwrap()
 }
 

@@ -1,10 +1,14 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use std::sync::Arc;
+
+use carve_dem::mesh::box_mesh;
 use carve_dem::{
-    ContactParams, MaterialTable, ParticleSpec, Particles, PlaneWall, World, WorldConfig,
+    ContactParams, MaterialId, MaterialTable, MeshShape, ParticleSpec, Particles, PlaneWall,
+    RigidBody, World, WorldConfig,
 };
-use glam::DVec3;
+use glam::{DMat3, DQuat, DVec3};
 
 /// Table 2 particle radius (m) and mass (kg).
 pub const R: f64 = 7e-3;
@@ -107,4 +111,31 @@ pub fn snow_base_steel() -> MaterialTable {
     m.set_pair(snow, steel, ContactParams::paper_board())
         .unwrap();
     m
+}
+
+/// A free steel block (40 × 40 × 20 mm, 50 g, the box's own inertia) of material
+/// `material`, at rest at `at` (m), unrotated: the body the restart and edit tests slide
+/// down a bed.
+pub fn sliding_block(material: MaterialId, at: DVec3) -> RigidBody {
+    let h = DVec3::new(0.02, 0.02, 0.01);
+    let (v, t) = box_mesh(h);
+    let shape = Arc::new(MeshShape::new(v, t, "block").unwrap());
+    let mass = 0.05;
+    let inertia = DMat3::from_diagonal(
+        DVec3::new(
+            h.y * h.y + h.z * h.z,
+            h.x * h.x + h.z * h.z,
+            h.x * h.x + h.y * h.y,
+        ) * (4.0 * mass / 3.0),
+    );
+    RigidBody::free(
+        shape,
+        material,
+        mass,
+        DVec3::ZERO,
+        inertia,
+        at,
+        DQuat::IDENTITY,
+    )
+    .unwrap()
 }
