@@ -474,3 +474,148 @@ fn dem_run_resumed_past_the_report_step_is_byte_identical() {
     assert_same_outputs(&whole, &parts, "stopped before and after 0.8 s, resumed");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Kill times drawn from a seed: the instants differ from step to step of a run (and from
+/// machine to machine, since they are wall time), the schedule itself is reproducible.
+struct Lcg(u64);
+
+impl Lcg {
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn modified(p: &Path) -> Option<std::time::SystemTime> {
+    std::fs::metadata(p).ok()?.modified().ok()
+}
+
+/// Runs `scenario` into `out` with a checkpoint every `every` seconds of wall time,
+/// `kills` times killed outright (SIGKILL: no handler runs, a checkpoint may be cut in
+/// the middle of its write) and started again with `--resume`, then lets the last start
+/// finish. Each kill comes a random time (up to `2 × every`, from `rng`) after the
+/// process has written a checkpoint of its own, so every start makes progress. After
+/// every kill, each file under a final name must be whole: byte for byte the
+/// uninterrupted run's (`whole`), or absent. Returns the steps the runs were resumed at
+/// (from the resume line), which differ from kill to kill.
+fn killed_and_resumed(
+    scenario: &Path,
+    out: &Path,
+    whole: &Path,
+    every: &str,
+    kills: usize,
+    rng: &mut Lcg,
+) -> Vec<String> {
+    let ckpt = out.join("checkpoint.bin");
+    let finals = outputs(whole);
+    let mut resumed_at = Vec::new();
+    let start = |resume: bool| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_carve"));
+        cmd.arg("run")
+            .arg(scenario)
+            .arg("--out")
+            .arg(out)
+            .args(["--checkpoint-every", every])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped());
+        if resume {
+            cmd.arg("--resume");
+        }
+        cmd.spawn().unwrap()
+    };
+    let every_s: f64 = every.parse().unwrap();
+    for k in 0..kills {
+        if k > 0 && !ckpt.exists() {
+            break; // killed after it finished and removed its checkpoint
+        }
+        let before = modified(&ckpt);
+        let mut child = start(k > 0);
+        // Wait for a checkpoint written by this process, then a random while longer.
+        let t0 = std::time::Instant::now();
+        while modified(&ckpt) == before {
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "kill {k}: the run ended before it wrote a checkpoint"
+            );
+            assert!(
+                t0.elapsed().as_secs() < 50,
+                "kill {k}: no checkpoint in 50 s"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        std::thread::sleep(std::time::Duration::from_secs_f64(
+            2.0 * every_s * rng.unit(),
+        ));
+        if child.try_wait().unwrap().is_some() {
+            break; // it finished first: nothing left to kill
+        }
+        child.kill().unwrap(); // SIGKILL
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        if let Some(line) = err.lines().find(|l| l.contains("resuming")) {
+            resumed_at.push(line.to_string());
+        }
+        // Whole or absent, never cut: final names only ever receive complete files.
+        for (name, bytes) in outputs(out) {
+            if carve_io::is_temp_name(&name) || name == "checkpoint.bin" {
+                continue;
+            }
+            let want = finals.iter().find(|f| f.0 == name);
+            assert!(
+                want.is_some_and(|w| w.1 == bytes),
+                "kill {k}: {name} under its final name is not the finished file"
+            );
+        }
+    }
+    if ckpt.exists() {
+        let o = start(true).wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{err}");
+        if let Some(line) = err.lines().find(|l| l.contains("resuming")) {
+            resumed_at.push(line.to_string());
+        }
+    }
+    // A killed write can leave its hidden temporary file; it is never an output.
+    for e in std::fs::read_dir(out).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().to_string();
+        if carve_io::is_temp_name(&name) {
+            std::fs::remove_file(out.join(&name)).unwrap();
+        }
+    }
+    resumed_at
+}
+
+#[test]
+fn spring_run_killed_at_random_instants_and_resumed_is_byte_identical() {
+    let dir = tmp("spring-kill");
+    let scenario = short_spring(&dir);
+    let whole = dir.join("whole");
+    ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
+    let out = dir.join("killed");
+    let mut rng = Lcg(14);
+    let resumed = killed_and_resumed(&scenario, &out, &whole, "0.02", 4, &mut rng);
+    eprintln!("spring, resumed: {resumed:#?}");
+    assert!(resumed.len() >= 2, "resumed {resumed:?}");
+    assert_same_outputs(&whole, &out, "killed four times and resumed");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn dem_run_killed_at_random_instants_and_resumed_is_byte_identical() {
+    let dir = tmp("dem-kill");
+    // 1,500 steps of riding on the reduced bed after the board is put down on it.
+    let scenario = short_dem(&dir, "0.015");
+    let whole = dir.join("whole");
+    ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
+    let out = dir.join("killed");
+    let mut rng = Lcg(15);
+    let resumed = killed_and_resumed(&scenario, &out, &whole, "0.05", 3, &mut rng);
+    eprintln!("DEM, resumed: {resumed:#?}");
+    assert!(resumed.len() >= 2, "resumed {resumed:?}");
+    assert_same_outputs(&whole, &out, "killed three times and resumed");
+    let _ = std::fs::remove_dir_all(&dir);
+}
