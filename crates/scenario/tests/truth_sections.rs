@@ -60,3 +60,27 @@ fn bad_truth_fields_name_their_line() {
     let e = carve_scenario::parse(&bad, &p).unwrap_err().to_string();
     assert!(e.contains("lens"), "{e}");
 }
+
+#[test]
+fn dem_truth_scenarios_are_the_paper_dem_scenarios() {
+    // The DEM-made recordings (scenarios/recordings/dem-made) stand for the paper's DEM
+    // runs only if their truth is the shipped DEM scenario, field for field, plus the
+    // spring truths' rig and scatter (docs/diagnosis.md, "Across models").
+    for b in ["r600", "r1000", "rst"] {
+        let truth =
+            carve_scenario::load(&root().join(format!("scenarios/truth/{b}-dem-truth.ron")))
+                .unwrap();
+        let paper =
+            carve_scenario::load(&root().join(format!("scenarios/paper/{b}-dem.ron"))).unwrap();
+        let spring =
+            carve_scenario::load(&root().join(format!("scenarios/truth/{b}-spring-truth.ron")))
+                .unwrap();
+        assert_eq!(truth.sensor, spring.sensor, "{b}");
+        assert_eq!(truth.scatter, spring.scatter, "{b}");
+        let mut bare = truth.clone();
+        bare.sensor = None;
+        bare.scatter = None;
+        bare.name = paper.name.clone();
+        assert_eq!(bare, paper, "{b}");
+    }
+}
