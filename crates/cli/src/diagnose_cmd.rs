@@ -38,6 +38,12 @@ pub struct DiagnoseArgs {
     /// Significance level of the held-out test.
     #[arg(long, default_value_t = 0.01)]
     pub alpha: f64,
+    /// Measure the sinkage Z from the board's height at rest, as X and Y are: for
+    /// recordings whose snow surface is not at the base scenario's z = 0 (recordings
+    /// made on a DEM bed diagnosed with the linear spring model; a camera origin off the
+    /// snow). Only the change of sinkage after release is then compared.
+    #[arg(long)]
+    pub align_z: bool,
     /// Folder of the run cache: finished forward runs are reused from it on a re-run
     /// and new ones stored there (relative to the working directory; keyed by the
     /// resolved scenario, the observation and the build, `docs/diagnosis.md`).
@@ -92,6 +98,7 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
     }
     opts.observe.grid_step_s = args.grid_step;
     opts.alpha = args.alpha;
+    opts.observe.align_z = args.align_z;
     opts.run_cache = (!args.no_run_cache).then(|| args.run_cache.clone());
     crate::output::check(&args.out, args.force)?;
     let started = Instant::now();

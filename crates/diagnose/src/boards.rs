@@ -23,6 +23,7 @@
 //! static-to-dynamic decay speed needs its partner: they are not judged here (diagnose
 //! each set alone for them).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -34,6 +35,7 @@ use crate::channels::{self, Channel, Series};
 use crate::data::{dist2, norm, Data};
 use crate::error::DiagnoseError;
 use crate::fit::{lstsq, paired_p, HeldOut};
+use crate::locate::{self, Located};
 use crate::options::Options;
 use crate::outcome::Verdict;
 use crate::sim::{Setting, Simulator};
@@ -115,6 +117,12 @@ pub struct BoardsCandidate {
     pub flags: Vec<String>,
     /// Board-centre RMSE per board after the refit, m.
     pub rmse_after: Vec<f64>,
+    /// Per board (in the order given), each compared channel's RMS distance of the
+    /// refit from the trials' mean in units of the band's half-width
+    /// (`locate::band_rms`): above 1 the refit lies outside that board's 95 % band on
+    /// average. This is what says whether a shared term brings a board's path and
+    /// posture into its band, which the pooled loss alone does not.
+    pub band_rms: Vec<BTreeMap<String, f64>>,
 }
 
 /// One board of a several-board diagnosis.
@@ -136,6 +144,14 @@ pub struct BoardSummary {
     pub baseline_loss: f64,
     /// Board-centre RMSE of the base scenario, m.
     pub baseline_rmse: f64,
+    /// Each compared channel's band RMS of the base scenario (as
+    /// [`BoardsCandidate::band_rms`]).
+    pub baseline_band_rms: BTreeMap<String, f64>,
+    /// Where and how the base scenario leaves this board's band, per channel, as in a
+    /// single diagnosis (`locate`).
+    pub located: Vec<Located>,
+    /// The same in one paragraph.
+    pub located_summary: String,
 }
 
 /// The outcome of a several-board diagnosis.
@@ -155,6 +171,9 @@ pub struct BoardsDiagnosis {
     pub candidates: Vec<BoardsCandidate>,
     /// Effects not judged, with why.
     pub not_judged: Vec<(Effect, String)>,
+    /// Whether the sinkage was measured from the board's height at rest
+    /// (`ObserveOptions::align_z`).
+    pub align_z: bool,
     /// Forward runs used (distinct settings per board), simulated or from the cache.
     pub simulations: usize,
     /// Of those, simulated now. Not in report.json.
@@ -449,6 +468,14 @@ fn predict(b: &Board, fit: &Fit, th: &[f64]) -> Vec<f64> {
     pred
 }
 
+/// Every compared channel's band RMS of the run `run` (`locate::band_rms`), by key.
+fn band_rms_map(data: &Data, run: &Series) -> BTreeMap<String, f64> {
+    data.active_channels()
+        .into_iter()
+        .map(|c| (c.key().to_string(), locate::band_rms(data, run, c)))
+        .collect()
+}
+
 fn term_name(t: &BoardTerm, boards: &[Board]) -> String {
     match t.board {
         Some(b) => format!("{}@{}", t.effect.key(), boards[b].name),
@@ -456,14 +483,13 @@ fn term_name(t: &BoardTerm, boards: &[Board]) -> String {
     }
 }
 
-/// Runs a diagnosis of several boards at once; `opts` gives every option but the
-/// scenario and the recordings (which `cases` give, one per board; they are ignored
-/// in `opts`). `progress` gets one line per stage.
-pub fn diagnose_boards(
+/// Reads every board's scenario and set, runs each base scenario once and locates its
+/// departures; refuses fewer than 2 boards, a set of another board, a set under 3
+/// trials or the minimum span, and scenarios on different snow models.
+fn load_boards(
     cases: &[BoardCase],
     opts: &Options,
-    progress: &mut dyn FnMut(&str),
-) -> Result<BoardsDiagnosis, DiagnoseError> {
+) -> Result<(Vec<Board>, Vec<BoardSummary>), DiagnoseError> {
     opts.check()?;
     if cases.len() < 2 {
         return Err(DiagnoseError::Option {
@@ -565,6 +591,7 @@ pub fn diagnose_boards(
         offset += b.len();
         let f0 = b.flat(&b.baseline);
         let losses: Vec<f64> = b.f_trials.iter().map(|t| dist2(t, &f0) / nch).collect();
+        let located = locate::locate(&b.data, &b.baseline);
         summaries.push(BoardSummary {
             name,
             case: case.clone(),
@@ -574,6 +601,9 @@ pub fn diagnose_boards(
             duration_s: t_end,
             baseline_loss: losses.iter().sum::<f64>() / losses.len() as f64,
             baseline_rmse: b.data.rmse_xy(&b.baseline),
+            baseline_band_rms: band_rms_map(&b.data, &b.baseline),
+            located_summary: locate::summary(&located),
+            located,
         });
         boards.push(b);
     }
@@ -589,6 +619,30 @@ pub fn diagnose_boards(
             valid: "every board's scenario on the same snow model (their snow is shared)".into(),
         });
     }
+    Ok((boards, summaries))
+}
+
+/// The first stage of [`diagnose_boards`] alone: every board's base scenario run once
+/// and located against its own set (where and how it leaves the band, its held-out
+/// loss and band RMS per channel), with nothing fitted. One run per board: the cheap
+/// check of a shipped case's located mismatch (`crates/diagnose/tests/dem_made.rs`).
+pub fn locate_boards(
+    cases: &[BoardCase],
+    opts: &Options,
+) -> Result<Vec<BoardSummary>, DiagnoseError> {
+    load_boards(cases, opts).map(|(_, summaries)| summaries)
+}
+
+/// Runs a diagnosis of several boards at once; `opts` gives every option but the
+/// scenario and the recordings (which `cases` give, one per board; they are ignored
+/// in `opts`). `progress` gets one line per stage.
+pub fn diagnose_boards(
+    cases: &[BoardCase],
+    opts: &Options,
+    progress: &mut dyn FnMut(&str),
+) -> Result<BoardsDiagnosis, DiagnoseError> {
+    let (boards, summaries) = load_boards(cases, opts)?;
+    let model = boards[0].model;
     progress(&format!(
         "diagnose: {} boards ({}), {} trials in all; base scenarios run",
         boards.len(),
@@ -759,6 +813,12 @@ pub fn diagnose_boards(
                 .zip(&fit.runs)
                 .map(|(b, r)| b.data.rmse_xy(r))
                 .collect(),
+            band_rms: stack
+                .boards
+                .iter()
+                .zip(&fit.runs)
+                .map(|(b, r)| band_rms_map(&b.data, r))
+                .collect(),
         }
     };
 
@@ -855,6 +915,7 @@ pub fn diagnose_boards(
         baseline_losses: base_losses,
         candidates,
         not_judged,
+        align_z: opts.observe.align_z,
         simulations: runs(&stack),
         simulated: stack.boards.iter().map(|b| b.sim.simulated()).sum(),
         refitted: Vec::new(),
@@ -967,6 +1028,10 @@ pub fn write_boards_outputs(
         d.boards.len(),
         d.verdict_text
     );
+    if d.align_z {
+        md.push_str(crate::report::ALIGN_Z_WORDS);
+        md.push_str("\n\n");
+    }
     md.push_str(
         "| board | scenario | recordings | trials | base held-out loss | base RMSE (mm) |\n",
     );
@@ -1016,6 +1081,7 @@ pub fn write_boards_outputs(
             if c.significant { "yes" } else { "no" }
         ));
     }
+    md.push_str(&boards_band_md(d));
     for (e, why) in &d.not_judged {
         md.push_str(&format!("\nNot judged: {}: {why}\n", e.key()));
     }
@@ -1034,4 +1100,36 @@ pub fn write_boards_outputs(
         files.push(p);
     }
     Ok(files)
+}
+
+/// report.md's section per board: where the base scenario leaves the band, and each
+/// channel's band RMS before and after the first-ranked candidate (the verdict's when
+/// missing physics was found), so a reader sees which channels the refit brings in.
+fn boards_band_md(d: &BoardsDiagnosis) -> String {
+    let best = d.candidates.first();
+    let mut md = String::from(
+        "\n## Per board: where the base scenarios leave the band\n\nBand RMS: a \
+         channel's RMS distance from the trials' mean in units of the 95 % band's \
+         half-width (above 1: outside the band on average; a correct model scores about \
+         0.36 with five trials).\n",
+    );
+    for (bi, b) in d.boards.iter().enumerate() {
+        md.push_str(&format!("\n### {}\n\n{}\n\n", b.name, b.located_summary));
+        match best {
+            Some(c) => md.push_str(&format!(
+                "| channel | base band RMS | after {} |\n| --- | --- | --- |\n",
+                c.name
+            )),
+            None => md.push_str("| channel | base band RMS |\n| --- | --- |\n"),
+        }
+        for (key, v) in &b.baseline_band_rms {
+            md.push_str(&format!("| {key} | {v:.2} |"));
+            if let Some(after) = best.and_then(|c| c.band_rms.get(bi)) {
+                let a = after.get(key).copied().unwrap_or(f64::NAN);
+                md.push_str(&format!(" {a:.2} |"));
+            }
+            md.push('\n');
+        }
+    }
+    md
 }

@@ -146,6 +146,15 @@ pub struct ObserveOptions {
     pub accel_half_window_s: f64,
     /// In-plane speed below which the attack angle is not evaluated, m/s. Default 0.3.
     pub attack_min_speed_m_s: f64,
+    /// Z too is measured from its mean over the first `align_window_s` (the board's
+    /// height at rest), as X and Y are. Default false: sinkage is physics, and with a
+    /// common datum (the snow surface at the slope frame's z = 0, as the linear spring
+    /// model puts it) the rest sinkage is compared too. Set it when the recordings'
+    /// datum is not the base scenario's: a DEM bed's settled top lies some 25 mm above
+    /// z = 0 (`docs/dem-bed.md`: only depths relative to the settled surface matter), a
+    /// camera's origin need not be on the snow. Then only the change of sinkage after
+    /// release is compared (the groove deepening), not its value at rest.
+    pub align_z: bool,
 }
 
 impl Default for ObserveOptions {
@@ -156,6 +165,7 @@ impl Default for ObserveOptions {
             velocity_half_window_s: 0.05,
             accel_half_window_s: 0.02,
             attack_min_speed_m_s: 0.3,
+            align_z: false,
         }
     }
 }
@@ -368,7 +378,7 @@ fn channels(raw: &Raw, grid: &[f64], opts: &ObserveOptions) -> Series {
             if let Some(p) = interp(&raw.cam_t, &raw.centre, t) {
                 values[Channel::X.index()][k] = p.x - origin.x;
                 values[Channel::Y.index()][k] = p.y - origin.y;
-                values[Channel::Z.index()][k] = p.z;
+                values[Channel::Z.index()][k] = if opts.align_z { p.z - origin.z } else { p.z };
             }
         }
         let v = interp(&vt, &vv, t);

@@ -35,7 +35,7 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-pub use boards::{diagnose_boards, BoardCase, BoardsDiagnosis};
+pub use boards::{diagnose_boards, locate_boards, BoardCase, BoardsDiagnosis};
 pub use catalogue::{Effect, ModelKind};
 pub use channels::{Channel, ObserveOptions, Series};
 pub use error::DiagnoseError;

@@ -11,6 +11,12 @@ use crate::data::Data;
 use crate::error::DiagnoseError;
 use crate::{Diagnosis, Verdict};
 
+/// What report.md says when the sinkage is aligned at release
+/// (`ObserveOptions::align_z`).
+pub const ALIGN_Z_WORDS: &str = "Sinkage Z is measured from the board's height at rest \
+    (`align_z`): the recordings' snow surface is not taken to be the base scenario's \
+    z = 0, so the sinkage at rest is not compared, only its change after release.";
+
 /// `value ± se` with as many decimals as the standard error's two leading digits need.
 pub fn plus_minus(value: f64, se: f64) -> String {
     if !(se.is_finite() && se > 0.0) {
@@ -49,6 +55,9 @@ pub fn markdown(d: &Diagnosis) -> String {
             .join(", "),
         d.simulations
     );
+    if d.options.observe.align_z {
+        let _ = writeln!(s, "{}\n", ALIGN_Z_WORDS);
+    }
     let _ = writeln!(s, "## Verdict\n\n{}\n", d.verdict_text);
     if !d.located.is_empty() {
         let _ = writeln!(s, "## Where the base scenario leaves the recordings\n");

@@ -1,0 +1,166 @@
+//! The shipped across-models case (`cargo xtask diagnose --case dem-made`,
+//! `docs/diagnosis.md`, "Across models"): the three boards' linear spring scenarios
+//! against the sets `carve synth` made on the carving DEM bed
+//! (`scenarios/recordings/dem-made`). The whole diagnosis takes 168 runs (about 3
+//! minutes in release); this test checks its cheap parts against the documented
+//! numbers: the sets are what the docs say they are, where each base scenario leaves
+//! its set (one run per board, sinkage aligned and not), and that the plastic term,
+//! judged alone, is refitted to zero softness (the evidence does not pick it). The
+//! verdict over the whole catalogue (drag best, not significant held out by board) is
+//! what `cargo xtask diagnose --case dem-made` prints; it is not re-run here.
+
+mod common;
+
+use carve_diagnose::{BoardCase, Channel, Effect, Options, Verdict};
+use common::root;
+
+const BOARDS: [(&str, &str); 3] = [("r600", "R600"), ("r1000", "R1000"), ("rst", "Rst")];
+
+fn cases() -> Vec<BoardCase> {
+    BOARDS
+        .iter()
+        .map(|(key, _)| BoardCase {
+            scenario: root().join(format!("scenarios/paper/{key}-spring.ron")),
+            recordings: root().join(format!("scenarios/recordings/dem-made/{key}")),
+        })
+        .collect()
+}
+
+fn options(cases: &[BoardCase], align_z: bool) -> Options {
+    let mut opts = Options::new(&cases[0].scenario, &cases[0].recordings);
+    opts.observe.align_z = align_z;
+    opts
+}
+
+/// Relative agreement with a documented number (printed to 3 decimals).
+fn near(got: f64, documented: f64, what: &str) {
+    assert!(
+        (got - documented).abs() <= 1e-3 * documented.abs().max(1.0),
+        "{what}: {got} against the documented {documented}"
+    );
+}
+
+#[test]
+fn the_sets_are_dem_made_synthetic_five_trial_sets() {
+    for (key, name) in BOARDS {
+        let set =
+            carve_harness::read_set(&root().join(format!("scenarios/recordings/dem-made/{key}")))
+                .expect("shipped set");
+        assert_eq!(set.meta.board, name);
+        assert_eq!(set.meta.kind, carve_harness::Kind::Synthetic);
+        assert_eq!(set.trials.len(), 5, "{key}");
+        let prov = set.meta.synthetic.as_ref().expect("provenance");
+        assert_eq!(prov.model, "dem", "{key}");
+        assert_eq!(
+            prov.truth_scenario,
+            format!("scenarios/truth/{key}-dem-truth.ron")
+        );
+        assert_eq!(prov.draws.len(), 5);
+    }
+}
+
+#[test]
+fn where_the_spring_model_leaves_the_dem_made_sets() {
+    let t0 = std::time::Instant::now();
+    let cases = cases();
+
+    // The datum: the spring board sits some 25 mm deeper than the DEM board from
+    // release on, the height of the bed's settled top above the spring model's z = 0.
+    let raw = carve_diagnose::locate_boards(&cases, &options(&cases, false)).expect("locate");
+    for (b, (gap_mm, loss)) in
+        raw.iter()
+            .zip([(-25.286, 157.510), (-26.807, 131.166), (-27.517, 275.467)])
+    {
+        let z = b.located.iter().find(|l| l.channel == Channel::Z).unwrap();
+        near(
+            z.gap_end * 1e3,
+            gap_mm,
+            &format!("{} Z gap at the end, mm", b.name),
+        );
+        assert_eq!(z.first_exit_s, Some(0.0), "{}", b.name);
+        near(
+            b.baseline_loss,
+            loss,
+            &format!("{} base held-out loss", b.name),
+        );
+    }
+
+    // Sinkage aligned at rest (the shipped case): every board's spring run is ahead and
+    // faster, and drifts to -Y of the DEM trials (the DEM boards turn further to +Y).
+    let aligned = carve_diagnose::locate_boards(&cases, &options(&cases, true)).expect("locate");
+    let documented = [
+        // (base held-out loss, Y, X and Z gap at the end mm, band RMS of y and edge)
+        (16.963, -133.379, 247.488, 1.033, 4.30, 4.43),
+        (4.244, -112.890, 184.657, -2.106, 1.39, 2.08),
+        (6.064, -17.604, 74.715, -0.567, 0.62, 1.57),
+    ];
+    for (b, (loss, y_mm, x_mm, z_mm, y_rms, edge_rms)) in aligned.iter().zip(documented) {
+        near(
+            b.baseline_loss,
+            loss,
+            &format!("{} aligned base loss", b.name),
+        );
+        let gap = |c: Channel| b.located.iter().find(|l| l.channel == c).unwrap();
+        near(
+            gap(Channel::Y).gap_end * 1e3,
+            y_mm,
+            &format!("{} Y gap", b.name),
+        );
+        near(
+            gap(Channel::X).gap_end * 1e3,
+            x_mm,
+            &format!("{} X gap", b.name),
+        );
+        // Aligned, what is left of Z is the sinkage after release: millimetres.
+        near(
+            gap(Channel::Z).gap_end * 1e3,
+            z_mm,
+            &format!("{} Z gap", b.name),
+        );
+        assert!(gap(Channel::Speed).gap_end > 0.0, "{}", b.name);
+        let rms = |k: &str| b.baseline_band_rms[k];
+        assert!(
+            (rms("y") - y_rms).abs() < 0.005,
+            "{} y {}",
+            b.name,
+            rms("y")
+        );
+        assert!(
+            (rms("edge") - edge_rms).abs() < 0.005,
+            "{} edge {}",
+            b.name,
+            rms("edge")
+        );
+    }
+    eprintln!("located in {:.1} s", t0.elapsed().as_secs_f64());
+}
+
+#[test]
+fn the_plastic_term_alone_is_refitted_to_zero_softness() {
+    // A groove in the spring snow (plastic sinkage) would turn the spring boards further
+    // to +Y, as the DEM boards turn, but it also tilts them steadily onto the loaded
+    // edge, which the DEM boards do not do: over the three boards the fit wants a
+    // negative softness and stops at the elastic bound (docs/diagnosis.md, "Across
+    // models", with the scan over hardness).
+    let t0 = std::time::Instant::now();
+    let cases = cases();
+    let mut opts = options(&cases, true);
+    opts.effects = vec![Effect::Plastic];
+    let d = carve_diagnose::diagnose_boards(&cases, &opts, &mut |l| eprintln!("{l}"))
+        .expect("diagnose");
+    assert_eq!(d.verdict, Verdict::Unexplained, "{}", d.verdict_text);
+    near(d.baseline_loss, 9.090, "pooled base held-out loss");
+    let c = d
+        .candidates
+        .iter()
+        .find(|c| c.name == "plastic")
+        .expect("plastic judged");
+    assert_eq!(c.parameters[0].change, 0.0, "softness");
+    assert!(!c.significant && !c.flags.is_empty());
+    near(c.heldout_loss, 9.090, "plastic held-out loss");
+    eprintln!(
+        "plastic alone: {} simulations in {:.1} s",
+        d.simulations,
+        t0.elapsed().as_secs_f64()
+    );
+}
