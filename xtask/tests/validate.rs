@@ -83,7 +83,7 @@ fn each_task_has_help() {
         ("validate", "--ensemble-dem"),
         ("calibrate", "--target-angle"),
         ("bench", "--export-lammps"),
-        ("diagnose", "concealed-drag"),
+        ("diagnose", "dem-made"),
         ("bed-study", "--readings"),
     ] {
         let o = xtask().args([task, "--help"]).output().unwrap();
