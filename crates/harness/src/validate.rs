@@ -423,15 +423,24 @@ pub fn report(v: &Validation) -> String {
             .iter()
             .filter_map(|b| b.provenance.as_ref().map(|p| p.model.as_str()))
             .collect();
+        let model = models.first().copied().unwrap_or("?");
+        // What a reader should take the rows for depends on which model made the sets.
+        let fairer = if model == "dem" {
+            "The spring model's rows are then the paper's own comparison: the model it \
+             calls conventional against the particle bed (`docs/diagnosis.md`, \
+             \"Across models\"); the real test is the paper's measurements."
+        } else {
+            "A fairer test is a truth scenario with a deliberately different setting, or \
+             the sets made on the DEM bed (`scenarios/recordings/dem-made`); the real test \
+             is the paper's measurements."
+        };
         let _ = writeln!(
             s,
             ">\n> A set synthesised from a model favours that model: scored against the \
              model it came from, a run differs from the trials only by the trial-to-trial \
              scatter and the sensor noise, so those rows test the harness's \
-             self-consistency, not the model. Here the sets come from the `{}` model. A \
-             fairer test is a truth scenario with a deliberately different setting, or one \
-             from the DEM model once it runs; the real test is the paper's measurements.\n",
-            models.first().copied().unwrap_or("?")
+             self-consistency, not the model. Here the sets come from the `{model}` model. \
+             {fairer}\n"
         );
     }
     let _ = writeln!(

@@ -225,14 +225,7 @@ fn a_set_made_with_other_friction_fails() {
 #[ignore]
 fn shipped_sets_pass_the_shipped_spring_scenarios() {
     let dir = common::temp("ensemble-shipped");
-    for key in BOARDS {
-        let src = common::root().join(format!("scenarios/paper/{key}-spring.ron"));
-        let text = std::fs::read_to_string(&src).unwrap().replace(
-            "\"../boards/",
-            &format!("\"{}/", common::root().join("scenarios/boards").display()),
-        );
-        std::fs::write(dir.join(format!("{key}-spring.ron")), text).unwrap();
-    }
+    common::spring_scenarios(&dir, &BOARDS);
     let opts = Options {
         scenarios: dir.clone(),
         recordings: common::root().join("scenarios/recordings/synthetic-paper"),
@@ -325,5 +318,37 @@ fn the_check_fails_its_own_model_rarely() {
     }
     eprintln!("failed {} of 12: {failed:?}", failed.len());
     assert!(failed.len() <= 2, "{failed:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The report says what a set's maker means for its rows: spring-made sets are the
+/// harness checking itself (a fairer test: the DEM-made sets), DEM-made sets make the
+/// spring rows the paper's own comparison (`docs/diagnosis.md`, "Across models").
+#[test]
+fn the_report_reads_dem_made_sets_as_the_papers_comparison() {
+    let dir = common::temp("dem-made-words");
+    common::spring_scenarios(&dir, &BOARDS);
+    let opts = |set: &str| Options {
+        scenarios: dir.clone(),
+        recordings: common::root().join(format!("scenarios/recordings/{set}")),
+        out: dir.join("out"),
+        ensemble: EnsembleOptions {
+            runs: 0,
+            ..EnsembleOptions::default()
+        },
+        ..Options::default()
+    };
+    let dem = validate(&opts("dem-made")).unwrap();
+    let text = carve_harness::validate::report(&dem);
+    assert!(text.contains("come from the `dem` model"), "{text}");
+    assert!(text.contains("the paper's own comparison"), "{text}");
+    assert!(!text.contains("A fairer test"), "{text}");
+    let spring = validate(&opts("synthetic-paper")).unwrap();
+    let text = carve_harness::validate::report(&spring);
+    assert!(
+        text.contains("come from the `linear-spring` model"),
+        "{text}"
+    );
+    assert!(text.contains("scenarios/recordings/dem-made"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }

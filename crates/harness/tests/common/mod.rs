@@ -55,3 +55,17 @@ pub fn r600_set() -> &'static (PathBuf, PathBuf) {
         (set, dir)
     })
 }
+
+/// The shipped linear spring scenarios of `keys`, copied into `dir` with their board
+/// paths made absolute (a scenarios folder without DEM scenarios: validation then runs
+/// the spring model alone).
+pub fn spring_scenarios(dir: &Path, keys: &[&str]) {
+    for key in keys {
+        let src = root().join(format!("scenarios/paper/{key}-spring.ron"));
+        let text = std::fs::read_to_string(&src).unwrap().replace(
+            "\"../boards/",
+            &format!("\"{}/", root().join("scenarios/boards").display()),
+        );
+        std::fs::write(dir.join(format!("{key}-spring.ron")), text).unwrap();
+    }
+}
