@@ -120,7 +120,11 @@ pub struct BedSpec {
     /// Sleeping of particles at rest during the board's run. Default on, 1 mm/s,
     /// 200 quiet steps, kept awake within 20 mm of the board's bounds.
     pub sleep: SleepConfig,
-    /// Where settled beds are cached, relative to the working directory. Default
+    /// Where settled beds are cached. A relative folder is taken from the bed cache
+    /// root: the data root for every `carve` command and `cargo xtask` task
+    /// (`$CARVE_HOME`, else the checkout), the working directory for a program that
+    /// prepares scenarios through the library without setting one
+    /// (`carve_scenario::set_bed_cache_root`). Not part of the cache key. Default
     /// `.carve/beds`.
     pub cache_dir: String,
 }
