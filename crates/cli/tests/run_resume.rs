@@ -589,33 +589,33 @@ fn killed_and_resumed(
     resumed_at
 }
 
-#[test]
-fn spring_run_killed_at_random_instants_and_resumed_is_byte_identical() {
-    let dir = tmp("spring-kill");
-    let scenario = short_spring(&dir);
+/// An uninterrupted run of the scenario `make` writes into `dir`, then the same run
+/// killed `kills` times (checkpoints every `every` s, kill times from `seed`) and
+/// resumed: it must be resumed at least twice and end with the same files.
+fn kill_case(tag: &str, make: impl Fn(&Path) -> PathBuf, every: &str, kills: usize, seed: u64) {
+    let dir = tmp(tag);
+    let scenario = make(&dir);
     let whole = dir.join("whole");
     ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
     let out = dir.join("killed");
-    let mut rng = Lcg(14);
-    let resumed = killed_and_resumed(&scenario, &out, &whole, "0.02", 4, &mut rng);
-    eprintln!("spring, resumed: {resumed:#?}");
+    let resumed = killed_and_resumed(&scenario, &out, &whole, every, kills, &mut Lcg(seed));
+    eprintln!("{tag}, resumed: {resumed:#?}");
     assert!(resumed.len() >= 2, "resumed {resumed:?}");
-    assert_same_outputs(&whole, &out, "killed four times and resumed");
+    assert_same_outputs(
+        &whole,
+        &out,
+        &format!("{tag}: killed {kills} times and resumed"),
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
+fn spring_run_killed_at_random_instants_and_resumed_is_byte_identical() {
+    kill_case("spring-kill", short_spring, "0.02", 4, 14);
+}
+
+#[test]
 fn dem_run_killed_at_random_instants_and_resumed_is_byte_identical() {
-    let dir = tmp("dem-kill");
     // 1,500 steps of riding on the reduced bed after the board is put down on it.
-    let scenario = short_dem(&dir, "0.015");
-    let whole = dir.join("whole");
-    ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
-    let out = dir.join("killed");
-    let mut rng = Lcg(15);
-    let resumed = killed_and_resumed(&scenario, &out, &whole, "0.05", 3, &mut rng);
-    eprintln!("DEM, resumed: {resumed:#?}");
-    assert!(resumed.len() >= 2, "resumed {resumed:?}");
-    assert_same_outputs(&whole, &out, "killed three times and resumed");
-    let _ = std::fs::remove_dir_all(&dir);
+    kill_case("dem-kill", |d| short_dem(d, "0.015"), "0.05", 3, 15);
 }
