@@ -406,7 +406,7 @@ fn settle(
 pub fn key(spec: &BedSpec, geom: &SlopeGeometry, gravity: DVec3) -> u64 {
     let mut s = spec.clone();
     s.cache_dir = String::new();
-    cache::fnv1a(format!("{BED_FORMAT}|{s:?}|{geom:?}|{gravity:?}").as_bytes())
+    carve_io::fnv1a64(format!("{BED_FORMAT}|{s:?}|{geom:?}|{gravity:?}").as_bytes())
 }
 
 /// The settled bed's state: from the cache when a valid file exists, else laid and

@@ -10,16 +10,6 @@ use glam::DVec3;
 const MAGIC: &[u8; 8] = b"CARVEBED";
 const VERSION: u32 = 1;
 
-/// 64-bit FNV-1a: small, stable across platforms and Rust versions (unlike `Hash`).
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 /// Why a cache file was not used.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CacheMiss {
@@ -53,7 +43,7 @@ fn framed(key: u64, particles: usize, payload: &[u8]) -> Vec<u8> {
     out.extend_from_slice(&key.to_le_bytes());
     out.extend_from_slice(&(particles as u64).to_le_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&fnv1a(payload).to_le_bytes());
+    out.extend_from_slice(&carve_io::fnv1a64(payload).to_le_bytes());
     out.extend_from_slice(payload);
     out
 }
@@ -101,7 +91,7 @@ pub fn load(path: &Path, key: u64, particles: usize) -> Result<WorldState, Cache
             payload.len()
         )));
     }
-    if fnv1a(payload) != sum {
+    if carve_io::fnv1a64(payload) != sum {
         return Err(bad("checksum mismatch: the file is corrupt".into()));
     }
     decode(payload, n)

@@ -8,6 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
+use carve_io::{fnv1a64_extend, FNV1A64_OFFSET};
 use carve_ride::LoopState;
 
 /// The checkpoint's file name inside the output directory.
@@ -99,29 +100,17 @@ pub enum CheckpointError {
     },
 }
 
-/// FNV-1a 64 of `bytes`, continuing from `h` (start from [`FNV_OFFSET`]).
-pub fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-/// FNV-1a 64's offset basis.
-pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-
 /// Hash of the resolved scenario: the scenario as loaded (its JSON form, bed cache
 /// folder anchored), the board file's bytes and carve's version. Any change to a
 /// scenario field, the board or the program changes it.
 pub fn scenario_hash(prepared: &carve_scenario::Prepared) -> u64 {
     let json = serde_json::to_string(&prepared.scenario).unwrap_or_default();
     let board = std::fs::read(&prepared.board_path).unwrap_or_default();
-    let mut h = fnv1a(FNV_OFFSET, env!("CARGO_PKG_VERSION").as_bytes());
-    h = fnv1a(h, &[0]);
-    h = fnv1a(h, json.as_bytes());
-    h = fnv1a(h, &[0]);
-    fnv1a(h, &board)
+    let mut h = fnv1a64_extend(FNV1A64_OFFSET, env!("CARGO_PKG_VERSION").as_bytes());
+    h = fnv1a64_extend(h, &[0]);
+    h = fnv1a64_extend(h, json.as_bytes());
+    h = fnv1a64_extend(h, &[0]);
+    fnv1a64_extend(h, &board)
 }
 
 impl Checkpoint {
@@ -138,7 +127,7 @@ impl Checkpoint {
         b.extend_from_slice(&self.snow);
         b.extend_from_slice(&(run.len() as u64).to_le_bytes());
         b.extend_from_slice(&run);
-        let sum = fnv1a(FNV_OFFSET, &b);
+        let sum = fnv1a64_extend(FNV1A64_OFFSET, &b);
         b.extend_from_slice(&sum.to_le_bytes());
         b
     }
@@ -161,7 +150,7 @@ impl Checkpoint {
         }
         let (body, tail) = bytes.split_at(bytes.len() - 8);
         let saved = u64::from_le_bytes(tail.try_into().unwrap_or([0; 8]));
-        let sum = fnv1a(FNV_OFFSET, body);
+        let sum = fnv1a64_extend(FNV1A64_OFFSET, body);
         if saved != sum {
             return Err(damaged(
                 "checksum",

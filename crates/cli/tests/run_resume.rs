@@ -210,21 +210,11 @@ fn assert_same_outputs(whole: &Path, other: &Path, what: &str) {
     }
 }
 
-/// FNV-1a 64, the checkpoint's checksum.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 /// `ckpt` with its trailing checksum made to fit its contents again, so that a change
 /// inside reaches the reader of the field it is in.
 fn resealed(mut ckpt: Vec<u8>) -> Vec<u8> {
     let n = ckpt.len() - 8;
-    let sum = fnv1a(&ckpt[..n]);
+    let sum = carve_io::fnv1a64(&ckpt[..n]);
     ckpt[n..].copy_from_slice(&sum.to_le_bytes());
     ckpt
 }

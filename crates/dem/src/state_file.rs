@@ -106,16 +106,6 @@ pub enum StateFileError {
     },
 }
 
-/// 64-bit FNV-1a (stable across platforms and Rust versions).
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 impl DemState {
     /// The state's file bytes: header and payload.
     pub fn to_bytes(&self) -> Vec<u8> {
@@ -124,7 +114,7 @@ impl DemState {
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&STATE_VERSION.to_le_bytes());
         out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
+        out.extend_from_slice(&carve_io::fnv1a64(&payload).to_le_bytes());
         out.extend_from_slice(&payload);
         out
     }
@@ -161,7 +151,7 @@ impl DemState {
                 found: payload.len() as u64,
             });
         }
-        let computed = fnv1a(payload);
+        let computed = carve_io::fnv1a64(payload);
         if computed != stored {
             return Err(StateFileError::Checksum {
                 path: path_buf(),

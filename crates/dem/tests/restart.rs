@@ -216,11 +216,7 @@ fn damaged_files_name_the_file_and_what_is_wrong() {
 
 /// A framed file (header with the right length and checksum) around `payload`.
 fn framed(payload: &[u8]) -> Vec<u8> {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in payload {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
+    let h = carve_io::fnv1a64(payload);
     let mut out = b"CARVEDEM".to_vec();
     out.extend_from_slice(&1u32.to_le_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());

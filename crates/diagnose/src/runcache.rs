@@ -35,16 +35,6 @@ pub const DEFAULT_DIR: &str = ".carve/runs";
 
 const MAGIC: &[u8; 8] = b"CARVERUN";
 
-/// 64-bit FNV-1a: small, stable across platforms and Rust versions (unlike `Hash`).
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 /// A hash of the running executable's bytes (0 when it cannot be read: the cache then
 /// still separates formats, and the build is named "unknown" in the key).
 pub fn build_id() -> String {
@@ -52,7 +42,7 @@ pub fn build_id() -> String {
     ID.get_or_init(|| {
         std::env::current_exe()
             .and_then(std::fs::read)
-            .map(|b| format!("{:016x}-{}", fnv1a(&b), b.len()))
+            .map(|b| format!("{:016x}-{}", carve_io::fnv1a64(&b), b.len()))
             .unwrap_or_else(|_| "unknown".into())
     })
     .clone()
@@ -88,8 +78,10 @@ impl RunCache {
 
     /// The file of a key.
     pub fn path_for(&self, key: &str) -> PathBuf {
-        self.dir
-            .join(format!("run-{:016x}.bin", fnv1a(key.as_bytes())))
+        self.dir.join(format!(
+            "run-{:016x}.bin",
+            carve_io::fnv1a64(key.as_bytes())
+        ))
     }
 
     /// The cached entry of `key`, if a valid file for exactly this key exists.
@@ -129,7 +121,7 @@ fn encode(key: &str, entry: &Cached) -> Vec<u8> {
     let mut out = Vec::with_capacity(payload.len() + 24);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
+    out.extend_from_slice(&carve_io::fnv1a64(&payload).to_le_bytes());
     out.extend_from_slice(&payload);
     out
 }
@@ -163,7 +155,7 @@ fn decode(bytes: &[u8], key: &str) -> Option<Cached> {
     let n = r.len()?;
     let sum = r.u64()?;
     let payload = r.take(n)?;
-    if !r.b.is_empty() || fnv1a(payload) != sum {
+    if !r.b.is_empty() || carve_io::fnv1a64(payload) != sum {
         return None;
     }
     let mut r = Reader { b: payload };

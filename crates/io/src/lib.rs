@@ -20,9 +20,11 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+pub mod hash;
 pub mod mutate;
 pub mod read;
 
+pub use hash::{fnv1a64, fnv1a64_extend, FNV1A64_OFFSET};
 #[cfg(feature = "ron")]
 pub use read::parse_ron;
 pub use read::{

@@ -78,16 +78,9 @@ impl Point {
     }
 }
 
-/// FNV-1a, 64 bits, of `bytes`: the point id's hash (fixed constants, the same on every
+/// FNV-1a, 64 bits, of `bytes`: the point id's hash (`carve_io`'s, the same on every
 /// machine and run, unlike std's randomly keyed hasher).
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
+pub use carve_io::fnv1a64;
 
 /// Loads a sweep file and resolves it ([`plan`]).
 pub fn plan_file(path: &Path, force: bool) -> Result<Plan, SweepError> {
@@ -542,18 +535,5 @@ impl Ctx<'_> {
             settle_steps,
             samples,
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fnv1a64_test_vectors() {
-        // The reference values of the FNV-1a 64-bit hash.
-        assert_eq!(fnv1a64(b""), 0xcbf29ce484222325);
-        assert_eq!(fnv1a64(b"a"), 0xaf63dc4c8601ec8c);
-        assert_eq!(fnv1a64(b"foobar"), 0x85944171f73967e8);
     }
 }
