@@ -4,19 +4,12 @@
 //! scenario carries the drag. A non-empty output folder, an unknown effect and a missing
 //! recordings folder are refused before any work.
 
+mod common;
+
+use common::{root, temp};
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("carve-diagnose-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn carve(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_carve"))

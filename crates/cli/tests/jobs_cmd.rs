@@ -3,6 +3,10 @@
 //! `cargo xtask validate --quick` calls with the same arguments (xtask/tests/validate.rs
 //! checks the xtask binary against the same call).
 
+mod common;
+
+use common::temp;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -10,13 +14,6 @@ use clap::Parser;
 
 fn carve() -> Command {
     Command::new(env!("CARGO_BIN_EXE_carve"))
-}
-
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("carve-jobs-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 fn spring_only(dir: &Path) -> PathBuf {

@@ -1,18 +1,11 @@
 //! `carve run`: outputs, keys, and refusal of a non-empty output directory.
 
+mod common;
+
+use common::{root, temp};
+
 use std::path::PathBuf;
 use std::process::Command;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("carve-run-test-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 /// A short copy of the R600 scenario (0.9 s, so the 0.8 s values exist).
 fn short_scenario(dir: &std::path::Path) -> PathBuf {
@@ -31,7 +24,7 @@ fn short_scenario(dir: &std::path::Path) -> PathBuf {
 
 #[test]
 fn run_writes_timeseries_and_summary_and_refuses_overwrite() {
-    let dir = tmp("ok");
+    let dir = temp("ok");
     let scenario = short_scenario(&dir);
     let out = dir.join("out");
     let status = Command::new(env!("CARGO_BIN_EXE_carve"))
@@ -114,7 +107,7 @@ fn run_writes_timeseries_and_summary_and_refuses_overwrite() {
 
 #[test]
 fn run_reports_bad_scenario_with_file_and_line() {
-    let dir = tmp("bad");
+    let dir = temp("bad");
     let scenario = short_scenario(&dir);
     let text = std::fs::read_to_string(&scenario)
         .unwrap()

@@ -3,19 +3,12 @@
 //! `wall_s` aside), on the spring model and on the DEM bed; a checkpoint from another
 //! scenario, or a damaged one, is refused naming the file and the field.
 
+mod common;
+
+use common::{root, temp};
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("carve-resume-test-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 /// A short copy of the R600 spring scenario (0.9 s at 0.1 ms: 9000 steps).
 fn short_spring(dir: &Path) -> PathBuf {
@@ -65,7 +58,7 @@ fn summary_without_wall(out: &Path) -> String {
 
 #[test]
 fn spring_run_stopped_and_resumed_twice_is_byte_identical() {
-    let dir = tmp("spring");
+    let dir = temp("spring");
     let scenario = short_spring(&dir);
     let whole = dir.join("whole");
     ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
@@ -108,7 +101,7 @@ fn spring_run_stopped_and_resumed_twice_is_byte_identical() {
 
 #[test]
 fn resume_refuses_a_changed_scenario_and_a_damaged_checkpoint() {
-    let dir = tmp("refuse");
+    let dir = temp("refuse");
     let scenario = short_spring(&dir);
     let out = dir.join("out");
     ok(&carve(&scenario, &out, &["--stop-after-steps", "1000"]));
@@ -230,7 +223,7 @@ fn u64_at(b: &[u8], at: usize) -> usize {
 /// the file and the field; a blow-up after a resume names the checkpoint.
 #[test]
 fn dem_run_stopped_interrupted_and_resumed_is_byte_identical() {
-    let dir = tmp("dem");
+    let dir = temp("dem");
     // 1,500 steps of riding at 10 us after the board is put down on the bed.
     let scenario = short_dem(&dir, "0.015");
     let whole = dir.join("whole");
@@ -366,7 +359,7 @@ fn dem_run_stopped_interrupted_and_resumed_is_byte_identical() {
 #[test]
 #[ignore]
 fn dem_quick_state_size_and_write_time() {
-    let dir = tmp("dem-cost");
+    let dir = temp("dem-cost");
     let board = std::fs::canonicalize(root().join("scenarios/boards/r600.ron")).unwrap();
     let text = std::fs::read_to_string(root().join("scenarios/paper/r600-dem-quick.ron"))
         .unwrap()
@@ -447,7 +440,7 @@ fn dem_quick_state_size_and_write_time() {
 #[test]
 #[ignore]
 fn dem_run_resumed_past_the_report_step_is_byte_identical() {
-    let dir = tmp("dem-report");
+    let dir = temp("dem-report");
     let scenario = short_dem(&dir, "0.805");
     let whole = dir.join("whole");
     ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
@@ -583,7 +576,7 @@ fn killed_and_resumed(
 /// killed `kills` times (checkpoints every `every` s, kill times from `seed`) and
 /// resumed: it must be resumed at least twice and end with the same files.
 fn kill_case(tag: &str, make: impl Fn(&Path) -> PathBuf, every: &str, kills: usize, seed: u64) {
-    let dir = tmp(tag);
+    let dir = temp(tag);
     let scenario = make(&dir);
     let whole = dir.join("whole");
     ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));

@@ -2,19 +2,12 @@
 //! scenario without a sensor section, zero trials and a non-empty folder are refused
 //! before anything is written.
 
+mod common;
+
+use common::{root, temp};
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("carve-synth-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 /// The shipped R1000 truth scenario shortened to 0.3 s (board path made absolute).
 fn short_truth(dir: &Path) -> PathBuf {

@@ -3,23 +3,16 @@
 //! times, the bed's particle count and the board's mesh, and the run with the series is
 //! bit for bit the run without it (and on one thread as on two).
 
+mod common;
+
+use common::{root, temp};
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn carve() -> Command {
     Command::new(env!("CARGO_BIN_EXE_carve"))
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("carve-vtk-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 /// The attributes of every element named `tag` in `xml`, in order.
