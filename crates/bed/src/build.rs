@@ -1,6 +1,9 @@
 //! Laying and settling the bed, and keeping it in the cache.
 
-use std::path::Path;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 use std::time::Instant;
 
 use carve_dem::lattice::{hex_cover, hex_monolayer, pour_cloud};
@@ -409,8 +412,43 @@ pub fn key(spec: &BedSpec, geom: &SlopeGeometry, gravity: DVec3) -> u64 {
     carve_io::fnv1a64(format!("{BED_FORMAT}|{s:?}|{geom:?}|{gravity:?}").as_bytes())
 }
 
+/// How many settled beds this process has built (laid and settled) and how many it has
+/// read from the cache ([`settled_state`]), since it started.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct BedCounts {
+    /// Beds laid and settled now (each then written to the cache).
+    pub settled: usize,
+    /// Beds read from a valid cache file.
+    pub from_cache: usize,
+}
+
+static SETTLED: AtomicUsize = AtomicUsize::new(0);
+static FROM_CACHE: AtomicUsize = AtomicUsize::new(0);
+
+/// The beds this process has settled and read from the cache so far (process-wide: a
+/// caller that wants its own share takes the difference of two readings while nothing
+/// else prepares beds).
+pub fn bed_counts() -> BedCounts {
+    BedCounts {
+        settled: SETTLED.load(Ordering::Relaxed),
+        from_cache: FROM_CACHE.load(Ordering::Relaxed),
+    }
+}
+
+/// One lock per cache file (folder and key) being read or settled in this process: two
+/// runs that need the same bed at once (parallel runs of a sweep or a diagnosis) settle
+/// it once, the second waiting and then reading the first's file.
+fn bed_lock(path: &Path) -> Arc<Mutex<()>> {
+    static LOCKS: OnceLock<Mutex<HashMap<PathBuf, Arc<Mutex<()>>>>> = OnceLock::new();
+    let locks = LOCKS.get_or_init(|| Mutex::new(HashMap::new()));
+    let mut map = locks.lock().unwrap_or_else(PoisonError::into_inner);
+    map.entry(path.to_path_buf()).or_default().clone()
+}
+
 /// The settled bed's state: from the cache when a valid file exists, else laid and
-/// settled now (and cached). `progress` receives one line per stage.
+/// settled now (and cached). `progress` receives one line per stage. Within one process
+/// a bed is settled once however many threads ask for it at the same time
+/// ([`bed_counts`] counts both outcomes).
 pub fn settled_state(
     spec: &BedSpec,
     geom: &SlopeGeometry,
@@ -422,8 +460,12 @@ pub fn settled_state(
     let key = key(spec, geom, gravity);
     let dir = base_dir.join(&spec.cache_dir);
     let path = cache::path_for(&dir, key);
+    let lock = bed_lock(&path);
+    // A thread that panicked while settling left no file: the next one settles again.
+    let _held = lock.lock().unwrap_or_else(PoisonError::into_inner);
     let miss = match cache::load(&path, key, total_particles(spec, geom)) {
         Ok(state) => {
+            FROM_CACHE.fetch_add(1, Ordering::Relaxed);
             progress(&format!(
                 "bed: using the settled bed cached in {}",
                 path.display()
@@ -472,6 +514,7 @@ pub fn settled_state(
     let mut state = world.export_state();
     state.time = 0.0;
     state.steps = 0;
+    SETTLED.fetch_add(1, Ordering::Relaxed);
     let cache_note = match cache::save(&path, key, &state) {
         Ok(()) => format!("{miss}; cached in {}", path.display()),
         Err(e) => format!("{miss}; could not cache it: {e}"),

@@ -21,7 +21,8 @@ pub mod snow_state;
 mod spec;
 
 pub use build::{
-    key, laid_world, materials, settled_state, total_particles, validate, Materials, Origin,
+    bed_counts, key, laid_world, materials, settled_state, total_particles, validate, BedCounts,
+    Materials, Origin,
 };
 /// The slope (carve-ride's, re-exported: the bed's [`SlopeGeometry`] is this type).
 pub use carve_ride::Slope;

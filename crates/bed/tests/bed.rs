@@ -58,6 +58,50 @@ fn bed_settles_caches_and_rebuilds_on_changed_inputs() {
     );
 }
 
+/// Every parameter of the particles, the base and the contact law changes the settled
+/// bed, so each must change the key (the diagnosis fits them, each value its own bed:
+/// `docs/diagnosis.md`).
+#[test]
+fn the_key_changes_with_every_particle_base_and_law_parameter() {
+    let (spec, geom) = small();
+    let g = geom.gravity();
+    let k0 = carve_bed::key(&spec, &geom, g);
+    let c = spec.particle_contact;
+    let contacts = [
+        c.with_k_n(c.k_n * 1.01),
+        c.with_k_s(c.k_s * 1.01),
+        c.with_eta_n(c.eta_n * 1.01),
+        c.with_eta_s(c.eta_s * 1.01),
+        c.with_mu_static(c.mu_static + 0.01),
+        c.with_mu_dynamic(c.mu_dynamic + 0.01),
+        c.with_mu_roll(c.mu_roll * 1.01),
+    ];
+    for (i, pc) in contacts.into_iter().enumerate() {
+        let other = BedSpec {
+            particle_contact: pc,
+            ..spec.clone()
+        };
+        assert_ne!(carve_bed::key(&other, &geom, g), k0, "contact field {i}");
+    }
+    for base in [
+        carve_bed::Base::FrictionPlane { mu: 0.51 },
+        carve_bed::Base::RoughParticles { mu: 0.5 },
+    ] {
+        let other = BedSpec {
+            base,
+            ..spec.clone()
+        };
+        assert_ne!(carve_bed::key(&other, &geom, g), k0, "{base:?}");
+    }
+    let mut law = spec.law;
+    law.rolling = carve_dem::RollingModel::None;
+    let other = BedSpec {
+        law,
+        ..spec.clone()
+    };
+    assert_ne!(carve_bed::key(&other, &geom, g), k0, "rolling law");
+}
+
 #[test]
 fn corrupt_truncated_or_foreign_cache_files_are_never_used() {
     let (spec, geom) = small();

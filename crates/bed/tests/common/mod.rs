@@ -1,5 +1,7 @@
 //! What the bed's test files share: a scratch folder and R600 on a bed.
 
+#![allow(dead_code)]
+
 use std::path::{Path, PathBuf};
 
 use carve_bed::{BedSpec, DemSnow, SlopeGeometry};
