@@ -662,7 +662,7 @@ pub fn diagnose_boards(
     // The terms judged.
     let mut not_judged = Vec::new();
     let mut singles: Vec<BoardTerm> = Vec::new();
-    for &e in &opts.effects {
+    for e in crate::judged_effects(opts, model) {
         if let Some(why) = e.unsupported(model) {
             not_judged.push((e, why.to_string()));
         } else if e.is_measurement() {

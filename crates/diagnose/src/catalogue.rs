@@ -8,6 +8,7 @@
 
 use serde::Serialize;
 
+use carve_bed::Base;
 use carve_scenario::{Drag, FrictionLaw, Scenario, SnowModel, SpeedFriction};
 
 use crate::channels::{Channel, Measurement};
@@ -58,6 +59,25 @@ pub enum Effect {
     /// The marker sits higher or lower on the board than the recordings' metadata says
     /// (`marker_offset_m` wrong along the board's Z): a measurement effect.
     MarkerZ,
+    /// The DEM bed's particle–particle friction μ_t set wrong (`snow.bed.
+    /// particle_contact.mu_static` and `mu_dynamic` together). A bed parameter: each
+    /// value is a settled bed of its own ([`Effect::is_bed`]).
+    ParticleFriction,
+    /// The friction of the plane under the DEM bed set wrong (`snow.bed.base`'s μ: the
+    /// friction plane's, or the plane under a rough base's fixed layer). A bed
+    /// parameter.
+    BaseFriction,
+    /// The DEM particles' contact springs set wrong: k_n and k_s of
+    /// `snow.bed.particle_contact` scaled together by (1 + θ) (they also carry the
+    /// particles' contacts with the base and the walls). A bed parameter.
+    ParticleStiffness,
+    /// The DEM particles' contact dashpots set wrong: η_n and η_s of
+    /// `snow.bed.particle_contact` scaled together by (1 + θ). A bed parameter.
+    ParticleDamping,
+    /// The DEM particles' rolling resistance μ_r (eq. (3)-(4), `snow.bed.
+    /// particle_contact.mu_roll`) scaled by (1 + θ): the bed reading's continuous
+    /// parameter. A bed parameter.
+    RollingResistance,
 }
 
 /// Which snow model a scenario uses, as far as the catalogue cares.
@@ -98,7 +118,7 @@ pub struct Param {
 
 impl Effect {
     /// Every effect, in catalogue order.
-    pub const ALL: [Effect; 12] = [
+    pub const ALL: [Effect; 17] = [
         Effect::Drag,
         Effect::SpeedFriction,
         Effect::StaticFriction,
@@ -111,6 +131,11 @@ impl Effect {
         Effect::TimeOffset,
         Effect::Plastic,
         Effect::MarkerZ,
+        Effect::ParticleFriction,
+        Effect::BaseFriction,
+        Effect::ParticleStiffness,
+        Effect::ParticleDamping,
+        Effect::RollingResistance,
     ];
 
     /// The name used on the command line and in reports.
@@ -128,6 +153,11 @@ impl Effect {
             Effect::TimeOffset => "time_offset",
             Effect::Plastic => "plastic",
             Effect::MarkerZ => "marker_z",
+            Effect::ParticleFriction => "particle_friction",
+            Effect::BaseFriction => "base_friction",
+            Effect::ParticleStiffness => "particle_stiffness",
+            Effect::ParticleDamping => "particle_damping",
+            Effect::RollingResistance => "rolling_resistance",
         }
     }
 
@@ -151,6 +181,11 @@ impl Effect {
             Effect::TimeOffset => "camera-sensor time offset (measurement)",
             Effect::Plastic => "plastic sinkage (penetration hardness)",
             Effect::MarkerZ => "marker height on the board (measurement: marker_offset_m)",
+            Effect::ParticleFriction => "DEM particle-particle friction mu_t",
+            Effect::BaseFriction => "DEM base friction (the plane under the bed)",
+            Effect::ParticleStiffness => "DEM particle contact stiffness (k_n, k_s)",
+            Effect::ParticleDamping => "DEM particle contact damping (eta_n, eta_s)",
+            Effect::RollingResistance => "DEM particle rolling resistance mu_r",
         }
     }
 
@@ -179,6 +214,11 @@ impl Effect {
             (Effect::TimeOffset, _) => p("camera_time_offset_s", "s", 0.005, -0.1, 0.1),
             (Effect::Plastic, _) => p("softness_per_pa", "1/Pa", 0.002, 0.0, 0.1),
             (Effect::MarkerZ, _) => p("marker_shift_z_m", "m", 0.002, -0.03, 0.03),
+            (Effect::ParticleFriction, _) => p("delta_mu_t", "-", 0.02, -0.1, 0.5),
+            (Effect::BaseFriction, _) => p("delta_mu_base", "-", 0.05, -0.4, 1.0),
+            (Effect::ParticleStiffness, _) => p("k_factor_change", "-", 0.25, -0.8, 4.0),
+            (Effect::ParticleDamping, _) => p("eta_factor_change", "-", 0.5, -0.9, 9.0),
+            (Effect::RollingResistance, _) => p("mu_roll_factor_change", "-", 0.5, -0.99, 9.0),
         }
     }
 
@@ -189,8 +229,39 @@ impl Effect {
                 "not a term of the DEM model: its particles are displaced by the board and \
                  keep the groove themselves",
             ),
+            (e, ModelKind::Spring) if e.is_bed() => {
+                Some("a parameter of the DEM bed: the linear spring model has no particles")
+            }
             _ => None,
         }
+    }
+
+    /// True for a parameter of the DEM bed itself (the particles, their contact law,
+    /// the base): a change of it changes the settled bed, so every value the fit tries
+    /// settles a bed of its own once, cached by the bed's key (`carve_bed::key`), which
+    /// every later run of that value reuses (`docs/diagnosis.md`, "The DEM bed's own
+    /// physics"). These effects belong to DEM scenarios only: a spring scenario's
+    /// catalogue does not list them ([`Effect::catalogue`]).
+    pub fn is_bed(self) -> bool {
+        matches!(
+            self,
+            Effect::ParticleFriction
+                | Effect::BaseFriction
+                | Effect::ParticleStiffness
+                | Effect::ParticleDamping
+                | Effect::RollingResistance
+        )
+    }
+
+    /// The effects of `effects` that a scenario of `model` lists: all of them on a DEM
+    /// scenario; on a spring scenario all but the DEM bed's own parameters
+    /// ([`Effect::is_bed`]), which the spring model does not have.
+    pub fn catalogue(effects: &[Effect], model: ModelKind) -> Vec<Effect> {
+        effects
+            .iter()
+            .copied()
+            .filter(|e| model == ModelKind::Dem || !e.is_bed())
+            .collect()
     }
 
     /// A channel without which the effect cannot be told from another candidate, with
@@ -305,6 +376,26 @@ impl Effect {
                 "the marker sphere sits higher or lower on the board than the recordings' \
                  metadata (marker_offset_m) says"
             }
+            Effect::ParticleFriction => {
+                "the particles' friction with each other mu_t (static and dynamic) off: how \
+                 much the bed resists being sheared and ploughed"
+            }
+            Effect::BaseFriction => {
+                "the friction between the particles and the plane under the bed off: what \
+                 holds the first layer against the board's drag and the slope"
+            }
+            Effect::ParticleStiffness => {
+                "the particles' contact springs k_n, k_s off by a factor: how far the bed \
+                 gives under the board's weight"
+            }
+            Effect::ParticleDamping => {
+                "the particles' contact dashpots eta_n, eta_s off by a factor: how fast the \
+                 bed's own vibrations under the board die out"
+            }
+            Effect::RollingResistance => {
+                "the particles' rolling resistance mu_r (eq. (3)-(4)) off by a factor: how \
+                 freely the particles turn as the board passes"
+            }
         }
     }
 
@@ -353,6 +444,27 @@ impl Effect {
                 "a constant sinkage gap from release, with the posture in step; sensor \
                  channels unchanged"
             }
+            Effect::ParticleFriction => {
+                "where the board moves particles (a yielding bed, the loaded edge): X and \
+                 speed behind, a deeper groove and a larger edge angle with lower mu_t; on \
+                 a bed the board does not disturb, nothing"
+            }
+            Effect::BaseFriction => {
+                "only where particles slide on the base under the board: X and speed; \
+                 nothing while the first layer holds"
+            }
+            Effect::ParticleStiffness => {
+                "sinkage Z (the bed's give under the board) and the bounce of Z, pitch and \
+                 edge angle after release; a stiffer bed also ploughs differently"
+            }
+            Effect::ParticleDamping => {
+                "the decay of the bounce of Z, pitch and edge angle after release; nothing \
+                 while the board slides steadily"
+            }
+            Effect::RollingResistance => {
+                "only where particles turn: under the literal mu_r = 28.6 none does and a \
+                 change moves nothing; where they roll, X, speed and the groove"
+            }
         }
     }
 
@@ -388,6 +500,16 @@ impl Effect {
             Effect::CogY => s.effects.cog_shift_m[1],
             Effect::TimeOffset | Effect::MarkerZ => 0.0,
             Effect::Plastic => spring_hardness().map(|h| 1.0 / h).unwrap_or(0.0),
+            Effect::ParticleFriction => match &s.snow {
+                SnowModel::Dem { bed, .. } => bed.particle_contact.mu_dynamic,
+                _ => 0.0,
+            },
+            Effect::BaseFriction => match &s.snow {
+                SnowModel::Dem { bed, .. } => bed.base.plane_mu(),
+                _ => 0.0,
+            },
+            // Factor changes: the base scenario is θ = 0.
+            Effect::ParticleStiffness | Effect::ParticleDamping | Effect::RollingResistance => 0.0,
         }
     }
 
@@ -423,6 +545,50 @@ impl Effect {
                 };
                 ("hardness_pa", h, "Pa")
             }
+            Effect::ParticleFriction => ("bed.particle_contact.mu_dynamic", b + theta, "-"),
+            Effect::BaseFriction => ("bed.base.mu", b + theta, "-"),
+            Effect::ParticleStiffness => match &s.snow {
+                SnowModel::Dem { bed, .. } => (
+                    "bed.particle_contact.k_n",
+                    bed.particle_contact.k_n * (1.0 + theta).max(0.0),
+                    "N/m",
+                ),
+                _ => ("bed.particle_contact.k_n factor", 1.0 + theta, "-"),
+            },
+            Effect::ParticleDamping => match &s.snow {
+                SnowModel::Dem { bed, .. } => (
+                    "bed.particle_contact.eta_n",
+                    bed.particle_contact.eta_n * (1.0 + theta).max(0.0),
+                    "N s/m",
+                ),
+                _ => ("bed.particle_contact.eta_n factor", 1.0 + theta, "-"),
+            },
+            Effect::RollingResistance => match &s.snow {
+                SnowModel::Dem { bed, .. } => (
+                    "bed.particle_contact.mu_roll",
+                    bed.particle_contact.mu_roll * (1.0 + theta).max(0.0),
+                    "-",
+                ),
+                _ => ("bed.particle_contact.mu_roll factor", 1.0 + theta, "-"),
+            },
+        }
+    }
+
+    /// How much the reported field ([`Effect::physical`]) changes per unit of θ where
+    /// it is linear in θ: 1 for an additive change, the base value for a factor change
+    /// (the bed's k_n, η_n, μ_r), so the field's standard error is the change's times
+    /// this. (The hardness, 1/softness, is not linear: the report carries it by the
+    /// delta method.)
+    pub fn field_per_change(self, s: &Scenario) -> f64 {
+        let bed = match &s.snow {
+            SnowModel::Dem { bed, .. } => Some(&bed.particle_contact),
+            _ => None,
+        };
+        match (self, bed) {
+            (Effect::ParticleStiffness, Some(c)) => c.k_n,
+            (Effect::ParticleDamping, Some(c)) => c.eta_n,
+            (Effect::RollingResistance, Some(c)) => c.mu_roll,
+            _ => 1.0,
         }
     }
 
@@ -486,6 +652,49 @@ impl Effect {
                 if let SnowModel::LinearSpring { hardness_pa, .. } = &mut s.snow {
                     let soft = hardness_pa.map(|h| 1.0 / h).unwrap_or(0.0) + theta;
                     *hardness_pa = (soft > 0.0).then(|| 1.0 / soft);
+                }
+            }
+            // The bed's own parameters (the bed's key, and so its cache file, changes
+            // with each: carve_bed::key). A scenario's material file would replace
+            // them when it is prepared: the simulator folds it into the bed first
+            // (`Simulator::new`).
+            Effect::ParticleFriction => {
+                if let SnowModel::Dem { bed, .. } = &mut s.snow {
+                    let c = &mut bed.particle_contact;
+                    c.mu_static = (c.mu_static + theta).max(0.0);
+                    c.mu_dynamic = (c.mu_dynamic + theta).max(0.0);
+                }
+            }
+            Effect::BaseFriction => {
+                if let SnowModel::Dem { bed, .. } = &mut s.snow {
+                    bed.base = match bed.base {
+                        Base::FrictionPlane { mu } => Base::FrictionPlane {
+                            mu: (mu + theta).max(0.0),
+                        },
+                        Base::RoughParticles { mu } => Base::RoughParticles {
+                            mu: (mu + theta).max(0.0),
+                        },
+                    };
+                }
+            }
+            Effect::ParticleStiffness => {
+                if let SnowModel::Dem { bed, .. } = &mut s.snow {
+                    // A spring must stay positive: the factor is kept above 1 %.
+                    let f = (1.0 + theta).max(0.01);
+                    bed.particle_contact.k_n *= f;
+                    bed.particle_contact.k_s *= f;
+                }
+            }
+            Effect::ParticleDamping => {
+                if let SnowModel::Dem { bed, .. } = &mut s.snow {
+                    let f = (1.0 + theta).max(0.0);
+                    bed.particle_contact.eta_n *= f;
+                    bed.particle_contact.eta_s *= f;
+                }
+            }
+            Effect::RollingResistance => {
+                if let SnowModel::Dem { bed, .. } = &mut s.snow {
+                    bed.particle_contact.mu_roll *= (1.0 + theta).max(0.0);
                 }
             }
         }

@@ -200,7 +200,7 @@ pub fn diagnose(
     let mut fit_effects = Vec::new();
     let mut probe_effects = Vec::new();
     let mut companions = Vec::new();
-    for &e in &opts.effects {
+    for e in judged_effects(opts, model) {
         if let Some(why) = e.unsupported(model) {
             diag.not_judged.push(NotJudged {
                 effect: Some(e),
@@ -652,6 +652,18 @@ pub fn diagnose(
 
 fn same_set(a: &[Effect], b: &[Effect]) -> bool {
     a.len() == b.len() && a.iter().all(|e| b.contains(e))
+}
+
+/// The effects a diagnosis of a `model` scenario considers: the options' list, less the
+/// DEM bed's own parameters on a spring scenario when the list is the default catalogue
+/// (a spring scenario does not list them; named explicitly, they are listed as not
+/// judged, with the reason, as plastic is on a DEM scenario).
+pub(crate) fn judged_effects(opts: &Options, model: ModelKind) -> Vec<Effect> {
+    if opts.effects == Effect::ALL {
+        Effect::catalogue(&opts.effects, model)
+    } else {
+        opts.effects.clone()
+    }
 }
 
 fn trials_words(n: usize) -> String {

@@ -65,7 +65,7 @@ impl Scorer<'_> {
                 let value_se = if e == Effect::Plastic && value.is_finite() {
                     se * value * value
                 } else {
-                    se
+                    se * e.field_per_change(self.base)
                 };
                 ParamValue {
                     effect: e,

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use carve_plot::{Chart, Figure, LegendPos, Panel, Rgb};
 
+use crate::catalogue::ModelKind;
 use crate::channels::{Channel, Series};
 use crate::data::Data;
 use crate::error::DiagnoseError;
@@ -200,7 +201,12 @@ pub fn markdown(d: &Diagnosis) -> String {
     let _ = writeln!(s, "## The catalogue\n");
     let _ = writeln!(s, "| effect | physics | signature | cannot move |");
     let _ = writeln!(s, "| --- | --- | --- | --- |");
-    for e in &d.options.effects {
+    let model = if d.model == "dem" {
+        ModelKind::Dem
+    } else {
+        ModelKind::Spring
+    };
+    for e in &crate::judged_effects(&d.options, model) {
         let cannot: Vec<&str> = e.cannot_move().iter().map(|c| c.label()).collect();
         let _ = writeln!(
             s,

@@ -49,7 +49,7 @@ impl Simulator {
         rig: Rig,
     ) -> Self {
         Self {
-            base,
+            base: fold_material(base, path),
             path: path.to_path_buf(),
             grid,
             opts,
@@ -312,6 +312,33 @@ impl Simulator {
     ) -> Result<Vec<Option<Arc<Series>>>, DiagnoseError> {
         settings.par_iter().map(|s| self.try_eval(s)).collect()
     }
+}
+
+/// The scenario with a DEM material file folded into its bed: the material's radius,
+/// mass, contact and law written into `snow.bed`, the file reference dropped. Preparing
+/// the scenario would replace the bed's particle fields with the file's, undoing a
+/// change of the bed's own parameters ([`Effect::is_bed`]); folded, every run sees the
+/// change, and the bed (whose key is the same: preparing folds it the same way) and
+/// runs are the ones the file made. A file that cannot be read is left in place, so the
+/// base run reports it.
+fn fold_material(mut s: Scenario, path: &Path) -> Scenario {
+    if let carve_scenario::SnowModel::Dem {
+        bed,
+        material: material @ Some(_),
+        ..
+    } = &mut s.snow
+    {
+        let m = material.clone().unwrap_or_default();
+        let file = if m.is_absolute() {
+            m
+        } else {
+            path.parent().unwrap_or(Path::new(".")).join(m)
+        };
+        if carve_scenario::apply_material(bed, &file).is_ok() {
+            *material = None;
+        }
+    }
+    s
 }
 
 /// Why a run gave no channels: it failed now, or it failed when it was cached (its

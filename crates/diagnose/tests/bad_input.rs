@@ -282,6 +282,29 @@ fn plastic_sinkage_is_not_a_dem_term() {
     assert_eq!(Effect::Plastic.unsupported(ModelKind::Spring), None);
     assert_eq!(Effect::Drag.unsupported(ModelKind::Dem), None);
     for e in Effect::ALL {
-        assert_eq!(e.unsupported(ModelKind::Spring), None, "{e:?} on spring");
+        if e.is_bed() {
+            // The DEM bed's own parameters: not on the spring model, and not in a spring
+            // scenario's catalogue at all.
+            let why = e.unsupported(ModelKind::Spring).expect("a bed parameter");
+            assert!(why.contains("DEM bed"), "{why}");
+            assert_eq!(e.unsupported(ModelKind::Dem), None, "{e:?} on DEM");
+        } else {
+            assert_eq!(e.unsupported(ModelKind::Spring), None, "{e:?} on spring");
+        }
     }
+    let spring = Effect::catalogue(&Effect::ALL, ModelKind::Spring);
+    let dem = Effect::catalogue(&Effect::ALL, ModelKind::Dem);
+    assert!(spring.iter().all(|e| !e.is_bed()));
+    assert_eq!(dem, Effect::ALL.to_vec());
+    let bed: Vec<&str> = dem.iter().filter(|e| e.is_bed()).map(|e| e.key()).collect();
+    assert_eq!(
+        bed,
+        [
+            "particle_friction",
+            "base_friction",
+            "particle_stiffness",
+            "particle_damping",
+            "rolling_resistance"
+        ]
+    );
 }

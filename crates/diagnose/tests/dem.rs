@@ -3,14 +3,13 @@
 //! against drag, recover it and shrink the error.
 //!
 //! What a DEM run costs is its steps times the awake particles near the board (the
-//! others sleep): a shorter run alone barely helps. So the bed is a monolayer of 660
-//! particles of 10 mm radius (mass scaled with r³ from Table 2's 7 mm, 1.1e-4 kg; about
-//! half as many under the board) on a 0.3 × 0.85 m strip, which allows a step of 2e-5 s
-//! instead of 1e-5 s (the particle–particle tangential limit grows with √m); the board
-//! meets the bed through a 20 mm contact mesh and the runs last 0.3 s. A run takes
-//! about 3 s instead of 8–19 s. Forward selection is off (one effect at most) and two
-//! candidates compete: 16 DEM runs in all (4 synthesised trials, the base, 11 of the
-//! diagnosis).
+//! others sleep): a shorter run alone barely helps. So the bed is the reduced one of
+//! `common::reduced_dem` (a monolayer of 660 particles of 10 mm radius, about half as
+//! many under the board as of 7 mm, on a 0.3 × 0.85 m strip, which allows a step of
+//! 2e-5 s instead of 1e-5 s; the board meets the bed through a 20 mm contact mesh) and
+//! the runs last 0.3 s. A run takes about 3 s instead of 8–19 s. Forward selection is
+//! off (one effect at most) and two candidates compete: 16 DEM runs in all (4
+//! synthesised trials, the base, 11 of the diagnosis).
 
 mod common;
 
@@ -29,39 +28,7 @@ const RMSE_FACTOR: f64 = 3.0;
 fn friction_set_wrong_is_found_on_a_reduced_dem_bed() {
     let t0 = std::time::Instant::now();
     let dir = temp("dem");
-    let mut base =
-        carve_scenario::load(&root().join("scenarios/paper/r600-dem-quick.ron")).unwrap();
-    let truth_rig =
-        carve_scenario::load(&root().join("scenarios/truth/r600-spring-truth.ron")).unwrap();
-    base.board = coarse_board(&dir);
-    base.slope.width_m = 0.3;
-    base.slope.length_m = 0.85;
-    base.slope.start_from_top_m = 0.27;
-    base.duration_s = 0.3;
-    base.time_step_s = 2e-5;
-    base.sensor = truth_rig.sensor.clone();
-    base.scatter = truth_rig.scatter.clone();
-    let SnowModel::Dem {
-        bed,
-        contact_mesh_m,
-        ..
-    } = &mut base.snow
-    else {
-        panic!("a DEM scenario")
-    };
-    *contact_mesh_m = 0.02;
-    bed.radius_m = 0.01;
-    bed.mass_kg = 1.1e-4 * (0.01f64 / 0.007).powi(3);
-    bed.particles = 660;
-    // The monolayer on a friction plane: this proves the diagnosis machinery on a DEM
-    // bed whose response is smooth in the friction; the shipped carving reading is a
-    // random poured bed whose runs depend on the packing (docs/bed-study.md).
-    bed.layout = carve_bed::Layout::HexMonolayer;
-    bed.base = carve_bed::Base::FrictionPlane { mu: 0.5 };
-    bed.settle_max_s = 0.5;
-    bed.max_overlap_ratio = 0.2;
-    // One settled bed for every run of the test, outside the source tree.
-    bed.cache_dir = dir.join("beds").display().to_string();
+    let base = reduced_dem(&dir, 0.3);
     let mut truth = base.clone();
     let SnowModel::Dem { board_contact, .. } = &mut truth.snow else {
         unreachable!()

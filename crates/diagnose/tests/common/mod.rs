@@ -124,6 +124,7 @@ pub fn assert_found(
     rmse_factor: f64,
 ) {
     show(d);
+    assert_no_bed_effects_on_spring(d);
     let best = d
         .found()
         .unwrap_or_else(|| panic!("no missing physics found: {}", d.verdict_text));
@@ -155,4 +156,72 @@ pub fn found_set<'a>(d: &'a Diagnosis, want: &[Effect]) -> &'a carve_diagnose::C
     want.sort();
     assert_eq!(got, want, "ranked first: {}", best.name());
     best
+}
+
+/// A spring scenario diagnosed with the default catalogue lists none of the DEM bed's
+/// own parameters: not among the sensitivities, the candidates, the not-judged, nor in
+/// report.md's catalogue table.
+pub fn assert_no_bed_effects_on_spring(d: &Diagnosis) {
+    if d.model != "linear-spring" || d.options.effects != Effect::ALL {
+        return;
+    }
+    assert!(d.sensitivities.iter().all(|s| !s.effect.is_bed()));
+    assert!(d
+        .candidates
+        .iter()
+        .all(|c| c.effects.iter().all(|e| !e.is_bed())));
+    assert!(d
+        .not_judged
+        .iter()
+        .all(|n| n.effect.is_none_or(|e| !e.is_bed())));
+    let md = carve_diagnose::report::markdown(d);
+    for e in Effect::ALL.iter().filter(|e| e.is_bed()) {
+        assert!(!md.contains(e.key()), "report.md lists {}", e.key());
+    }
+}
+
+/// The reduced DEM case of `tests/dem.rs`, `duration` s long: R600 (coarse board, 20 mm
+/// contact mesh) on a monolayer of 660 particles of 10 mm radius (mass scaled with r³
+/// from Table 2's 7 mm, 1.1e-4 kg) on a friction plane (μ 0.5), a 0.3 × 0.85 m strip of
+/// the slope, step 2e-5 s (the particle–particle limit grows with √m), with the rig and
+/// scatter of the shipped spring truth. Its settled beds are cached in `dir/beds`,
+/// outside the source tree. A run of 0.3 s takes about 3 s.
+///
+/// What a DEM run costs is its steps times the awake particles near the board (the
+/// others sleep): a shorter run alone barely helps, larger particles halve both.
+pub fn reduced_dem(dir: &Path, duration: f64) -> Scenario {
+    let mut base =
+        carve_scenario::load(&root().join("scenarios/paper/r600-dem-quick.ron")).unwrap();
+    let truth_rig =
+        carve_scenario::load(&root().join("scenarios/truth/r600-spring-truth.ron")).unwrap();
+    base.board = coarse_board(dir);
+    base.slope.width_m = 0.3;
+    base.slope.length_m = 0.85;
+    base.slope.start_from_top_m = 0.27;
+    base.duration_s = duration;
+    base.time_step_s = 2e-5;
+    base.sensor = truth_rig.sensor.clone();
+    base.scatter = truth_rig.scatter.clone();
+    let carve_scenario::SnowModel::Dem {
+        bed,
+        contact_mesh_m,
+        ..
+    } = &mut base.snow
+    else {
+        panic!("a DEM scenario")
+    };
+    *contact_mesh_m = 0.02;
+    bed.radius_m = 0.01;
+    bed.mass_kg = 1.1e-4 * (0.01f64 / 0.007).powi(3);
+    bed.particles = 660;
+    // The monolayer on a friction plane: a DEM bed whose response is smooth in its
+    // parameters (the settle of a crystal does not depend chaotically on them); the
+    // shipped carving reading is a random poured bed whose runs depend on the packing
+    // (docs/bed-study.md).
+    bed.layout = carve_bed::Layout::HexMonolayer;
+    bed.base = carve_bed::Base::FrictionPlane { mu: 0.5 };
+    bed.settle_max_s = 0.5;
+    bed.max_overlap_ratio = 0.2;
+    bed.cache_dir = dir.join("beds").display().to_string();
+    base
 }
