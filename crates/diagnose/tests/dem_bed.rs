@@ -69,8 +69,14 @@ fn soft_bed(dir: &Path) -> Scenario {
 fn stiffness_case(name: &str) -> (PathBuf, Scenario, PathBuf, PathBuf) {
     let dir = temp(name);
     let base = soft_bed(&dir);
+    // The truth's springs, set here rather than through the catalogue's own mapping,
+    // so that a catalogue writing the wrong field fits a model the truth is not.
     let mut truth = base.clone();
-    Effect::ParticleStiffness.apply(&mut truth, TRUTH_K_FACTOR_CHANGE);
+    let SnowModel::Dem { bed, .. } = &mut truth.snow else {
+        unreachable!()
+    };
+    bed.particle_contact.k_n *= 1.0 + TRUTH_K_FACTOR_CHANGE;
+    bed.particle_contact.k_s *= 1.0 + TRUTH_K_FACTOR_CHANGE;
     let c0 = carve_bed::bed_counts();
     let (b, set) = case("stiff", &dir, &truth, &base, TRIALS, 5);
     let c1 = carve_bed::bed_counts();
