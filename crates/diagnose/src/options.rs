@@ -15,7 +15,10 @@ pub struct Options {
     pub scenario: PathBuf,
     /// The recording set.
     pub recordings: PathBuf,
-    /// The candidates to consider. Default: the whole catalogue.
+    /// The candidates to consider. Default: the whole catalogue ([`Effect::ALL`]), which
+    /// on a spring scenario leaves out the DEM bed's own parameters
+    /// ([`Effect::is_bed`]: the spring model has no particles). Named explicitly on a
+    /// spring scenario, they are listed as not judged.
     pub effects: Vec<Effect>,
     /// How trials and runs become channels.
     pub observe: ObserveOptions,
