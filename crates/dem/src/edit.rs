@@ -297,12 +297,14 @@ impl World {
         )?;
         let state = renumber_state(&s, map, walls, wake);
         world.restore(&state)?;
-        // Bookkeeping that is neither model nor state: the counters go on, the pool stays;
+        // Bookkeeping that is neither model nor state: the counters go on, the pool and
+        // the vector units stay;
         // the last checkpoint holds the old numbering and would restore wrongly.
         world.work.list.builds = self.work.list.builds + 1;
         world.work.list.partial_builds = self.work.list.partial_builds;
         world.work.scan_all = self.work.scan_all;
         world.pool = self.pool.clone();
+        world.set_vector_units(self.vector_units);
         world.checkpoint = None;
         *self = world;
         Ok(())

@@ -247,6 +247,12 @@ pub struct World {
     /// The worker threads the steps run on, when the world has its own
     /// (`World::set_threads`); the global rayon pool otherwise (bookkeeping too).
     pub(crate) pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+    /// Which vector instructions the passes use (`World::set_vector_units`; bookkeeping
+    /// like the pool: the results do not depend on it).
+    pub(crate) vector_units: crate::stage::VectorUnits,
+    /// Whether the AVX2 copies of the passes run: `vector_units` resolved on this
+    /// processor.
+    pub(crate) avx2: bool,
 }
 
 impl World {
@@ -521,6 +527,8 @@ impl World {
             },
             checkpoint: None,
             pool: None,
+            vector_units: crate::stage::VectorUnits::process_default(),
+            avx2: crate::stage::VectorUnits::process_default().avx2(),
         };
         world.rebuild_list();
         Ok(world)
@@ -748,6 +756,22 @@ impl World {
             .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
     }
 
+    /// Which vector instructions the hot passes of a step run with (default
+    /// [`VectorUnits::process_default`](crate::VectorUnits::process_default), itself
+    /// [`VectorUnits::Detect`](crate::VectorUnits) unless set: AVX2 where the processor
+    /// has it).
+    /// Results do not depend on it, bit for bit; only the speed does.
+    pub fn set_vector_units(&mut self, units: crate::stage::VectorUnits) {
+        self.vector_units = units;
+        self.avx2 = units.avx2();
+    }
+
+    /// The vector instructions asked for ([`World::set_vector_units`]) and whether the
+    /// AVX2 copies of the passes are in use on this processor.
+    pub fn vector_units(&self) -> (crate::stage::VectorUnits, bool) {
+        (self.vector_units, self.avx2)
+    }
+
     /// Runs `f` on this world's pool, if it has one.
     pub(crate) fn on_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
         match self.pool.clone() {
@@ -811,6 +835,8 @@ impl Clone for World {
             },
             checkpoint: self.checkpoint.clone(),
             pool: self.pool.clone(),
+            vector_units: self.vector_units,
+            avx2: self.avx2,
         }
     }
 }

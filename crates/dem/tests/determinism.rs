@@ -9,7 +9,10 @@ use glam::DVec3;
 
 /// A box of particles falling onto a floor: thousands of contacts, rebuilds, sliding.
 fn pour(skin: f64) -> World {
-    let cfg = WorldConfig::default().with_skin(skin);
+    pour_with(WorldConfig::default().with_skin(skin))
+}
+
+fn pour_with(cfg: WorldConfig) -> World {
     let mut ps: Particles = cloud(14, 2.1 * R, 0.3, 42);
     for x in ps.position.iter_mut() {
         *x += DVec3::new(0.0, 0.0, 2.0 * R);
@@ -99,4 +102,76 @@ fn exported_state_continues_bit_for_bit() {
         floor(),
     );
     assert!(c.import_state(&saved).is_err());
+}
+
+/// The AVX2 copies of the pair and particle passes (used where the processor has AVX2)
+/// compute the same bits as the baseline copies, under each of the three compiled laws
+/// (the default, the total cap, and a law read at run time: free rotation, so torques
+/// are exerted), with sleeping on and off.
+#[test]
+fn vector_units_do_not_change_the_result() {
+    use carve_dem::{ContactLaw, RollingModel, SleepConfig, TangentialModel, VectorUnits};
+    let laws = [
+        ContactLaw::default(),
+        ContactLaw::default().with_tangential(TangentialModel::HistoryTotalCap),
+        ContactLaw::default().with_rolling(RollingModel::None),
+    ];
+    let mut compared_wide = false;
+    let mut omegas = Vec::new();
+    for (k, law) in laws.into_iter().enumerate() {
+        let sleep = SleepConfig::default().with_enabled(k == 0);
+        let run = |units: VectorUnits| {
+            let mut w = pour_with(WorldConfig::default().with_law(law).with_sleep(sleep));
+            w.set_vector_units(units);
+            let mut contacts = 0u64;
+            for _ in 0..900 {
+                contacts += w.step().unwrap().pair_contacts as u64;
+            }
+            assert!(contacts > 5_000, "the pour must collide: {contacts}");
+            (w.export_state(), w.vector_units().1)
+        };
+        let (base, base_wide) = run(VectorUnits::Baseline);
+        let (detect, wide) = run(VectorUnits::Detect);
+        assert!(!base_wide, "Baseline must not use the AVX2 copies");
+        compared_wide |= wide;
+        same(k, "position", &base.position, &detect.position);
+        same(k, "velocity", &base.velocity, &detect.velocity);
+        same(
+            k,
+            "angular velocity",
+            &base.angular_velocity,
+            &detect.angular_velocity,
+        );
+        same(k, "pair history", &base.pair_history, &detect.pair_history);
+        same(k, "wall history", &base.wall_history, &detect.wall_history);
+        same(k, "sleep", &base.asleep, &detect.asleep);
+        omegas.push(detect.angular_velocity);
+    }
+    // Free rotation exerts torques (the torque path was compared too); the paper's law
+    // does not.
+    assert_ne!(
+        omegas[0], omegas[2],
+        "free rotation must turn the particles"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        assert!(
+            compared_wide,
+            "AVX2 is present, so Detect must have used it"
+        );
+    }
+    if !compared_wide {
+        eprintln!("no AVX2 on this processor: both runs used the baseline copies");
+    }
+}
+
+/// Fails, naming the first differing entry, unless `a` and `b` are equal.
+fn same<T: PartialEq + std::fmt::Debug>(law: usize, what: &str, a: &[T], b: &[T]) {
+    assert_eq!(a.len(), b.len(), "law {law}: {what}: lengths differ");
+    if let Some(i) = (0..a.len()).find(|&i| a[i] != b[i]) {
+        panic!(
+            "law {law}: {what} differs between the baseline and the detected units, first at {i}: {:?} against {:?}",
+            a[i], b[i]
+        );
+    }
 }

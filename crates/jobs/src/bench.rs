@@ -71,6 +71,29 @@ pub struct BenchArgs {
     /// under the data root).
     #[arg(long, value_name = "FILE.ron")]
     pub scenario: Option<PathBuf>,
+    /// Vector instructions of the solver's hot passes: `detect` (AVX2 where the processor
+    /// has it) or `baseline` (the target's baseline only). Results are the same bits; the
+    /// records say which ran (`avx2`).
+    #[arg(long, value_enum, default_value = "detect")]
+    pub vector_units: Units,
+}
+
+/// The `--vector-units` choices (`carve_dem::VectorUnits`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Units {
+    /// AVX2 where the processor has it.
+    Detect,
+    /// The target's baseline instructions only.
+    Baseline,
+}
+
+impl Units {
+    fn solver(self) -> carve_dem::VectorUnits {
+        match self {
+            Units::Detect => carve_dem::VectorUnits::Detect,
+            Units::Baseline => carve_dem::VectorUnits::Baseline,
+        }
+    }
 }
 
 /// One line of output of the solver cases.
@@ -96,6 +119,8 @@ pub struct Record {
     pub contacts_last_step: usize,
     /// Largest particle speed at the end, m/s.
     pub max_speed_m_s: f64,
+    /// Whether the AVX2 copies of the solver's passes ran (`--vector-units`).
+    pub avx2: bool,
 }
 
 /// The `paper-bed` case: Table 2's spheres as a hexagonal monolayer on the 23° slope
@@ -136,6 +161,7 @@ pub fn time(case: &str, world: &World, steps: u64, threads: usize) -> Result<Rec
             list_builds: w.list_builds() - builds0,
             contacts_last_step: last.pair_contacts + last.wall_contacts + last.body_contacts,
             max_speed_m_s: last.max_speed,
+            avx2: w.vector_units().1,
         })
     })
 }
@@ -165,6 +191,8 @@ pub struct RunRecord {
     pub x_at_end_m: f64,
     /// Board origin's y at the end, m.
     pub y_at_end_m: f64,
+    /// Whether the AVX2 copies of the solver's passes ran (`--vector-units`).
+    pub avx2: bool,
 }
 
 /// The fraction awake in the DEM bed's progress note, "A of N particles awake".
@@ -247,6 +275,7 @@ pub fn paper_run(
             },
             x_at_end_m: last.x,
             y_at_end_m: last.y,
+            avx2: carve_dem::VectorUnits::process_default().avx2(),
         })
     })
 }
@@ -299,6 +328,8 @@ pub fn carving_bed(scenario: &Path, export: Option<&Path>) -> Result<World, JobE
 
 /// Runs the chosen cases, a JSON object per timed thread count on stdout.
 pub fn run(args: &BenchArgs) -> Result<(), JobError> {
+    // Every world the cases build, in the board runs too, starts with this.
+    carve_dem::VectorUnits::set_process_default(args.vector_units.solver());
     let scale = if args.quick { 10 } else { 1 };
     let scenario = args
         .scenario

@@ -9,7 +9,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use super::pairs::{PairOut, PairStats};
-use super::{AnyLaw, ChunkStats, DefaultLaw, LawOf, LawSel, TotalCapLaw, CHUNK};
+use super::{baseline_and_avx2, AnyLaw, ChunkStats, DefaultLaw, LawOf, LawSel, TotalCapLaw, CHUNK};
 use crate::contact::TangentialState;
 use crate::particles::Mobility;
 use crate::world::World;
@@ -19,13 +19,30 @@ impl World {
     /// walls, the body forces and gravity, and integrates in place.
     pub(crate) fn pass_particles(&mut self, pairs: Vec<PairStats>) -> Vec<ChunkStats> {
         match LawSel::of(self.model.config.law) {
-            LawSel::Default => self.pass_particles_with(DefaultLaw, pairs),
-            LawSel::TotalCap => self.pass_particles_with(TotalCapLaw, pairs),
-            LawSel::Any => self.pass_particles_with(AnyLaw(self.model.config.law), pairs),
+            LawSel::Default => self.pass_particles_on(DefaultLaw, pairs),
+            LawSel::TotalCap => self.pass_particles_on(TotalCapLaw, pairs),
+            LawSel::Any => self.pass_particles_on(AnyLaw(self.model.config.law), pairs),
         }
     }
 
-    fn pass_particles_with<L: LawOf>(&mut self, lw: L, pairs: Vec<PairStats>) -> Vec<ChunkStats> {
+    /// The particle pass in the copy for this processor's vector units.
+    fn pass_particles_on<L: LawOf>(&mut self, lw: L, pairs: Vec<PairStats>) -> Vec<ChunkStats> {
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only where the processor was found to have AVX2
+            // (`VectorUnits::avx2`).
+            return unsafe { self.pass_particles_avx2(lw, pairs) };
+        }
+        self.pass_particles_base(lw, pairs)
+    }
+
+    baseline_and_avx2! {
+    fn pass_particles_base / pass_particles_avx2 <L: LawOf>(
+        &mut self,
+        lw: L,
+        pairs: Vec<PairStats>,
+    ) -> Vec<ChunkStats> {
         let n = self.particles.len();
         let stride = self.wall_stride;
         let p = &mut self.particles;
@@ -101,6 +118,7 @@ impl World {
                 },
             )
             .collect()
+    }
     }
 }
 

@@ -34,6 +34,89 @@ use crate::contact::{
 use crate::error::DemError;
 use crate::world::World;
 
+/// Two copies of a pass: `$base`, compiled for the target's baseline, and on x86-64
+/// `$wide`, compiled with AVX2 enabled (`#[target_feature]`; the closures inside inherit
+/// it, so the per-chunk work handed to rayon is compiled wide too). The body is the same
+/// tokens twice: Rust never fuses a multiply and an add unless told to, so both copies
+/// compute the same bits; only the width of the registers the compiler may use differs.
+/// `$wide` may be called only where AVX2 was detected ([`World::set_vector_units`]).
+macro_rules! baseline_and_avx2 {
+    (
+        $(#[$m:meta])*
+        fn $base:ident / $wide:ident <$L:ident: LawOf>
+            (&mut $me:ident $(, $arg:ident: $ty:ty)* $(,)?) -> $ret:ty $body:block
+    ) => {
+        $(#[$m])*
+        fn $base<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
+
+        $(#[$m])*
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $wide<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
+    };
+}
+pub(crate) use baseline_and_avx2;
+
+/// Which vector instructions the hot passes of a step (pair contacts, integration) run
+/// with. Results are the same bits either way (`docs/dem-integration.md`, "Vector
+/// instructions"); only the speed differs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum VectorUnits {
+    /// AVX2 where the processor has it (x86-64, detected at run time), the target's
+    /// baseline otherwise. The default.
+    #[default]
+    Detect,
+    /// The target's baseline instructions only (SSE2 on x86-64), e.g. to check that
+    /// both give the same results.
+    Baseline,
+}
+
+/// The process's default for new worlds ([`VectorUnits::set_process_default`]):
+/// 0 detect, 1 baseline.
+static PROCESS_DEFAULT: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+impl VectorUnits {
+    /// Sets what every world built from now on in this process starts with (default
+    /// [`VectorUnits::Detect`]); one world's own choice is [`World::set_vector_units`].
+    /// For a program (a benchmark) that compares the two without reaching into every
+    /// world it builds.
+    pub fn set_process_default(units: VectorUnits) {
+        let code = match units {
+            VectorUnits::Detect => 0,
+            VectorUnits::Baseline => 1,
+        };
+        PROCESS_DEFAULT.store(code, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// What new worlds start with ([`VectorUnits::set_process_default`]).
+    pub fn process_default() -> VectorUnits {
+        match PROCESS_DEFAULT.load(std::sync::atomic::Ordering::Relaxed) {
+            1 => VectorUnits::Baseline,
+            _ => VectorUnits::Detect,
+        }
+    }
+
+    /// Whether the AVX2 copies of the passes are used on this processor under this
+    /// choice.
+    pub fn avx2(self) -> bool {
+        match self {
+            VectorUnits::Baseline => false,
+            VectorUnits::Detect => detect_avx2(),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+fn detect_avx2() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn detect_avx2() -> bool {
+    false
+}
+
 /// Particles per work unit in the particle pass; fixed so that reductions do not depend
 /// on the thread count.
 pub(crate) const CHUNK: usize = 512;

@@ -7,7 +7,7 @@ use std::sync::atomic::Ordering::Relaxed;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::{AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK};
+use super::{baseline_and_avx2, AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK};
 use crate::contact::TangentialState;
 use crate::particles::Mobility;
 use crate::world::World;
@@ -26,10 +26,22 @@ impl World {
     /// the history of the pair. A pair is skipped only when both its particles sleep.
     pub(crate) fn pass_pairs(&mut self) -> Vec<PairStats> {
         match LawSel::of(self.model.config.law) {
-            LawSel::Default => self.pass_pairs_with(DefaultLaw),
-            LawSel::TotalCap => self.pass_pairs_with(TotalCapLaw),
-            LawSel::Any => self.pass_pairs_with(AnyLaw(self.model.config.law)),
+            LawSel::Default => self.pass_pairs_on(DefaultLaw),
+            LawSel::TotalCap => self.pass_pairs_on(TotalCapLaw),
+            LawSel::Any => self.pass_pairs_on(AnyLaw(self.model.config.law)),
         }
+    }
+
+    /// The pair pass in the copy for this processor's vector units.
+    fn pass_pairs_on<L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only where the processor was found to have AVX2
+            // (`VectorUnits::avx2`).
+            return unsafe { self.pass_pairs_avx2(lw) };
+        }
+        self.pass_pairs_base(lw)
     }
 
     /// Which owners and chunks the pair pass scans this step, into the reused buffers
@@ -85,7 +97,8 @@ impl World {
         self.work.pair_skip = chunk;
     }
 
-    fn pass_pairs_with<L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
+    baseline_and_avx2! {
+    fn pass_pairs_base / pass_pairs_avx2 <L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
         let n = self.particles.len();
         let n_chunks = n.div_ceil(CHUNK);
         let sleep_on = self.model.config.sleep.enabled;
@@ -226,6 +239,7 @@ impl World {
                 st
             })
             .collect()
+    }
     }
 }
 
