@@ -412,6 +412,87 @@ pub fn key(spec: &BedSpec, geom: &SlopeGeometry, gravity: DVec3) -> u64 {
     carve_io::fnv1a64(format!("{BED_FORMAT}|{s:?}|{geom:?}|{gravity:?}").as_bytes())
 }
 
+/// Lays the bed's particles and settles them (poured beds first under gravity normal to
+/// the slope, then tilted), reporting each stage to `progress`.
+fn lay_and_settle(
+    spec: &BedSpec,
+    geom: &SlopeGeometry,
+    gravity: DVec3,
+    progress: &mut dyn FnMut(&str),
+) -> Result<World, BedError> {
+    let laid = |g: DVec3| -> Result<World, BedError> {
+        let board = ContactParams::paper_board();
+        Ok(laid_world(spec, geom, g, spec.settle_dt_s, board, vec![])?.0)
+    };
+    progress(&format!(
+        "bed: settling {} particles (r = {} m, {:?}) on {}° ...",
+        spec.particles, spec.radius_m, spec.layout, geom.angle_deg
+    ));
+    let mut world = match spec.layout {
+        Layout::HexMonolayer => laid(gravity)?,
+        Layout::Poured { .. } | Layout::Strip { .. } => {
+            // Poured with gravity normal to the slope, then tilted: raining the cloud onto
+            // the inclined slope would carry every particle ~0.5 m downhill before it lands.
+            // The pour only prepares the packing: a pile still creeping when the time is
+            // up goes on to the tilt, which alone must come to rest.
+            let mut flat = laid(DVec3::new(0.0, 0.0, -gravity.length()))?;
+            let phase = "poured, gravity normal to the slope";
+            match settle(&mut flat, spec, phase, progress) {
+                Ok(()) | Err(BedError::NotSettled { .. }) => {}
+                Err(e) => return Err(e),
+            }
+            let poured = flat.export_state();
+            let mut tilted = laid(gravity)?;
+            tilted.import_state(&poured)?;
+            // Sleeping particles would not feel the tilt.
+            tilted.wake_all();
+            tilted
+        }
+    };
+    settle(&mut world, spec, "on the slope", progress)?;
+    Ok(world)
+}
+
+/// Runs `work` on a thread of its own with a rayon pool of its own, as wide as the
+/// caller's, forwarding its progress lines to `progress` meanwhile. A bed is settled while
+/// its cache file's lock is held ([`bed_lock`]); settled on the caller's own rayon worker,
+/// the worker would, while waiting inside the settle's parallel loops, take up other queued
+/// work of its pool, such as another run that needs the same bed, and block on the lock it
+/// holds itself. The caller here waits in a plain thread join, which takes up nothing, and
+/// the settle's parallel work runs on a pool no waiting run belongs to. Results do not
+/// depend on the pool (the solver's sums are ordered by index, never by thread).
+fn off_the_pools<T: Send>(
+    progress: &mut dyn FnMut(&str),
+    work: impl FnOnce(&mut dyn FnMut(&str)) -> Result<T, BedError> + Send,
+) -> Result<T, BedError> {
+    let threads = rayon::current_num_threads();
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    std::thread::scope(|scope| {
+        let worker = scope.spawn(move || {
+            let mut send = |line: &str| {
+                // The receiver lives until this thread ends.
+                let _ = tx.send(line.to_string());
+            };
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .thread_name(|i| format!("carve-bed-settle-{i}"))
+                .build()
+                .map_err(|e| BedError::Threads {
+                    threads,
+                    reason: e.to_string(),
+                })?;
+            pool.install(|| work(&mut send))
+        });
+        // Ends when the worker drops its sender, i.e. when it is done.
+        for line in rx {
+            progress(&line);
+        }
+        worker
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })
+}
+
 /// How many settled beds this process has built (laid and settled) and how many it has
 /// read from the cache ([`settled_state`]), since it started.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -478,37 +559,10 @@ pub fn settled_state(
             why
         }
     };
-    let laid = |g: DVec3| -> Result<World, BedError> {
-        let board = ContactParams::paper_board();
-        Ok(laid_world(spec, geom, g, spec.settle_dt_s, board, vec![])?.0)
-    };
     let t0 = Instant::now();
-    progress(&format!(
-        "bed: settling {} particles (r = {} m, {:?}) on {}° ...",
-        spec.particles, spec.radius_m, spec.layout, geom.angle_deg
-    ));
-    let mut world = match spec.layout {
-        Layout::HexMonolayer => laid(gravity)?,
-        Layout::Poured { .. } | Layout::Strip { .. } => {
-            // Poured with gravity normal to the slope, then tilted: raining the cloud onto
-            // the inclined slope would carry every particle ~0.5 m downhill before it lands.
-            // The pour only prepares the packing: a pile still creeping when the time is
-            // up goes on to the tilt, which alone must come to rest.
-            let mut flat = laid(DVec3::new(0.0, 0.0, -gravity.length()))?;
-            let phase = "poured, gravity normal to the slope";
-            match settle(&mut flat, spec, phase, progress) {
-                Ok(()) | Err(BedError::NotSettled { .. }) => {}
-                Err(e) => return Err(e),
-            }
-            let poured = flat.export_state();
-            let mut tilted = laid(gravity)?;
-            tilted.import_state(&poured)?;
-            // Sleeping particles would not feel the tilt.
-            tilted.wake_all();
-            tilted
-        }
-    };
-    settle(&mut world, spec, "on the slope", progress)?;
+    let world = off_the_pools(progress, |progress| {
+        lay_and_settle(spec, geom, gravity, progress)
+    })?;
     let settle_s = world.time();
     let wall_s = t0.elapsed().as_secs_f64();
     let mut state = world.export_state();

@@ -65,6 +65,14 @@ pub enum BedError {
     /// The board mesh could not be used.
     #[error("board mesh: {0}")]
     Board(String),
+    /// The worker threads that settle a bed could not be started.
+    #[error("cannot start {threads} worker threads to settle the bed: {reason}")]
+    Threads {
+        /// Threads asked for.
+        threads: usize,
+        /// The system's reason.
+        reason: String,
+    },
 }
 
 /// Why a bed is not at rest, in words that name the criterion that failed.
