@@ -16,13 +16,15 @@
 //!   its text);
 //! - the measurement flaws, the rig's rates, the time grid and the observation options.
 //!
-//! A file is written atomically (`carve_io::write_atomic`: a temporary name, synced,
-//! renamed), so a crash never leaves a half-written run under the real name; a truncated or corrupt file (checksum) is
-//! ignored and rewritten. A failed candidate run is cached with its reason, so a re-run
+//! The files' layout, the atomic write and the checks on reading are the shared run
+//! cache's ([`carve_io::runcache`], also used by `carve validate` and `carve
+//! calibrate`): a crash never leaves a half-written run under the real name; a
+//! truncated or corrupt file (checksum) is ignored and rewritten. A failed candidate run is cached with its reason, so a re-run
 //! reports the same failure without simulating it.
 
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+
+use carve_io::runcache::{Reader, Writer};
 
 use crate::channels::{Series, N_CHANNELS};
 
@@ -31,21 +33,11 @@ use crate::channels::{Series, N_CHANNELS};
 pub const FORMAT: &str = "carve-diagnose-run/1";
 
 /// The default cache folder, relative to the working directory.
-pub const DEFAULT_DIR: &str = ".carve/runs";
+pub const DEFAULT_DIR: &str = carve_io::runcache::DEFAULT_DIR;
 
-const MAGIC: &[u8; 8] = b"CARVERUN";
-
-/// A hash of the running executable's bytes (0 when it cannot be read: the cache then
-/// still separates formats, and the build is named "unknown" in the key).
+/// A hash of the running executable's bytes ([`carve_io::runcache::build_id`]).
 pub fn build_id() -> String {
-    static ID: OnceLock<String> = OnceLock::new();
-    ID.get_or_init(|| {
-        std::env::current_exe()
-            .and_then(std::fs::read)
-            .map(|b| format!("{:016x}-{}", carve_io::fnv1a64(&b), b.len()))
-            .unwrap_or_else(|_| "unknown".into())
-    })
-    .clone()
+    carve_io::runcache::build_id()
 }
 
 /// What a cache file holds: the run's channels, or the reason the run failed.
@@ -57,133 +49,83 @@ pub enum Cached {
     Failed(String),
 }
 
-/// The run cache in one folder.
+/// The diagnosis's run cache in one folder (files `run-<hash>.bin`, the layout of
+/// [`carve_io::runcache`]).
 #[derive(Debug, Clone)]
 pub struct RunCache {
-    dir: PathBuf,
+    inner: carve_io::runcache::RunCache,
 }
 
 impl RunCache {
     /// The cache in `dir` (created when the first run is stored).
     pub fn new(dir: &Path) -> Self {
         Self {
-            dir: dir.to_path_buf(),
+            inner: carve_io::runcache::RunCache::new(dir, "run"),
         }
     }
 
     /// The cache folder.
     pub fn dir(&self) -> &Path {
-        &self.dir
+        self.inner.dir()
     }
 
     /// The file of a key.
     pub fn path_for(&self, key: &str) -> PathBuf {
-        self.dir.join(format!(
-            "run-{:016x}.bin",
-            carve_io::fnv1a64(key.as_bytes())
-        ))
+        self.inner.path_for(key)
     }
 
     /// The cached entry of `key`, if a valid file for exactly this key exists.
     pub fn load(&self, key: &str) -> Option<Cached> {
-        let bytes = std::fs::read(self.path_for(key)).ok()?;
-        decode(&bytes, key)
+        decode(&self.inner.load(key)?)
     }
 
     /// Stores an entry under `key`, atomically (`carve_io::write_atomic`: a temporary
     /// file, synced, then renamed), creating the folder. Failing to write is not an
     /// error of the diagnosis: the run is simply not cached.
     pub fn store(&self, key: &str, entry: &Cached) -> Result<(), carve_io::WriteError> {
-        carve_io::write_atomic_in_new_dir(self.path_for(key), encode(key, entry))
+        self.inner.store(key, &encode(entry))
     }
 }
 
-fn encode(key: &str, entry: &Cached) -> Vec<u8> {
-    let mut payload = Vec::new();
-    let put = |v: &mut Vec<u8>, x: u64| v.extend_from_slice(&x.to_le_bytes());
-    put(&mut payload, key.len() as u64);
-    payload.extend_from_slice(key.as_bytes());
+fn encode(entry: &Cached) -> Vec<u8> {
+    let mut w = Writer::default();
     match entry {
         Cached::Run(s) => {
-            payload.push(0);
-            put(&mut payload, s.grid.len() as u64);
-            put(&mut payload, s.values.len() as u64);
-            for x in s.grid.iter().chain(s.values.iter().flatten()) {
-                put(&mut payload, x.to_bits());
+            w.u8(0);
+            w.u64(s.grid.len() as u64);
+            w.u64(s.values.len() as u64);
+            for &x in s.grid.iter().chain(s.values.iter().flatten()) {
+                w.f64(x);
             }
         }
         Cached::Failed(why) => {
-            payload.push(1);
-            put(&mut payload, why.len() as u64);
-            payload.extend_from_slice(why.as_bytes());
+            w.u8(1);
+            w.str(why);
         }
     }
-    let mut out = Vec::with_capacity(payload.len() + 24);
-    out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&carve_io::fnv1a64(&payload).to_le_bytes());
-    out.extend_from_slice(&payload);
-    out
+    w.0
 }
 
-struct Reader<'a> {
-    b: &'a [u8],
-}
-
-impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
-        if self.b.len() < n {
-            return None;
-        }
-        let (a, rest) = self.b.split_at(n);
-        self.b = rest;
-        Some(a)
-    }
-    fn u64(&mut self) -> Option<u64> {
-        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
-    }
-    fn len(&mut self) -> Option<usize> {
-        usize::try_from(self.u64()?).ok()
-    }
-}
-
-fn decode(bytes: &[u8], key: &str) -> Option<Cached> {
-    let mut r = Reader { b: bytes };
-    if r.take(8)? != MAGIC {
-        return None;
-    }
-    let n = r.len()?;
-    let sum = r.u64()?;
-    let payload = r.take(n)?;
-    if !r.b.is_empty() || carve_io::fnv1a64(payload) != sum {
-        return None;
-    }
-    let mut r = Reader { b: payload };
-    let k = r.len()?;
-    if r.take(k)? != key.as_bytes() {
-        return None;
-    }
-    let entry = match r.take(1)?[0] {
+fn decode(body: &[u8]) -> Option<Cached> {
+    let mut r = Reader::new(body);
+    let entry = match r.u8()? {
         0 => {
-            let g = r.len()?;
-            let c = r.len()?;
-            if c != N_CHANNELS || r.b.len() != 8 * g * (c + 1) {
+            let g = usize::try_from(r.u64()?).ok()?;
+            let c = usize::try_from(r.u64()?).ok()?;
+            if c != N_CHANNELS || r.rest().len() != 8usize.checked_mul(g)?.checked_mul(c + 1)? {
                 return None;
             }
-            let mut f = || r.u64().map(f64::from_bits);
+            let mut f = || r.f64();
             let grid = (0..g).map(|_| f()).collect::<Option<Vec<f64>>>()?;
             let values = (0..c)
                 .map(|_| (0..g).map(|_| f()).collect::<Option<Vec<f64>>>())
                 .collect::<Option<Vec<Vec<f64>>>>()?;
             Cached::Run(Series { grid, values })
         }
-        1 => {
-            let w = r.len()?;
-            Cached::Failed(String::from_utf8(r.take(w)?.to_vec()).ok()?)
-        }
+        1 => Cached::Failed(r.str()?),
         _ => return None,
     };
-    Some(entry)
+    r.is_empty().then_some(entry)
 }
 
 #[cfg(test)]

@@ -23,6 +23,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 pub mod hash;
 pub mod mutate;
 pub mod read;
+pub mod runcache;
 
 pub use hash::{fnv1a64, fnv1a64_extend, FNV1A64_OFFSET};
 #[cfg(feature = "ron")]
