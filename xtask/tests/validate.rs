@@ -36,6 +36,7 @@ struct Carve {
 fn validate_quick_is_the_library_job() {
     let dir = temp("validate");
     let sc = spring_only(&dir);
+    let runs = dir.join("runs");
     let flags = |out: &Path| -> Vec<String> {
         [
             "--quick",
@@ -47,6 +48,9 @@ fn validate_quick_is_the_library_job() {
             &sc.display().to_string(),
             "--out",
             &out.display().to_string(),
+            // A cache of this test's own, not the data root's.
+            "--run-cache",
+            &runs.display().to_string(),
         ]
         .map(String::from)
         .to_vec()

@@ -34,6 +34,7 @@ struct Xtask {
 fn validate_quick_is_the_library_job() {
     let dir = temp("validate");
     let sc = spring_only(&dir);
+    let runs = dir.join("runs");
     let flags = |out: &Path| -> Vec<String> {
         [
             "--quick",
@@ -45,6 +46,9 @@ fn validate_quick_is_the_library_job() {
             &sc.display().to_string(),
             "--out",
             &out.display().to_string(),
+            // A cache of this test's own, not the data root's.
+            "--run-cache",
+            &runs.display().to_string(),
         ]
         .map(String::from)
         .to_vec()
@@ -101,6 +105,8 @@ fn each_job_has_help_with_its_flags_and_threads() {
                 "--scenarios",
                 "--boards",
                 "--ensemble",
+                "--run-cache",
+                "--no-run-cache",
             ][..],
         ),
         (
@@ -111,6 +117,8 @@ fn each_job_has_help_with_its_flags_and_threads() {
                 "--quick",
                 "--material",
                 "--law",
+                "--run-cache",
+                "--no-run-cache",
             ][..],
         ),
         (

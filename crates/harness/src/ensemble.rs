@@ -8,7 +8,6 @@
 //! the upward bias of a noisy maximum are on both sides of the comparison.
 
 use std::path::Path;
-use std::time::Instant;
 
 use serde::Serialize;
 
@@ -17,8 +16,9 @@ use carve_scenario::{Scatter, Sensor};
 use crate::error::HarnessError;
 use crate::metrics::MARK_TIME_S;
 use crate::recording::{Mounting, RecordingSet, TrialData};
+use crate::runcache::Runs;
 use crate::stats::{mean, sample_sd, t_quantile, Rng};
-use crate::synth::{simulate_draw, simulate_trial, Draw};
+use crate::synth::{observe, Draw};
 use crate::track::{trial_track, Track, TrackOptions};
 
 /// The number of measures the check's family-wise level is shared among (Bonferroni):
@@ -179,15 +179,21 @@ pub fn run_ensemble(
     opts: &EnsembleOptions,
     track: &TrackOptions,
 ) -> Result<Vec<Track>, HarnessError> {
-    let board = carve_scenario::prepare_file(scenario)?.board.name;
-    if board != set.meta.board {
-        return Err(HarnessError::BoardMismatch {
-            set: set.dir.clone(),
-            recorded: set.meta.board.clone(),
-            scenario: scenario.to_path_buf(),
-            simulated: board,
-        });
-    }
+    Ok(run_ensemble_with(set, scenario, rig, opts, track, &Runs::new(None))?.0)
+}
+
+/// [`run_ensemble`] with each run simulated or taken from `runs`' cache (keyed by the
+/// scenario and the run's draw; the rig's noise is drawn anew from the same stream, so
+/// the tracks are the same either way), and the sum of the runs' wall times when they
+/// were simulated, s. The board is checked on the first run.
+pub fn run_ensemble_with(
+    set: &RecordingSet,
+    scenario: &Path,
+    rig: &Rig,
+    opts: &EnsembleOptions,
+    track: &TrackOptions,
+    runs: &Runs,
+) -> Result<(Vec<Track>, f64), HarnessError> {
     // The simulated sensor sits on the board's axes: read it with an identity mounting.
     let mut meta = set.meta.clone();
     meta.sensor_mounting = Mounting::default();
@@ -196,22 +202,35 @@ pub fn run_ensemble(
         DrawSource::Recorded => rig.recorded.as_deref(),
         DrawSource::Seeded => None,
     };
-    let runs = recorded.map_or(opts.runs, <[Draw]>::len);
-    (0..runs)
-        .map(|k| {
-            let (camera, imu) = match recorded {
-                Some(d) => simulate_draw(scenario, &d[k], &rig.sensor, &mut rng)?.1,
-                None => simulate_trial(scenario, &rig.scatter, &rig.sensor, &mut rng)?.2,
-            };
-            let trial = TrialData {
-                id: format!("ensemble {}", k + 1),
-                path: scenario.to_path_buf(),
-                camera,
-                imu,
-            };
-            Ok(trial_track(&trial, &meta, track))
-        })
-        .collect()
+    let n = recorded.map_or(opts.runs, <[Draw]>::len);
+    let mut wall_s = 0.0;
+    let mut tracks = Vec::with_capacity(n);
+    for k in 0..n {
+        // The order of the stream is carve synth's: the draw, then the rig's noise.
+        let d = match recorded {
+            Some(d) => d[k],
+            None => Draw::new(&mut rng, &rig.scatter, &rig.sensor),
+        };
+        let f = runs.run(scenario, Some(&d))?;
+        if f.board != set.meta.board {
+            return Err(HarnessError::BoardMismatch {
+                set: set.dir.clone(),
+                recorded: set.meta.board.clone(),
+                scenario: scenario.to_path_buf(),
+                simulated: f.board,
+            });
+        }
+        wall_s += f.wall_s;
+        let (camera, imu) = observe(&f.result, &rig.sensor, &d, f.gravity, &mut rng);
+        let trial = TrialData {
+            id: format!("ensemble {}", k + 1),
+            path: scenario.to_path_buf(),
+            camera,
+            imu,
+        };
+        tracks.push(trial_track(&trial, &meta, track));
+    }
+    Ok((tracks, wall_s))
 }
 
 /// Two samples' means compared: the ensemble's minus the trials', with the two-sample
@@ -463,19 +482,32 @@ pub fn check_scenario(
     track: &TrackOptions,
     step_s: f64,
 ) -> Result<EnsembleCheck, HarnessError> {
-    let started = Instant::now();
+    check_scenario_with(set, trials, scenario, opts, track, step_s, &Runs::new(None))
+}
+
+/// [`check_scenario`] with the ensemble's runs simulated or taken from `runs`' cache;
+/// the check's wall time is the sum of its runs' when they were simulated.
+pub fn check_scenario_with(
+    set: &RecordingSet,
+    trials: &[Track],
+    scenario: &Path,
+    opts: &EnsembleOptions,
+    track: &TrackOptions,
+    step_s: f64,
+    runs: &Runs,
+) -> Result<EnsembleCheck, HarnessError> {
     let rig = rig_for(set)?;
-    let runs = run_ensemble(set, scenario, &rig, opts, track)?;
+    let (tracks, wall_s) = run_ensemble_with(set, scenario, &rig, opts, track, runs)?;
     let mut c = check(
         trials,
-        &runs,
+        &tracks,
         step_s,
         opts,
         rig.source,
         draw_source(&rig, opts),
         ensemble_seed(set, opts),
     )?;
-    c.wall_s = started.elapsed().as_secs_f64();
+    c.wall_s = wall_s;
     Ok(c)
 }
 

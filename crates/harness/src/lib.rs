@@ -12,6 +12,8 @@
 //! - [`synth`]: synthetic recording sets from a truth scenario (`carve synth`).
 //! - [`ensemble`]: like with like: a model run as an ensemble with the recordings'
 //!   scatter, read through their rig, against the trials (the validation's check).
+//! - [`runcache`]: the validation's forward runs kept on disk and taken from there on a
+//!   re-run (`carve_io::runcache`).
 //! - [`validate`]: the three-board comparison (`cargo xtask validate`): report.md,
 //!   summary.json and the Figure 9 and Figure 10 style figures.
 //!
@@ -22,6 +24,7 @@ pub mod ensemble;
 pub mod error;
 pub mod metrics;
 pub mod recording;
+pub mod runcache;
 pub mod stats;
 pub mod synth;
 pub mod track;

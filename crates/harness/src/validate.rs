@@ -11,11 +11,11 @@ use serde::Serialize;
 
 use carve_plot::{Chart, ErrorPoint, Figure, LegendPos, Marker, Rgb};
 
-use crate::ensemble::{check_scenario, EnsembleCheck, EnsembleOptions};
+use crate::ensemble::{check_scenario_with, EnsembleCheck, EnsembleOptions};
 use crate::error::HarnessError;
 use crate::metrics::{band, compare, score, Band, Score, Verdict, MARK_TIME_S};
 use crate::recording::{read_set, Kind, Provenance, RecordingSet};
-use crate::synth::run_prepared;
+use crate::runcache::Runs;
 use crate::track::{run_track, trial_track, Track, TrackOptions};
 
 /// The snow models compared. Adding one is one arm in [`Model::scenario_file`] (and
@@ -94,6 +94,9 @@ pub struct Options {
     /// Run the ensemble check on the DEM model too (each DEM run takes about a minute
     /// at paper scale, so it is off by default).
     pub ensemble_dem: bool,
+    /// The folder of the run cache (`crate::runcache`): finished forward runs are taken
+    /// from it and new ones stored there. Default `None` (every run simulated).
+    pub run_cache: Option<PathBuf>,
 }
 
 impl Default for Options {
@@ -108,6 +111,7 @@ impl Default for Options {
             band_step_s: 0.01,
             ensemble: EnsembleOptions::default(),
             ensemble_dem: false,
+            run_cache: None,
         }
     }
 }
@@ -120,7 +124,8 @@ pub enum ModelRun {
     Ran {
         /// The scenario file.
         scenario: PathBuf,
-        /// Wall-clock seconds of the run (loading and settling included).
+        /// Wall-clock seconds of the run (loading and settling included) when it was
+        /// simulated: a run taken from the run cache keeps its time.
         wall_s: f64,
         /// How the run ended (`duration_reached`, `left_slope`).
         end_reason: String,
@@ -200,8 +205,15 @@ pub struct Validation {
     pub options: Options,
     /// Per board.
     pub boards: Vec<BoardResult>,
-    /// Wall-clock seconds of the whole comparison.
+    /// Wall-clock seconds of the whole comparison (this one: not in report.md, so a
+    /// comparison from the run cache writes the same report).
     pub wall_s: f64,
+    /// Forward runs simulated (not in summary.json).
+    #[serde(skip)]
+    pub simulated: usize,
+    /// Forward runs taken from the run cache (not in summary.json).
+    #[serde(skip)]
+    pub from_cache: usize,
 }
 
 /// Reads a set and turns its trials into tracks.
@@ -219,24 +231,28 @@ pub fn run_against(
     scenario: &Path,
     opts: &TrackOptions,
 ) -> Result<(Track, String, f64), HarnessError> {
-    let started = Instant::now();
-    let mut prepared = carve_scenario::prepare_file(scenario)?;
-    if prepared.board.name != set.meta.board {
+    run_against_with(set, scenario, opts, &Runs::new(None))
+}
+
+/// [`run_against`] with its run simulated or taken from `runs`' cache; the wall time
+/// is the run's when it was simulated.
+pub fn run_against_with(
+    set: &RecordingSet,
+    scenario: &Path,
+    opts: &TrackOptions,
+    runs: &Runs,
+) -> Result<(Track, String, f64), HarnessError> {
+    let f = runs.run(scenario, None)?;
+    if f.board != set.meta.board {
         return Err(HarnessError::BoardMismatch {
             set: set.dir.clone(),
             recorded: set.meta.board.clone(),
             scenario: scenario.to_path_buf(),
-            simulated: prepared.board.name.clone(),
+            simulated: f.board,
         });
     }
-    let model = prepared.snow.name().to_string();
-    let result = run_prepared(&mut prepared)?;
-    let track = run_track(&model, &result, opts);
-    Ok((
-        track,
-        result.end_reason.as_str().to_string(),
-        started.elapsed().as_secs_f64(),
-    ))
+    let track = run_track(&f.model, &f.result, opts);
+    Ok((track, f.result.end_reason.as_str().to_string(), f.wall_s))
 }
 
 /// Scores `scenario` against the set in `set_dir` (band from the set's trials).
@@ -260,6 +276,7 @@ fn run_model(
     trials: &[Track],
     b: &Band,
     opts: &Options,
+    runs: &Runs,
 ) -> Result<ModelRun, HarnessError> {
     let scenario = opts.scenarios.join(model.scenario_file(key, opts.quick));
     if !scenario.exists() {
@@ -289,7 +306,7 @@ fn run_model(
         };
         return Ok(ModelRun::NotRun { scenario, reason });
     }
-    match run_against(set, &scenario, &opts.track) {
+    match run_against_with(set, &scenario, &opts.track, runs) {
         Ok((track, end_reason, wall_s)) => {
             let check = if opts.ensemble.runs == 0 {
                 Check::Skipped {
@@ -300,13 +317,14 @@ fn run_model(
                     reason: "DEM ensemble off (a run takes about a minute; --ensemble-dem)".into(),
                 }
             } else {
-                match check_scenario(
+                match check_scenario_with(
                     set,
                     trials,
                     &scenario,
                     &opts.ensemble,
                     &opts.track,
                     opts.band_step_s,
+                    runs,
                 ) {
                     Ok(c) => Check::Checked(Box::new(c)),
                     Err(e) if model == Model::Dem => Check::Skipped {
@@ -333,9 +351,11 @@ fn run_model(
     }
 }
 
-/// Runs the comparison (no files written; see [`write_outputs`]).
+/// Runs the comparison (no files written; see [`write_outputs`]), its forward runs
+/// taken from the run cache in `opts.run_cache` when it holds them.
 pub fn validate(opts: &Options) -> Result<Validation, HarnessError> {
     let started = Instant::now();
+    let runs = Runs::new(opts.run_cache.as_deref());
     let mut boards = Vec::new();
     for key in &opts.boards {
         let dir = opts.recordings.join(key);
@@ -344,7 +364,7 @@ pub fn validate(opts: &Options) -> Result<Validation, HarnessError> {
         let b = band(&trials, opts.band_step_s)?;
         let mut models = Vec::new();
         for m in Model::ALL {
-            models.push((m, run_model(m, key, &set, &trials, &b, opts)?));
+            models.push((m, run_model(m, key, &set, &trials, &b, opts, &runs)?));
         }
         let ran: Vec<(&str, &Score)> = models
             .iter()
@@ -379,6 +399,8 @@ pub fn validate(opts: &Options) -> Result<Validation, HarnessError> {
         options: opts.clone(),
         boards,
         wall_s: started.elapsed().as_secs_f64(),
+        simulated: runs.simulated(),
+        from_cache: runs.from_cache(),
     })
 }
 
@@ -653,8 +675,8 @@ pub fn report(v: &Validation) -> String {
     let _ = writeln!(
         s,
         "\nFigures: `trajectories.png`/`.svg` (Figure 9 style), `postures.png`/`.svg` \
-         (Figure 10 style). Every number: `summary.json`. Comparison wall time {:.1} s.",
-        v.wall_s
+         (Figure 10 style). Every number: `summary.json`. Wall times are the runs' when \
+         they were simulated (a run from the run cache keeps its time)."
     );
     s
 }

@@ -45,6 +45,14 @@ pub struct ValidateArgs {
     /// Run the check on the DEM model too (about a minute a run).
     #[arg(long)]
     pub ensemble_dem: bool,
+    /// Folder of the run cache: finished forward runs are taken from it on a re-run and
+    /// new ones stored there (default .carve/runs under the data root; keyed by the
+    /// resolved scenario, the trial's draw and the build, docs/outputs.md).
+    #[arg(long, value_name = "DIR")]
+    pub run_cache: Option<PathBuf>,
+    /// Simulate every forward run, reading and writing no run cache.
+    #[arg(long)]
+    pub no_run_cache: bool,
     /// Worker threads.
     #[command(flatten)]
     pub threads: Threads,
@@ -71,6 +79,11 @@ impl ValidateArgs {
         };
         opts.ensemble.runs = self.ensemble;
         opts.ensemble.seed = self.ensemble_seed;
+        opts.run_cache = (!self.no_run_cache).then(|| {
+            self.run_cache
+                .clone()
+                .unwrap_or_else(|| paths::shipped(carve_harness::runcache::DEFAULT_DIR))
+        });
         opts
     }
 }
@@ -113,8 +126,13 @@ pub fn run(args: &ValidateArgs) -> Result<(), JobError> {
         }
     }
     eprintln!(
-        "validate: {:.1} s; wrote {}",
+        "validate: {:.1} s, {} runs simulated, {} from the run cache{}; wrote {}",
         started.elapsed().as_secs_f64(),
+        v.simulated,
+        v.from_cache,
+        opts.run_cache
+            .as_ref()
+            .map_or(" (off)".to_string(), |d| format!(" {}", d.display())),
         files
             .iter()
             .map(|p| p.display().to_string())
@@ -147,6 +165,11 @@ mod tests {
         assert_eq!(o.boards, d.boards);
         assert_eq!(o.ensemble, d.ensemble);
         assert!(!o.quick && !o.ensemble_dem);
+        assert_eq!(
+            o.run_cache,
+            Some(paths::shipped(".carve/runs")),
+            "the run cache is on, under the data root"
+        );
         assert!(o.recordings.is_absolute() || paths::root() == Path::new("."));
     }
 
@@ -175,5 +198,13 @@ mod tests {
         assert_eq!(o.out, PathBuf::from("x"));
         assert_eq!(a.threads.threads, Some(2));
         assert!(Cli::try_parse_from(["validate", "--threads", "0"]).is_err());
+        let off = Cli::try_parse_from(["validate", "--no-run-cache"])
+            .unwrap()
+            .args;
+        assert_eq!(off.options().run_cache, None);
+        let dir = Cli::try_parse_from(["validate", "--run-cache", "c"])
+            .unwrap()
+            .args;
+        assert_eq!(dir.options().run_cache, Some(PathBuf::from("c")));
     }
 }

@@ -25,7 +25,7 @@ mod snow;
 pub use body::{BoardState, Pose, RigidBody, Wrench};
 pub use effects::{BodyEffects, SPEED_FRICTION_SLIP_SPEED_M_S};
 pub use error::RideError;
-pub use loop_state::{LoopState, LoopStateError, LOOP_STATE_VERSION};
+pub use loop_state::{LoopState, LoopStateError, LOOP_STATE_VERSION, RUN_RESULT_VERSION};
 pub use posture::{orientation_from_angles, wrap_angle, Posture};
 pub use run::{
     run, run_controlled, Control, EndReason, Progress, RunConfig, RunControl, RunOutcome,

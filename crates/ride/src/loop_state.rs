@@ -5,7 +5,7 @@ use glam::{DQuat, DVec3};
 
 use crate::body::{BoardState, Pose, Wrench};
 use crate::posture::Posture;
-use crate::run::Sample;
+use crate::run::{EndReason, RunResult, Sample};
 
 /// Everything the run loop carries from one step to the next: with the snow model's own
 /// state it is all a continuation needs ([`crate::run_controlled`]).
@@ -270,6 +270,85 @@ impl LoopState {
     }
 }
 
+/// Version of [`RunResult::to_bytes`]'s layout.
+pub const RUN_RESULT_VERSION: u32 = 1;
+
+impl RunResult {
+    /// The finished run as bytes (for the run caches of validation and diagnosis; every
+    /// `f64` by its bits, so a run read back is the run bit for bit): the layout version
+    /// [`RUN_RESULT_VERSION`], the end reason (0 duration reached, 1 left the slope),
+    /// `t_end`, `dt_max`, then a [`LoopState`] of the whole run ([`LoopState::to_bytes`]:
+    /// step = `steps`, the board's state at the last sample, the samples, the report
+    /// sample, the maxima, the start pose).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let state = self.samples.last().map_or(
+            BoardState {
+                origin: self.start_pose.origin,
+                orientation: self.start_pose.orientation,
+                velocity: DVec3::ZERO,
+                angular_velocity: DVec3::ZERO,
+                cog_offset: DVec3::ZERO,
+            },
+            |s| s.state,
+        );
+        let loop_state = LoopState {
+            step: self.steps,
+            state,
+            samples: self.samples.clone(),
+            at_report: self.at_report,
+            max_abs_edge: self.max_abs_edge,
+            max_abs_attack: self.max_abs_attack,
+            start_pose: self.start_pose,
+        };
+        let mut w = Writer(Vec::new());
+        w.u64(u64::from(RUN_RESULT_VERSION));
+        w.0.push(match self.end_reason {
+            EndReason::DurationReached => 0,
+            EndReason::LeftSlope => 1,
+        });
+        w.f64(self.t_end);
+        w.f64(self.dt_max);
+        w.0.extend_from_slice(&loop_state.to_bytes());
+        w.0
+    }
+
+    /// Decodes [`RunResult::to_bytes`]' output; truncated, trailing or malformed bytes
+    /// are refused naming the field.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, LoopStateError> {
+        let mut r = Reader { bytes, at: 0 };
+        let version = r.u64("result_version")?;
+        if version != u64::from(RUN_RESULT_VERSION) {
+            return Err(r.err(
+                "result_version",
+                format!("layout {version}, this carve reads {RUN_RESULT_VERSION}"),
+            ));
+        }
+        let end_reason = match r.u8("end_reason")? {
+            0 => EndReason::DurationReached,
+            1 => EndReason::LeftSlope,
+            v => return Err(r.err("end_reason", format!("must be 0 or 1, got {v}"))),
+        };
+        let t_end = r.f64("t_end")?;
+        let dt_max = r.f64("dt_max")?;
+        let at = r.at;
+        let l = LoopState::from_bytes(&bytes[at..]).map_err(|e| LoopStateError {
+            offset: e.offset + at,
+            ..e
+        })?;
+        Ok(Self {
+            samples: l.samples,
+            end_reason,
+            t_end,
+            steps: l.step,
+            at_report: l.at_report,
+            max_abs_edge: l.max_abs_edge,
+            max_abs_attack: l.max_abs_attack,
+            start_pose: l.start_pose,
+            dt_max,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -509,5 +588,21 @@ mod tests {
         let mut v = bytes.clone();
         v[0] = 9;
         assert_eq!(LoopState::from_bytes(&v).unwrap_err().field, "version");
+    }
+
+    /// A finished run read back from its bytes is the run bit for bit; a cut or
+    /// lengthened encoding is refused.
+    #[test]
+    fn a_run_result_round_trips_through_its_bytes() {
+        let (body, start, cfg) = setup();
+        let whole = run(&body, &mut Rocker, &start, &cfg, &mut |_| {}).unwrap();
+        let b = whole.to_bytes();
+        let back = crate::RunResult::from_bytes(&b).unwrap();
+        assert_eq!(back.to_bytes(), b);
+        assert_eq!(format!("{back:?}"), format!("{whole:?}"));
+        assert!(crate::RunResult::from_bytes(&b[..b.len() - 1]).is_err());
+        let mut long = b.clone();
+        long.push(0);
+        assert!(crate::RunResult::from_bytes(&long).is_err());
     }
 }
