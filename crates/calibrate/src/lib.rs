@@ -9,6 +9,8 @@
 //! - [`run_test`] / [`run_seeds`]: one test per seed of the initial packing.
 //! - [`measure`]: the surface-profile line fit with its uncertainty.
 //! - [`Calibration`] and [`calibrate`]: free parameters with bounds, a bracketing search.
+//! - [`Runs`] ([`runcache`]): the seeds' runs kept on disk and taken from there on a
+//!   re-run ([`calibrate_with`], [`run_seeds_with`]).
 //! - [`SnowMaterial`]: the snow material file DEM scenarios name (carve-bed's type,
 //!   re-exported).
 //!
@@ -23,6 +25,7 @@ pub mod material {
     pub use carve_bed::SnowMaterial;
 }
 pub mod report;
+pub mod runcache;
 pub mod search;
 pub mod sim;
 
@@ -34,5 +37,6 @@ pub use config::{
 pub use error::CalibrateError;
 pub use material::SnowMaterial;
 pub use report::{draw_heap, write_outputs, Written};
-pub use search::{calibrate, search, CalibrationResult, Evaluation};
-pub use sim::{build_world, fill_sites, run_seeds, run_test, HeapRun, SeedSpread};
+pub use runcache::Runs;
+pub use search::{calibrate, calibrate_with, search, CalibrationResult, Evaluation};
+pub use sim::{build_world, fill_sites, run_seeds, run_seeds_with, run_test, HeapRun, SeedSpread};

@@ -6,7 +6,8 @@ use serde::Serialize;
 use crate::config::{Calibration, FreeParam};
 use crate::error::CalibrateError;
 use crate::material::SnowMaterial;
-use crate::sim::{run_seeds, SeedSpread};
+use crate::runcache::Runs;
+use crate::sim::{run_seeds_with, SeedSpread};
 
 /// One evaluation: a material tried and the angle its test gave.
 #[derive(Clone, Debug, Serialize)]
@@ -59,8 +60,24 @@ pub fn calibrate(
     target_deg: f64,
     progress: impl FnMut(&Evaluation, &Evaluation),
 ) -> Result<CalibrationResult, CalibrateError> {
+    calibrate_with(cal, target_deg, &Runs::new(None), progress)
+}
+
+/// [`calibrate`] with every seed's run simulated or taken from `runs`' cache
+/// ([`crate::runcache`]); `runs` counts both.
+pub fn calibrate_with(
+    cal: &Calibration,
+    target_deg: f64,
+    runs: &Runs,
+    progress: impl FnMut(&Evaluation, &Evaluation),
+) -> Result<CalibrationResult, CalibrateError> {
     let test = cal.test.clone();
-    search(cal, target_deg, |m| run_seeds(&test, m), progress)
+    search(
+        cal,
+        target_deg,
+        |m| run_seeds_with(&test, m, runs),
+        progress,
+    )
 }
 
 /// The search itself, with any evaluator of a material (a simulated test in

@@ -16,6 +16,7 @@ use crate::angle::{measure, AngleFit};
 use crate::config::{AngleTest, PlateRemoval, RestCriterion};
 use crate::error::CalibrateError;
 use crate::material::SnowMaterial;
+use crate::runcache::Runs;
 
 /// The outcome of one test with one seed.
 #[derive(Clone, Debug, Serialize)]
@@ -313,11 +314,21 @@ pub fn run_test(
 
 /// Runs the test for every seed of `test` (in parallel) and gathers the spread.
 pub fn run_seeds(test: &AngleTest, mat: &SnowMaterial) -> Result<SeedSpread, CalibrateError> {
+    run_seeds_with(test, mat, &Runs::new(None))
+}
+
+/// [`run_seeds`] with each seed's run simulated or taken from `runs`' cache
+/// ([`crate::runcache`]).
+pub fn run_seeds_with(
+    test: &AngleTest,
+    mat: &SnowMaterial,
+    runs: &Runs,
+) -> Result<SeedSpread, CalibrateError> {
     test.validate(mat)?;
     let runs: Vec<HeapRun> = test
         .seeds
         .par_iter()
-        .map(|&s| run_test(test, mat, s))
+        .map(|&s| runs.run_test(test, mat, s))
         .collect::<Result<_, _>>()?;
     let a: Vec<f64> = runs.iter().map(|r| r.fit.angle_deg).collect();
     let n = a.len() as f64;

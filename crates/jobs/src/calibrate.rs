@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use carve_calibrate::{calibrate, write_outputs, Calibration};
+use carve_calibrate::{calibrate_with, write_outputs, Calibration, Runs};
 use carve_dem::TangentialModel;
 
 use crate::{paths, JobError, Threads};
@@ -51,6 +51,14 @@ pub struct CalibrateArgs {
     /// The tangential cap reading, overriding the file's start.law.
     #[arg(long, value_enum)]
     pub law: Option<Law>,
+    /// Folder of the run cache: every seed's pile already simulated is taken from it
+    /// on a re-run and new ones stored there (default .carve/runs under the data root;
+    /// keyed by the test, the material, the seed and the build, docs/outputs.md).
+    #[arg(long, value_name = "DIR")]
+    pub run_cache: Option<PathBuf>,
+    /// Simulate every pile, reading and writing no run cache.
+    #[arg(long)]
+    pub no_run_cache: bool,
     /// Worker threads.
     #[command(flatten)]
     pub threads: Threads,
@@ -83,6 +91,15 @@ impl CalibrateArgs {
         });
         (config, out, material)
     }
+
+    /// The run cache's folder (`None` with `--no-run-cache`).
+    pub fn run_cache_dir(&self) -> Option<PathBuf> {
+        (!self.no_run_cache).then(|| {
+            self.run_cache
+                .clone()
+                .unwrap_or_else(|| paths::shipped(carve_harness::runcache::DEFAULT_DIR))
+        })
+    }
 }
 
 /// Runs the calibration and writes the report and the material file; a line per
@@ -106,9 +123,11 @@ pub fn run(args: &CalibrateArgs) -> Result<(), JobError> {
             .join(", "),
         cal.test.seeds
     );
+    let cache = args.run_cache_dir();
+    let runs = Runs::new(cache.as_deref());
     let clock = Instant::now();
     let res = args.threads.install(|| {
-        calibrate(&cal, target, |e, best| {
+        calibrate_with(&cal, target, &runs, |e, best| {
             let vals = |v: &[f64]| {
                 names
                     .iter()
@@ -132,6 +151,14 @@ pub fn run(args: &CalibrateArgs) -> Result<(), JobError> {
         .map_err(JobError::from)
     })?;
     let wall = clock.elapsed().as_secs_f64();
+    eprintln!(
+        "calibrate: {} runs simulated, {} from the run cache{}",
+        runs.simulated(),
+        runs.from_cache(),
+        cache
+            .as_ref()
+            .map_or(" (off)".to_string(), |d| format!(" {}", d.display()))
+    );
     let written = write_outputs(
         &cal,
         &config.display().to_string(),
@@ -198,5 +225,10 @@ mod tests {
             "--target-angle is required"
         );
         assert!(Cli::try_parse_from(["c", "--target-angle", "25", "--law", "x"]).is_err());
+        assert_eq!(full.run_cache_dir(), Some(paths::shipped(".carve/runs")));
+        let off = Cli::try_parse_from(["c", "--target-angle", "25", "--no-run-cache"])
+            .unwrap()
+            .args;
+        assert_eq!(off.run_cache_dir(), None);
     }
 }
