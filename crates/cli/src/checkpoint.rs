@@ -15,8 +15,8 @@ use carve_ride::LoopState;
 pub const FILE_NAME: &str = "checkpoint.bin";
 
 const MAGIC: &[u8; 8] = b"CARVECKP";
-/// Still 1 with the DEM kind added: the layout did not change, and a carve that predates
-/// the kind refuses it by name (field `snow_kind`) instead of misreading it.
+/// Still 1 with the DEM and groove kinds added: the layout did not change, and a carve
+/// that predates a kind refuses it by name (field `snow_kind`) instead of misreading it.
 const VERSION: u32 = 1;
 
 /// What the snow part of a checkpoint holds.
@@ -29,6 +29,11 @@ pub enum SnowStateKind {
     /// [`carve_bed::DemSnow`] (its layout in `carve_bed::snow_state`: the solver's
     /// `DemState`, the released positions, the placement's sink and note).
     Dem = 1,
+    /// The linear spring model with a hardness: the bytes of
+    /// [`carve_ride::Snow::save_state`] of a `carve_terrain::LinearSpring`, its groove
+    /// (layout in `carve_terrain`'s `groove_state`: the cell side, the elements in
+    /// contact at the last step, every touched cell's plastic depth).
+    Groove = 2,
 }
 
 /// A checkpoint's contents.
@@ -101,16 +106,41 @@ pub enum CheckpointError {
 }
 
 /// Hash of the resolved scenario: the scenario as loaded (its JSON form, bed cache
-/// folder anchored), the board file's bytes and carve's version. Any change to a
-/// scenario field, the board or the program changes it.
+/// folder anchored), the board file's bytes, a DEM material file's bytes (when the
+/// scenario names one) and carve's version. Any change to a scenario field, the board,
+/// the material file or the program changes it.
 pub fn scenario_hash(prepared: &carve_scenario::Prepared) -> u64 {
-    let json = serde_json::to_string(&prepared.scenario).unwrap_or_default();
-    let board = std::fs::read(&prepared.board_path).unwrap_or_default();
+    hash_of(
+        &prepared.scenario,
+        &prepared.scenario_path,
+        &prepared.board_path,
+    )
+}
+
+fn hash_of(scenario: &carve_scenario::Scenario, path: &Path, board_path: &Path) -> u64 {
+    let json = serde_json::to_string(scenario).unwrap_or_default();
+    let board = std::fs::read(board_path).unwrap_or_default();
     let mut h = fnv1a64_extend(FNV1A64_OFFSET, env!("CARGO_PKG_VERSION").as_bytes());
     h = fnv1a64_extend(h, &[0]);
     h = fnv1a64_extend(h, json.as_bytes());
     h = fnv1a64_extend(h, &[0]);
-    fnv1a64_extend(h, &board)
+    h = fnv1a64_extend(h, &board);
+    // The material file's values go into the bed and the solver's model, which a
+    // resumed run builds again from the file: an edited file is another run. (Without
+    // one the hash is what it always was.)
+    if let carve_scenario::SnowModel::Dem {
+        material: Some(m), ..
+    } = &scenario.snow
+    {
+        let m = if m.is_absolute() {
+            m.clone()
+        } else {
+            path.parent().unwrap_or(Path::new(".")).join(m)
+        };
+        h = fnv1a64_extend(h, &[0]);
+        h = fnv1a64_extend(h, &std::fs::read(m).unwrap_or_default());
+    }
+    h
 }
 
 impl Checkpoint {
@@ -179,6 +209,7 @@ impl Checkpoint {
         let snow_kind = match take("snow_kind", 1)?[0] {
             0 => SnowStateKind::Stateless,
             1 => SnowStateKind::Dem,
+            2 => SnowStateKind::Groove,
             k => return Err(damaged("snow_kind", format!("unknown kind {k}"))),
         };
         let n = u64_of(take("snow_len", 8)?);
@@ -218,11 +249,54 @@ pub fn snow_state_kind(scenario: &carve_scenario::Scenario) -> Result<SnowStateK
         carve_scenario::SnowModel::LinearSpring {
             hardness_pa: None, ..
         } => Ok(SnowStateKind::Stateless),
-        carve_scenario::SnowModel::LinearSpring { .. } => Err(
-            "the linear spring model with a hardness keeps a groove that carve-terrain \
-             does not expose for saving yet"
-                .into(),
-        ),
+        carve_scenario::SnowModel::LinearSpring { .. } => Ok(SnowStateKind::Groove),
         carve_scenario::SnowModel::Dem { .. } => Ok(SnowStateKind::Dem),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A DEM scenario's material file is part of the hash: an edited file is another
+    /// scenario; without a material file the hash is the old one (scenario and board).
+    #[test]
+    fn the_hash_holds_the_material_file() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let dir = std::env::temp_dir().join(format!("carve-ckpt-hash-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let snow = std::fs::read_to_string(root.join("scenarios/calibrated/snow.ron")).unwrap();
+        std::fs::write(dir.join("snow.ron"), &snow).unwrap();
+        let text = std::fs::read_to_string(root.join("scenarios/paper/r600-dem-quick.ron"))
+            .unwrap()
+            .replace(
+                "contact_mesh_m: 0.01,",
+                "contact_mesh_m: 0.01, material: Some(\"snow.ron\"),",
+            );
+        let p = dir.join("dem.ron");
+        std::fs::write(&p, &text).unwrap();
+        let s = carve_scenario::load(&p).unwrap();
+        let board = root.join("scenarios/boards/r600.ron");
+        let h = hash_of(&s, &p, &board);
+        assert_eq!(h, hash_of(&s, &p, &board));
+        std::fs::write(dir.join("snow.ron"), format!("// edited\n{snow}")).unwrap();
+        assert_ne!(h, hash_of(&s, &p, &board), "an edited material file");
+        let mut plain = s.clone();
+        if let carve_scenario::SnowModel::Dem { material, .. } = &mut plain.snow {
+            *material = None;
+        }
+        let json = serde_json::to_string(&plain).unwrap();
+        let mut old = fnv1a64_extend(FNV1A64_OFFSET, env!("CARGO_PKG_VERSION").as_bytes());
+        old = fnv1a64_extend(old, &[0]);
+        old = fnv1a64_extend(old, json.as_bytes());
+        old = fnv1a64_extend(old, &[0]);
+        old = fnv1a64_extend(old, &std::fs::read(&board).unwrap());
+        assert_eq!(
+            hash_of(&plain, &p, &board),
+            old,
+            "no material file: as before"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

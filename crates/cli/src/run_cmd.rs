@@ -131,7 +131,12 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
     carve_jobs::paths::anchor_cache(&mut scenario);
     let mut kind = crate::checkpoint::snow_state_kind(&scenario);
     if args.vtk_every.is_some() && kind.is_ok() {
-        kind = Err("--vtk-every's series is not saved in checkpoints yet".into());
+        kind = Err(
+            "--vtk-every's series (its frame list) is not saved in checkpoints: a run \
+             with --vtk-every is neither checkpointed nor resumed (run without it to \
+             checkpoint or resume)"
+                .into(),
+        );
     }
     let unsupported = |reason: &String| CheckpointError::Unsupported {
         scenario: args.scenario.clone(),
@@ -266,7 +271,8 @@ pub fn run(args: &RunArgs) -> Result<(), RunCmdError> {
                 let t0 = Instant::now();
                 let snow_bytes = match snow_kind {
                     crate::checkpoint::SnowStateKind::Stateless => Vec::new(),
-                    crate::checkpoint::SnowStateKind::Dem => match snow.save_state() {
+                    crate::checkpoint::SnowStateKind::Dem
+                    | crate::checkpoint::SnowStateKind::Groove => match snow.save_state() {
                         Some(b) => b,
                         // A model that should have state but gives none: a checkpoint
                         // without it would resume into a different run.

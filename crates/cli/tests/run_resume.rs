@@ -26,6 +26,24 @@ fn short_spring(dir: &Path) -> PathBuf {
     p
 }
 
+/// [`short_spring`] with a penetration hardness: the plastic spring model, which keeps
+/// a groove (its state in the checkpoint, kind 2).
+fn short_plastic(dir: &Path) -> PathBuf {
+    let p = short_spring(dir);
+    let text = std::fs::read_to_string(&p).unwrap();
+    let plastic = text.replace(
+        "reaction: ElementNormal,",
+        "reaction: ElementNormal, hardness_pa: Some(2500.0),",
+    );
+    assert_ne!(plastic, text);
+    let q = dir.join("plastic.ron");
+    std::fs::write(&q, plastic).unwrap();
+    q
+}
+
+/// Offset of the snow state's kind in a checkpoint: magic, version, hash, wall time.
+const SNOW_KIND_AT: usize = 8 + 4 + 8 + 8;
+
 fn carve(scenario: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut args = vec![
         "run".to_string(),
@@ -96,6 +114,90 @@ fn spring_run_stopped_and_resumed_twice_is_byte_identical() {
     assert!(err.contains("last checkpoint at step"), "{err}");
     assert!(a == std::fs::read(often.join("timeseries.csv")).unwrap());
     assert_eq!(summary_without_wall(&whole), summary_without_wall(&often));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The plastic spring model: stopped at fixed steps and resumed twice, its groove
+/// restored from the checkpoint, it writes the uninterrupted run's bytes; the same run
+/// resumed without its groove (the state cut out of the checkpoint) is refused.
+#[test]
+fn plastic_spring_run_stopped_and_resumed_twice_is_byte_identical() {
+    let dir = temp("plastic");
+    let scenario = short_plastic(&dir);
+    let whole = dir.join("whole");
+    let err = ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
+    assert!(!err.contains("no checkpoints"), "{err}");
+    let parts = dir.join("parts");
+    ok(&carve(&scenario, &parts, &["--stop-after-steps", "3371"]));
+    let ckpt = std::fs::read(parts.join("checkpoint.bin")).unwrap();
+    assert_eq!(ckpt[SNOW_KIND_AT], 2, "the groove's kind");
+    let groove_len = u64_at(&ckpt, SNOW_KIND_AT + 1);
+    assert!(groove_len > 1000, "the groove holds {groove_len} bytes");
+    ok(&carve(
+        &scenario,
+        &parts,
+        &["--resume", "--stop-after-steps", "8500"],
+    ));
+    let good = std::fs::read(parts.join("checkpoint.bin")).unwrap();
+    // The checkpoint as a stateless model's (kind 0, no bytes), resealed: refused.
+    let mut stateless = good[..SNOW_KIND_AT].to_vec();
+    stateless.push(0);
+    stateless.extend_from_slice(&0u64.to_le_bytes());
+    let n = u64_at(&good, SNOW_KIND_AT + 1);
+    stateless.extend_from_slice(&good[SNOW_KIND_AT + 9 + n..good.len() - 8]);
+    stateless.extend_from_slice(&[0; 8]);
+    std::fs::write(parts.join("checkpoint.bin"), resealed(stateless)).unwrap();
+    let o = carve(&scenario, &parts, &["--resume"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("field `snow_kind`"),
+        "{err}"
+    );
+    std::fs::write(parts.join("checkpoint.bin"), &good).unwrap();
+    ok(&carve(&scenario, &parts, &["--resume"]));
+    assert_same_outputs(&whole, &parts, "plastic spring, stopped twice and resumed");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn plastic_spring_run_killed_at_random_instants_and_resumed_is_byte_identical() {
+    kill_case("plastic-kill", short_plastic, "0.02", 4, 16);
+}
+
+/// `--vtk-every` is neither checkpointed nor resumed: stopping or resuming such a run is
+/// refused up front with the reason, a run with it writes no checkpoint and says so, and
+/// the refusal leaves a checkpoint of the same run without the series resumable.
+#[test]
+fn a_vtk_series_is_refused_with_resume_and_writes_no_checkpoint() {
+    let dir = temp("vtk");
+    let scenario = short_spring(&dir);
+    let why = "--vtk-every's series";
+    let o = carve(
+        &scenario,
+        &dir.join("stop"),
+        &["--vtk-every", "0.1", "--stop-after-steps", "100"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains(why), "{err}");
+    let series = dir.join("series");
+    let err = ok(&carve(
+        &scenario,
+        &series,
+        &["--vtk-every", "0.3", "--checkpoint-every", "0.0001"],
+    ));
+    assert!(
+        err.contains("no checkpoints for this run") && err.contains(why),
+        "{err}"
+    );
+    assert!(!series.join("checkpoint.bin").exists());
+    let parts = dir.join("parts");
+    ok(&carve(&scenario, &parts, &["--stop-after-steps", "1000"]));
+    let o = carve(&scenario, &parts, &["--resume", "--vtk-every", "0.1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains(why), "{err}");
+    assert!(!parts.join("board.pvd").exists() && parts.join("checkpoint.bin").exists());
+    ok(&carve(&scenario, &parts, &["--resume"]));
+    assert!(parts.join("timeseries.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

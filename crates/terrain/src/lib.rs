@@ -13,8 +13,11 @@
 //! The surface is a [`Surface`]: a [`PlaneSurface`] now (the slope plane z = 0 of the
 //! slope frame), a height field later.
 
+mod groove_state;
 mod spring;
 mod surface;
+
+pub use groove_state::GROOVE_STATE_VERSION;
 
 pub use spring::{
     LinearSpring, ReactionDirection, SpringElement, SpringParams, TerrainError,

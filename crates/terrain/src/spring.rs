@@ -633,4 +633,37 @@ impl<S: Surface> Snow for LinearSpring<S> {
         self.last_contacts = n;
         Ok(w)
     }
+
+    /// With a hardness, the groove (`crate::groove_state`'s layout); without one the
+    /// model keeps no state between steps (`None`).
+    fn save_state(&self) -> Option<Vec<u8>> {
+        self.params.hardness_pa?;
+        let mut cells: Vec<(Cell, f64)> = self.groove.iter().map(|(c, d)| (*c, *d)).collect();
+        Some(crate::groove_state::encode(
+            self.params.groove_cell_m,
+            self.last_contacts,
+            &mut cells,
+        ))
+    }
+
+    /// Restores a groove saved by [`Snow::save_state`] (with a hardness; without one
+    /// only the empty state is accepted). On an error the model is unchanged.
+    fn restore_state(&mut self, bytes: &[u8]) -> Result<(), SnowError> {
+        if self.params.hardness_pa.is_none() {
+            return if bytes.is_empty() {
+                Ok(())
+            } else {
+                Err(SnowError(format!(
+                    "the linear spring model without a hardness keeps no state, but {} \
+                     bytes of it were given",
+                    bytes.len()
+                )))
+            };
+        }
+        let d = crate::groove_state::decode(bytes, self.params.groove_cell_m)?;
+        self.groove = d.cells.into_iter().collect();
+        self.last_contacts = d.last_contacts;
+        self.yields.clear();
+        Ok(())
+    }
 }
