@@ -90,6 +90,7 @@ mod list_tests;
 pub mod material;
 pub mod mesh;
 pub mod neighbor;
+mod par;
 pub mod particles;
 pub mod scenes;
 pub mod solver_state;

@@ -3,6 +3,7 @@
 //! The paper gives its parameters per pair (particle–particle, board–particle), not per
 //! material, so the table is indexed by pairs: a material is only a name and an id.
 
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::error::{non_negative, positive, DemError};
@@ -13,8 +14,9 @@ pub type MaterialId = u16;
 /// Contact parameters between two materials (the Voigt model of the paper, Table 2).
 /// In files, omitted fields take Table 2's particle–particle values
 /// ([`ContactParams::paper_particle`]).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 #[non_exhaustive]
 pub struct ContactParams {
     /// Normal spring stiffness k_n (N/m).

@@ -3,8 +3,8 @@
 //! the cost per step is O(N) and the build is amortised. Tangential history lives with
 //! the list entries and is carried over at each rebuild.
 
+use crate::par::*;
 use glam::DVec3;
-use rayon::prelude::*;
 
 use crate::contact::TangentialState;
 
@@ -28,6 +28,23 @@ pub struct CellGrid {
     pub sorted: Vec<u32>,
 }
 
+/// The smallest and largest coordinates of `pos` (min and max are exact, so the order of
+/// the reduction does not matter).
+#[cfg(feature = "rayon")]
+fn bounds(pos: &[DVec3]) -> (DVec3, DVec3) {
+    let empty = || (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    pos.par_iter()
+        .fold(empty, |(lo, hi), &p| (lo.min(p), hi.max(p)))
+        .reduce(empty, |a, b| (a.0.min(b.0), a.1.max(b.1)))
+}
+
+#[cfg(not(feature = "rayon"))]
+fn bounds(pos: &[DVec3]) -> (DVec3, DVec3) {
+    let empty = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    pos.iter()
+        .fold(empty, |(lo, hi), &p| (lo.min(p), hi.max(p)))
+}
+
 impl CellGrid {
     /// Builds the grid for `pos` with cells of at least `min_cell` (m).
     pub fn build(pos: &[DVec3], min_cell: f64) -> Self {
@@ -35,16 +52,7 @@ impl CellGrid {
         if n == 0 {
             return Self::default();
         }
-        let (lo, hi) = pos
-            .par_iter()
-            .fold(
-                || (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-                |(lo, hi), &p| (lo.min(p), hi.max(p)),
-            )
-            .reduce(
-                || (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-                |a, b| (a.0.min(b.0), a.1.max(b.1)),
-            );
+        let (lo, hi) = bounds(pos);
         let extent = (hi - lo).max(DVec3::splat(0.0));
         let mut cell = min_cell;
         let dims_for = |cell: f64| {

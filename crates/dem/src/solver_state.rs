@@ -19,6 +19,7 @@
 //! restored world builds its list from them.
 
 use glam::{DQuat, DVec3};
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::contact::TangentialState;
@@ -30,7 +31,8 @@ use crate::world::{BodyContactHistory, SleepState, World};
 /// The state of a [`World`]: particles, walls, bodies, every contact history, sleep and
 /// wake flags, time and step count. Restoring it into a world built from the same model
 /// ([`World::restore`]) continues the run bit for bit, on any number of threads.
-#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub struct DemState {
     /// Simulated time (s).
     pub time: f64,
@@ -55,7 +57,8 @@ pub struct DemState {
 }
 
 /// Per particle, what changes during a run. Index `i` is particle `i` of the world.
-#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub struct ParticleState {
     /// Centre positions (m).
     pub position: Vec<DVec3>,
@@ -75,7 +78,8 @@ pub struct ParticleState {
 }
 
 /// A plane wall's pose and motion.
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub struct WallState {
     /// A point on the plane (m).
     pub point: DVec3,
@@ -86,7 +90,8 @@ pub struct WallState {
 }
 
 /// A rigid body's pose, velocities and last contact wrench.
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub struct BodyState {
     /// World position of the body frame's origin (m).
     pub position: DVec3,
@@ -103,7 +108,8 @@ pub struct BodyState {
 }
 
 /// The tangential history of one contact.
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub struct History {
     /// Tangential spring displacement ξ (m).
     pub xi: DVec3,
@@ -112,7 +118,8 @@ pub struct History {
 }
 
 /// A touching particle pair's history, as seen from the owner (the lower index).
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub struct PairHistory {
     /// The lower particle index.
     pub owner: u32,
@@ -123,7 +130,8 @@ pub struct PairHistory {
 }
 
 /// A particle–wall contact's history.
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub struct WallHistory {
     /// The particle.
     pub particle: u32,
@@ -134,7 +142,8 @@ pub struct WallHistory {
 }
 
 /// A particle–body contact's history, matched at the next step by its normal.
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub struct BodyHistory {
     /// The body's index.
     pub body: u32,
@@ -148,7 +157,8 @@ pub struct BodyHistory {
 
 /// Sleep counters and wake flags. Per particle, and per chunk of [`DemState::CHUNK`]
 /// particles (the particle pass's work unit).
-#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 pub struct SleepFlags {
     /// Per particle: whether it sleeps.
     pub asleep: Vec<bool>,

@@ -2,6 +2,7 @@
 //! once when built.
 
 use glam::DVec3;
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::body::{BodyMotion, RigidBody};
@@ -16,8 +17,9 @@ use crate::wall::PlaneWall;
 use crate::builder::WorldBuilder;
 
 /// Settings of a run. Every field has a documented default (`WorldConfig::default`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 #[non_exhaustive]
 pub struct WorldConfig {
     /// Gravitational acceleration (m/s²). Default (0, 0, −9.81).
@@ -54,8 +56,9 @@ pub struct WorldConfig {
 /// zero) until something wakes it: a neighbour within its list that moves faster than
 /// `speed`, or a rigid body whose bounds come within `body_margin`. Cost then follows the
 /// moving part of a bed instead of its size.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 #[non_exhaustive]
 pub struct SleepConfig {
     /// Whether particles may sleep. Default false.
@@ -246,7 +249,7 @@ pub struct World {
     pub(crate) checkpoint: Option<std::path::PathBuf>,
     /// The worker threads the steps run on, when the world has its own
     /// (`World::set_threads`); the global rayon pool otherwise (bookkeeping too).
-    pub(crate) pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+    pub(crate) pool: Option<std::sync::Arc<crate::par::Pool>>,
     /// Which vector instructions the passes use (`World::set_vector_units`; bookkeeping
     /// like the pool: the results do not depend on it).
     pub(crate) vector_units: crate::stage::VectorUnits,
@@ -739,11 +742,7 @@ impl World {
         if threads == 0 {
             return Err(refuse("at least 1"));
         }
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("carve-dem-{i}"))
-            .build()
-            .map_err(|_| refuse("a number of threads the system can start"))?;
+        let pool = crate::par::build_pool(threads).map_err(refuse)?;
         self.pool = Some(std::sync::Arc::new(pool));
         Ok(())
     }
@@ -753,7 +752,7 @@ impl World {
     pub fn threads(&self) -> usize {
         self.pool
             .as_ref()
-            .map_or_else(rayon::current_num_threads, |p| p.current_num_threads())
+            .map_or_else(crate::par::current_num_threads, |p| p.current_num_threads())
     }
 
     /// Which vector instructions the hot passes of a step run with (default

@@ -22,6 +22,7 @@ fn heap(threads: usize) -> World {
     w
 }
 
+#[cfg(feature = "rayon")]
 #[test]
 fn one_and_two_threads_of_the_worlds_own_pool_give_the_same_bits() {
     let (mut a, mut b) = (heap(1), heap(2));
@@ -49,4 +50,17 @@ fn zero_threads_are_refused() {
     let e = w.set_threads(0).unwrap_err().to_string();
     assert!(e.contains("threads") && e.contains("at least 1"), "{e}");
     assert_eq!(w.threads(), 1, "the old pool is kept");
+}
+
+/// Built without the `rayon` feature (`cargo test -p carve-dem --no-default-features`), a
+/// world runs on the calling thread: one thread is accepted, more are refused naming the
+/// feature.
+#[cfg(not(feature = "rayon"))]
+#[test]
+fn without_rayon_a_world_has_one_thread() {
+    let mut w = heap(1);
+    assert_eq!(w.threads(), 1);
+    let e = w.set_threads(2).unwrap_err().to_string();
+    assert!(e.contains("rayon"), "{e}");
+    w.run(100).unwrap();
 }

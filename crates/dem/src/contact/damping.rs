@@ -1,9 +1,11 @@
 //! Normal dashpot sub-models.
 
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 /// The viscous part of the normal force, and whether the total may pull.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[non_exhaustive]
 pub enum DampingModel {
     /// Linear dashpot −η_n v_n added to the spring, the total allowed to pull while the

@@ -15,29 +15,31 @@ pub use rolling::RollingModel;
 pub use tangential::{FrictionCapNormal, TangentialModel, TangentialParams, TangentialState};
 
 use glam::DVec3;
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 use crate::material::ContactParams;
 
 /// Which sub-model serves each part of the contact force.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 #[non_exhaustive]
 pub struct ContactLaw {
     /// Normal spring.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub normal: NormalModel,
     /// Normal dashpot.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub damping: DampingModel,
     /// Tangential spring, dashpot and friction cap.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub tangential: TangentialModel,
     /// Rolling resistance.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub rolling: RollingModel,
     /// Which normal force the Coulomb cap multiplies.
-    #[serde(default)]
+    #[cfg_attr(feature = "serde", serde(default))]
     pub cap_normal: FrictionCapNormal,
 }
 

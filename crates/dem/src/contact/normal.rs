@@ -1,9 +1,11 @@
 //! Normal spring sub-models.
 
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 /// The elastic part of the normal force.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[non_exhaustive]
 pub enum NormalModel {
     /// Linear (Hooke) spring, F = k_n δ: the Voigt model's spring (paper, Figure 3).

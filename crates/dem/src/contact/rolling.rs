@@ -1,10 +1,12 @@
 //! Rolling resistance sub-models: what torque a contact's tangential force may exert.
 
 use glam::DVec3;
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 /// How the torque of the tangential force is resisted.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[non_exhaustive]
 pub enum RollingModel {
     /// The paper's eq. (3)-(4), literally: with M_t = μ_r r F_n, the torque is

@@ -2,11 +2,13 @@
 //! static and dynamic coefficients.
 
 use glam::DVec3;
+#[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};
 
 /// Where the Coulomb cap applies (DESIGN §3: the paper leaves it open; the two readings
 /// give visibly different angles of repose with Table 2's values).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[non_exhaustive]
 pub enum TangentialModel {
     /// Spring with history; the cap applies to the spring alone and the dashpot is added
@@ -24,7 +26,8 @@ pub enum TangentialModel {
 /// Which normal force the Coulomb cap μ·F multiplies. The two differ only while a
 /// contact's dashpot pulls harder than its spring pushes (F_n < 0: the particles are
 /// parting fast), which is where the readings of the codes part ways.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
 #[non_exhaustive]
 pub enum FrictionCapNormal {
     /// μ·max(F_n, 0): a pulling contact has no friction (friction needs compression).

@@ -3,8 +3,8 @@
 
 use std::sync::atomic::Ordering::Relaxed;
 
+use crate::par::*;
 use glam::DVec3;
-use rayon::prelude::*;
 
 use super::{Worst, CHUNK};
 use crate::contact::TangentialState;

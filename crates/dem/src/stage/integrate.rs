@@ -5,8 +5,8 @@
 use std::sync::atomic::AtomicBool;
 use std::sync::atomic::Ordering::Relaxed;
 
+use crate::par::*;
 use glam::DVec3;
-use rayon::prelude::*;
 
 use super::pairs::{PairOut, PairStats};
 use super::{baseline_and_avx2, AnyLaw, ChunkStats, DefaultLaw, LawOf, LawSel, TotalCapLaw, CHUNK};

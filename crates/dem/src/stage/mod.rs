@@ -26,6 +26,7 @@ pub(crate) mod integrate;
 pub(crate) mod neighbours;
 pub(crate) mod pairs;
 
+#[cfg(feature = "serde")]
 use serde::Serialize;
 
 use crate::contact::{
@@ -49,10 +50,13 @@ macro_rules! baseline_and_avx2 {
         $(#[$m])*
         fn $base<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
 
+        // `unsafe fn` rather than a safe `#[target_feature]` function (Rust 1.86), for
+        // the workspace's minimum Rust version.
         $(#[$m])*
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
-        fn $wide<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
+        #[allow(unsafe_code)]
+        unsafe fn $wide<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
     };
 }
 pub(crate) use baseline_and_avx2;
@@ -122,7 +126,8 @@ fn detect_avx2() -> bool {
 pub(crate) const CHUNK: usize = 512;
 
 /// Measurements of one step.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize))]
 pub struct StepStats {
     /// Time at the end of the step (s).
     pub time: f64,

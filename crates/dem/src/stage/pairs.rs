@@ -4,8 +4,8 @@
 
 use std::sync::atomic::Ordering::Relaxed;
 
+use crate::par::*;
 use glam::DVec3;
-use rayon::prelude::*;
 
 use super::{baseline_and_avx2, AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK};
 use crate::contact::TangentialState;
