@@ -17,11 +17,10 @@
 //! time step, sleeping): everything that determines the pile.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use glam::DVec3;
 
-use carve_io::runcache::{Reader, RunCache, Writer};
+use carve_io::runcache::{CountedRuns, Reader, Writer};
 
 use crate::angle::measure;
 use crate::config::{AngleTest, Measure};
@@ -40,9 +39,7 @@ pub const PREFIX: &str = "calibrate";
 /// when one is given; counts both. Shared by the seeds' parallel runs.
 #[derive(Debug, Default)]
 pub struct Runs {
-    cache: Option<RunCache>,
-    simulated: AtomicUsize,
-    from_cache: AtomicUsize,
+    runs: CountedRuns,
 }
 
 impl Runs {
@@ -50,24 +47,23 @@ impl Runs {
     /// written).
     pub fn new(dir: Option<&Path>) -> Self {
         Self {
-            cache: dir.map(|d| RunCache::new(d, PREFIX)),
-            ..Self::default()
+            runs: CountedRuns::new(dir, PREFIX),
         }
     }
 
     /// Runs simulated so far.
     pub fn simulated(&self) -> usize {
-        self.simulated.load(Ordering::Relaxed)
+        self.runs.simulated()
     }
 
     /// Runs taken from the cache so far.
     pub fn from_cache(&self) -> usize {
-        self.from_cache.load(Ordering::Relaxed)
+        self.runs.from_cache()
     }
 
     /// The cache file of one seed's run (`None` without a cache).
     pub fn path_for(&self, test: &AngleTest, mat: &SnowMaterial, seed: u64) -> Option<PathBuf> {
-        let c = self.cache.as_ref()?;
+        let c = self.runs.cache()?;
         Some(c.path_for(&run_key(test, mat, seed)))
     }
 
@@ -79,30 +75,23 @@ impl Runs {
         mat: &SnowMaterial,
         seed: u64,
     ) -> Result<HeapRun, CalibrateError> {
-        let key = self.cache.as_ref().map(|_| run_key(test, mat, seed));
-        if let (Some(c), Some(k)) = (&self.cache, &key) {
-            if let Some(p) = c.load(k).as_deref().and_then(decode) {
-                self.from_cache.fetch_add(1, Ordering::Relaxed);
-                let fit = measure(&p.positions, &p.radii, &test.measure)?;
-                return Ok(HeapRun {
-                    seed,
-                    particles: p.particles,
-                    settle_time_s: p.settle_time_s,
-                    flow_time_s: p.flow_time_s,
-                    steps: p.steps,
-                    wall_s: p.wall_s,
-                    fit,
-                    positions: p.positions,
-                    radii: p.radii,
-                });
-            }
+        let key = self.runs.key(|| run_key(test, mat, seed));
+        if let Some(p) = self.runs.cached(key.as_deref(), decode) {
+            let fit = measure(&p.positions, &p.radii, &test.measure)?;
+            return Ok(HeapRun {
+                seed,
+                particles: p.particles,
+                settle_time_s: p.settle_time_s,
+                flow_time_s: p.flow_time_s,
+                steps: p.steps,
+                wall_s: p.wall_s,
+                fit,
+                positions: p.positions,
+                radii: p.radii,
+            });
         }
         let run = run_test(test, mat, seed)?;
-        self.simulated.fetch_add(1, Ordering::Relaxed);
-        if let (Some(c), Some(k)) = (&self.cache, &key) {
-            // Not being able to write the cache costs a run later, nothing else.
-            let _ = c.store(k, &encode(&run));
-        }
+        self.runs.simulated_now(key.as_deref(), || encode(&run));
         Ok(run)
     }
 }

@@ -17,12 +17,11 @@
 //! biases, by their bits) or `nominal`.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use glam::DVec3;
 
-use carve_io::runcache::{Reader, RunCache, Writer};
+use carve_io::runcache::{CountedRuns, Reader, Writer};
 use carve_ride::RunResult;
 
 use crate::error::HarnessError;
@@ -59,9 +58,7 @@ pub struct Finished {
 /// is given; counts both.
 #[derive(Debug, Default)]
 pub struct Runs {
-    cache: Option<RunCache>,
-    simulated: AtomicUsize,
-    from_cache: AtomicUsize,
+    runs: CountedRuns,
 }
 
 impl Runs {
@@ -69,25 +66,24 @@ impl Runs {
     /// written).
     pub fn new(dir: Option<&Path>) -> Self {
         Self {
-            cache: dir.map(|d| RunCache::new(d, PREFIX)),
-            ..Self::default()
+            runs: CountedRuns::new(dir, PREFIX),
         }
     }
 
     /// Runs simulated so far.
     pub fn simulated(&self) -> usize {
-        self.simulated.load(Ordering::Relaxed)
+        self.runs.simulated()
     }
 
     /// Runs taken from the cache so far.
     pub fn from_cache(&self) -> usize {
-        self.from_cache.load(Ordering::Relaxed)
+        self.runs.from_cache()
     }
 
     /// The cache file a run of `scenario` with `draw` is kept in (`None` without a
     /// cache).
     pub fn path_for(&self, scenario: &Path, draw: Option<&Draw>) -> Option<PathBuf> {
-        let c = self.cache.as_ref()?;
+        let c = self.runs.cache()?;
         Some(c.path_for(&run_key(scenario, draw)))
     }
 
@@ -95,12 +91,9 @@ impl Runs {
     /// takes the run from the cache. A failed run is not cached: it fails again, with
     /// the same error, on the next validation.
     pub fn run(&self, scenario: &Path, draw: Option<&Draw>) -> Result<Finished, HarnessError> {
-        let key = self.cache.as_ref().map(|_| run_key(scenario, draw));
-        if let (Some(c), Some(k)) = (&self.cache, &key) {
-            if let Some(f) = c.load(k).as_deref().and_then(decode) {
-                self.from_cache.fetch_add(1, Ordering::Relaxed);
-                return Ok(f);
-            }
+        let key = self.runs.key(|| run_key(scenario, draw));
+        if let Some(f) = self.runs.cached(key.as_deref(), decode) {
+            return Ok(f);
         }
         let started = Instant::now();
         let mut prepared = carve_scenario::prepare_file(scenario)?;
@@ -115,11 +108,7 @@ impl Runs {
             gravity: prepared.config.gravity,
             wall_s: started.elapsed().as_secs_f64(),
         };
-        self.simulated.fetch_add(1, Ordering::Relaxed);
-        if let (Some(c), Some(k)) = (&self.cache, &key) {
-            // Not being able to write the cache costs a run later, nothing else.
-            let _ = c.store(k, &encode(&f));
-        }
+        self.runs.simulated_now(key.as_deref(), || encode(&f));
         Ok(f)
     }
 }

@@ -17,6 +17,7 @@
 //! file (length, checksum) is ignored and written again after the run.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
 
 use crate::{fnv1a64, WriteError};
@@ -82,6 +83,74 @@ impl RunCache {
     /// failure as a run not cached (it costs a simulation later, nothing else).
     pub fn store(&self, key: &str, body: &[u8]) -> Result<(), WriteError> {
         crate::write_atomic_in_new_dir(self.path_for(key), encode(key, body))
+    }
+}
+
+/// A job's run cache, or none, with the counts of its runs simulated and taken from the
+/// cache; shared by the job's parallel runs. Each job (validation, calibration) keeps its
+/// own keys and bodies; this holds what they do alike.
+#[derive(Debug, Default)]
+pub struct CountedRuns {
+    cache: Option<RunCache>,
+    simulated: AtomicUsize,
+    from_cache: AtomicUsize,
+}
+
+impl CountedRuns {
+    /// Runs with the cache in `dir`, files named `<prefix>-<hash>.bin` (`None`: every run
+    /// simulated, nothing read or written).
+    pub fn new(dir: Option<&Path>, prefix: &'static str) -> Self {
+        Self {
+            cache: dir.map(|d| RunCache::new(d, prefix)),
+            ..Self::default()
+        }
+    }
+
+    /// The cache, if there is one.
+    pub fn cache(&self) -> Option<&RunCache> {
+        self.cache.as_ref()
+    }
+
+    /// Runs simulated so far.
+    pub fn simulated(&self) -> usize {
+        self.simulated.load(Ordering::Relaxed)
+    }
+
+    /// Runs taken from the cache so far.
+    pub fn from_cache(&self) -> usize {
+        self.from_cache.load(Ordering::Relaxed)
+    }
+
+    /// The key `make` builds, when there is a cache to look it up in.
+    pub fn key(&self, make: impl FnOnce() -> String) -> Option<String> {
+        self.cache.as_ref().map(|_| make())
+    }
+
+    /// The run stored under `key`, as `decode` reads its body, counted as taken from the
+    /// cache; `None` without a cache or a key, or when no whole file for the key decodes.
+    pub fn cached<T>(
+        &self,
+        key: Option<&str>,
+        decode: impl FnOnce(&[u8]) -> Option<T>,
+    ) -> Option<T> {
+        let found = self
+            .cache
+            .as_ref()?
+            .load(key?)
+            .as_deref()
+            .and_then(decode)?;
+        self.from_cache.fetch_add(1, Ordering::Relaxed);
+        Some(found)
+    }
+
+    /// Counts a run just simulated and stores its body (made by `body`) under `key` when
+    /// there is a cache. Not being able to write the cache costs a run later, nothing
+    /// else, so a failure is not reported.
+    pub fn simulated_now(&self, key: Option<&str>, body: impl FnOnce() -> Vec<u8>) {
+        self.simulated.fetch_add(1, Ordering::Relaxed);
+        if let (Some(c), Some(k)) = (&self.cache, key) {
+            let _ = c.store(k, &body());
+        }
     }
 }
 
