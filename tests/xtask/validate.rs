@@ -1,5 +1,5 @@
 //! `cargo xtask validate --quick` writes the same summary.json as the library job that
-//! `carve validate --quick` calls with the same arguments (crates/cli/tests/jobs_cmd.rs
+//! `carve validate --quick` calls with the same arguments (tests/cli/jobs_cmd.rs
 //! checks the carve binary against the same call); each task's `--help` works.
 
 use std::path::{Path, PathBuf};

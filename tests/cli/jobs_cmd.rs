@@ -1,6 +1,6 @@
 //! `carve validate`, `carve calibrate` and `carve bench`: each one's `--help`, and
 //! `carve validate --quick` writes the same summary.json as the library job that
-//! `cargo xtask validate --quick` calls with the same arguments (xtask/tests/validate.rs
+//! `cargo xtask validate --quick` calls with the same arguments (tests/xtask/validate.rs
 //! checks the xtask binary against the same call).
 
 mod common;

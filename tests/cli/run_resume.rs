@@ -453,8 +453,8 @@ fn dem_run_stopped_interrupted_and_resumed_is_byte_identical() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Measurement, run by hand (`cargo test -p carve --test run_resume -- --ignored
-/// --nocapture`): the size and write time of the DEM quick bed's solver state
+/// Measurement, in the long suite (`cargo test -p carve --test run_resume -- --ignored
+/// --nocapture` prints it): the size and write time of the DEM quick bed's solver state
 /// (`carve_dem::DemState`) and of the whole bed state a DEM checkpoint holds besides the
 /// run loop's (`carve_bed::DemSnow::save`: the solver state, the released positions, the
 /// placement) after 20 ms of riding, with the board's contact histories in it.
@@ -517,6 +517,17 @@ fn dem_quick_state_size_and_write_time() {
     state.write(&file).unwrap();
     let write_s = t1.elapsed().as_secs_f64();
     let bytes = std::fs::metadata(&file).unwrap().len();
+    let particles = dem.world().particles().len();
+    // What the figures are of: the file holds the whole state (a position, a velocity and
+    // an angular velocity of 24 bytes each per particle at least) and reads back as it was.
+    assert!(
+        bytes as usize > 72 * particles,
+        "a state file of {bytes} bytes for {particles} particles"
+    );
+    assert!(
+        carve_dem::DemState::read(&file).unwrap() == state,
+        "the state file does not read back as the state it was written from"
+    );
     let t2 = std::time::Instant::now();
     let saved = dem.save();
     let save_s = t2.elapsed().as_secs_f64();
@@ -528,7 +539,7 @@ fn dem_quick_state_size_and_write_time() {
          {snap_s:.4} s, written (atomic, synced) in {write_s:.4} s; bed state {} bytes, \
          taken and encoded in {save_s:.4} s, written in {save_write_s:.4} s",
         r.steps,
-        dem.world().particles().len(),
+        particles,
         saved.len()
     );
     let _ = std::fs::remove_dir_all(&dir);
