@@ -61,6 +61,15 @@ pub struct Runs {
     runs: CountedRuns,
 }
 
+/// The counts (`simulated`, `from_cache`) and the cache itself are the shared
+/// [`CountedRuns`]'s.
+impl std::ops::Deref for Runs {
+    type Target = CountedRuns;
+    fn deref(&self) -> &CountedRuns {
+        &self.runs
+    }
+}
+
 impl Runs {
     /// Runs with the cache in `dir` (`None`: every run simulated, nothing read or
     /// written).
@@ -68,16 +77,6 @@ impl Runs {
         Self {
             runs: CountedRuns::new(dir, PREFIX),
         }
-    }
-
-    /// Runs simulated so far.
-    pub fn simulated(&self) -> usize {
-        self.runs.simulated()
-    }
-
-    /// Runs taken from the cache so far.
-    pub fn from_cache(&self) -> usize {
-        self.runs.from_cache()
     }
 
     /// The cache file a run of `scenario` with `draw` is kept in (`None` without a
