@@ -30,11 +30,11 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::catalogue::{Effect, ModelKind};
+use crate::catalogue::{Effect, ModelKind, Param};
 use crate::channels::{self, Channel, Series};
 use crate::data::{dist2, norm, Data};
 use crate::error::DiagnoseError;
-use crate::fit::{lstsq, paired_p, HeldOut};
+use crate::fit::{damped_gauss_newton, lstsq, paired_p, HeldOut, Residual};
 use crate::locate::{self, Located};
 use crate::options::Options;
 use crate::outcome::Verdict;
@@ -242,7 +242,7 @@ impl Stack {
         self.boards.iter().flat_map(|b| b.f_mean.clone()).collect()
     }
 
-    fn param(&self, e: Effect) -> crate::catalogue::Param {
+    fn param(&self, e: Effect) -> Param {
         e.param(self.boards[0].model)
     }
 
@@ -311,78 +311,34 @@ impl Stack {
         }
     }
 
-    /// Levenberg–Marquardt damped Gauss–Newton on the stacked residual from `theta0`.
+    /// Levenberg–Marquardt damped Gauss–Newton on the stacked residual from `theta0`
+    /// (`fit::damped_gauss_newton`, the single diagnosis's, on every board's runs).
     fn refine(&self, terms: &[BoardTerm], theta0: &[f64]) -> Result<Fit, DiagnoseError> {
         let f_mean = self.f_mean();
-        let mut theta = theta0.to_vec();
-        self.clamp(terms, &mut theta);
-        let (mut runs, mut f) = match self.eval(terms, &theta)? {
-            Some(x) => x,
-            None => {
-                theta.iter_mut().for_each(|t| *t = 0.0);
-                self.eval(terms, &theta)?.ok_or_else(|| {
-                    DiagnoseError::Internal("the base scenarios' runs failed".into())
-                })?
-            }
+        let params: Vec<Param> = terms.iter().map(|t| self.param(t.effect)).collect();
+        let eval = |theta: &[f64]| self.eval(terms, theta);
+        let base = || {
+            self.eval(terms, &vec![0.0; terms.len()])?
+                .ok_or_else(|| DiagnoseError::Internal("the base scenarios' runs failed".into()))
         };
-        let mut cost = dist2(&f_mean, &f);
-        let mut lambda = 1e-3;
-        let mut jac = self.jacobian(terms, &theta, &f)?;
-        let mut jac_at = theta.clone();
-        for _ in 0..self.max_iterations {
-            if jac_at != theta {
-                jac = self.jacobian(terms, &theta, &f)?;
-                jac_at = theta.clone();
-            }
-            let r: Vec<f64> = f_mean.iter().zip(&f).map(|(a, b)| a - b).collect();
-            let cols: Vec<&[f64]> = jac.iter().map(|c| c.as_slice()).collect();
-            let mut accepted = false;
-            let mut small = false;
-            for _ in 0..4 {
-                let Some(delta) = lstsq(&cols, &r, lambda) else {
-                    break;
-                };
-                let mut next: Vec<f64> = theta.iter().zip(&delta).map(|(a, b)| a + b).collect();
-                self.clamp(terms, &mut next);
-                small = next
-                    .iter()
-                    .zip(&theta)
-                    .zip(terms)
-                    .all(|((a, b), t)| (a - b).abs() < 0.01 * self.param(t.effect).scale);
-                if next == theta {
-                    break;
-                }
-                let Some((nruns, nf)) = self.eval(terms, &next)? else {
-                    lambda *= 10.0;
-                    continue;
-                };
-                let ncost = dist2(&f_mean, &nf);
-                if ncost < cost {
-                    (theta, runs, f, cost) = (next, nruns, nf, ncost);
-                    lambda = (lambda / 4.0).max(1e-6);
-                    accepted = true;
-                    break;
-                }
-                lambda *= 10.0;
-            }
-            if !accepted || small {
-                break;
-            }
-        }
-        let close = jac_at
-            .iter()
-            .zip(&theta)
-            .zip(terms)
-            .all(|((a, b), t)| (a - b).abs() <= 0.1 * self.param(t.effect).scale);
-        if !close {
-            jac = self.jacobian(terms, &theta, &f)?;
-        }
+        let jacobian = |theta: &[f64], f: &[f64]| self.jacobian(terms, theta, f);
+        let g = damped_gauss_newton(
+            &Residual {
+                params: &params,
+                target: &f_mean,
+                eval: &eval,
+                base: &base,
+                jacobian: &jacobian,
+            },
+            theta0,
+            self.max_iterations,
+        )?;
         Ok(Fit {
             terms: terms.to_vec(),
-            theta,
-            runs,
-            flat: f,
-            jac,
+            theta: g.theta,
+            runs: g.run,
+            flat: g.flat,
+            jac: g.jac,
         })
     }
 

@@ -189,93 +189,40 @@ impl<'a> Problem<'a> {
         theta0: &[f64],
         j0: Option<&[Vec<f64>]>,
     ) -> Result<Refined, DiagnoseError> {
-        let mut theta = theta0.to_vec();
-        self.clamp(effects, &mut theta);
-        let mut run = match self.sim.try_eval(&Self::setting(effects, &theta))? {
-            Some(r) => r,
-            None => {
-                // The linear estimate is infeasible: start from the base scenario.
-                theta.iter_mut().for_each(|t| *t = 0.0);
-                self.baseline.clone()
-            }
+        let eval = |theta: &[f64]| {
+            let run = self.sim.try_eval(&Self::setting(effects, theta))?;
+            Ok(run.map(|run| {
+                let f = self.flat(&run);
+                (run, f)
+            }))
         };
-        let mut f = self.flat(&run);
-        let mut cost = dist2(&self.f_mean, &f);
-        let mut jac: Option<(Vec<f64>, Vec<Vec<f64>>)> = None;
-        let mut lambda = 1e-3;
-        let mut iterations = 0;
-        let mut converged = false;
-        for _ in 0..self.max_iterations {
-            iterations += 1;
-            let j = match (&jac, j0) {
-                (Some((at, j)), _) if *at == theta => j.clone(),
-                (_, Some(j0)) if theta.iter().all(|t| *t == 0.0) => j0.to_vec(),
-                _ => self.jacobian(effects, &theta, &f)?,
-            };
-            jac = Some((theta.clone(), j.clone()));
-            let r: Vec<f64> = self.f_mean.iter().zip(&f).map(|(a, b)| a - b).collect();
-            let cols: Vec<&[f64]> = j.iter().map(|c| c.as_slice()).collect();
-            let mut accepted = false;
-            let mut small = false;
-            for _ in 0..4 {
-                let Some(delta) = lstsq(&cols, &r, lambda) else {
-                    break;
-                };
-                let mut next: Vec<f64> = theta.iter().zip(&delta).map(|(a, b)| a + b).collect();
-                self.clamp(effects, &mut next);
-                small = next
-                    .iter()
-                    .zip(&theta)
-                    .zip(effects)
-                    .all(|((a, b), e)| (a - b).abs() < 0.01 * self.param(*e).scale);
-                if next == theta {
-                    break;
-                }
-                let Some(nrun) = self.sim.try_eval(&Self::setting(effects, &next))? else {
-                    lambda *= 10.0;
-                    continue;
-                };
-                let nf = self.flat(&nrun);
-                let ncost = dist2(&self.f_mean, &nf);
-                if ncost < cost {
-                    theta = next;
-                    run = nrun;
-                    f = nf;
-                    cost = ncost;
-                    lambda = (lambda / 4.0).max(1e-6);
-                    accepted = true;
-                    break;
-                }
-                lambda *= 10.0;
-            }
-            if !accepted || small {
-                converged = true;
-                break;
-            }
-        }
-        // Sensitivities at the optimum for the held-out scores: reuse the last ones when
-        // the final step was small against the scales, else recompute.
-        let j = match jac {
-            Some((at, j))
-                if at
-                    .iter()
-                    .zip(&theta)
-                    .zip(effects)
-                    .all(|((a, b), e)| (a - b).abs() <= 0.1 * self.param(*e).scale) =>
-            {
-                j
-            }
-            _ => self.jacobian(effects, &theta, &f)?,
+        // The linear estimate infeasible, the fit starts from the base scenario's run.
+        let base = || Ok((self.baseline.clone(), self.flat(&self.baseline)));
+        let jacobian = |theta: &[f64], f: &[f64]| match j0 {
+            Some(j0) if theta.iter().all(|t| *t == 0.0) => Ok(j0.to_vec()),
+            _ => self.jacobian(effects, theta, f),
         };
+        let params: Vec<Param> = effects.iter().map(|e| self.param(*e)).collect();
+        let g = damped_gauss_newton(
+            &Residual {
+                params: &params,
+                target: &self.f_mean,
+                eval: &eval,
+                base: &base,
+                jacobian: &jacobian,
+            },
+            theta0,
+            self.max_iterations,
+        )?;
         Ok(Refined {
             effects: effects.to_vec(),
-            theta,
-            run,
-            flat: f,
-            jac: j,
-            cost,
-            iterations,
-            converged,
+            theta: g.theta,
+            run: g.run,
+            flat: g.flat,
+            jac: g.jac,
+            cost: g.cost,
+            iterations: g.iterations,
+            converged: g.converged,
         })
     }
 
@@ -316,6 +263,150 @@ impl<'a> Problem<'a> {
         let nch = self.data.n_channels().max(1) as f64;
         self.f_trials.iter().map(|t| dist2(t, &f0) / nch).collect()
     }
+}
+
+/// A weighted residual problem as [`damped_gauss_newton`] sees it: how the model's
+/// flattened (weighted) prediction and its sensitivities are produced for a parameter
+/// vector θ. A single diagnosis produces them from one simulator, a several-board one
+/// from every board's, stacked (`boards.rs`); the damping, the step control and the
+/// stopping rules are the same for both.
+pub(crate) struct Residual<'a, R> {
+    /// Each parameter's range (θ is clamped into it) and scale (what counts as a small
+    /// step).
+    pub params: &'a [Param],
+    /// The flattened target: the trials' mean (stacked over boards).
+    pub target: &'a [f64],
+    /// The run at θ and its flattened prediction, or `None` when that run fails (the
+    /// setting is infeasible).
+    pub eval: &'a EvalFn<'a, R>,
+    /// The run and prediction at θ = 0, where the fit starts when `theta0` is
+    /// infeasible.
+    pub base: &'a BaseFn<'a, R>,
+    /// Sensitivity columns at θ, given the flattened prediction there.
+    pub jacobian: &'a JacobianFn<'a>,
+}
+
+/// [`Residual::eval`]: θ to the run and its flattened prediction, `None` if infeasible.
+pub(crate) type EvalFn<'a, R> = dyn Fn(&[f64]) -> Result<Option<(R, Vec<f64>)>, DiagnoseError> + 'a;
+/// [`Residual::base`]: the run and its flattened prediction at θ = 0.
+pub(crate) type BaseFn<'a, R> = dyn Fn() -> Result<(R, Vec<f64>), DiagnoseError> + 'a;
+/// [`Residual::jacobian`]: θ and the prediction there to the sensitivity columns.
+pub(crate) type JacobianFn<'a> =
+    dyn Fn(&[f64], &[f64]) -> Result<Vec<Vec<f64>>, DiagnoseError> + 'a;
+
+/// The outcome of [`damped_gauss_newton`].
+pub(crate) struct Solution<R> {
+    /// Fitted θ.
+    pub theta: Vec<f64>,
+    /// The run at θ.
+    pub run: R,
+    /// Its flattened prediction.
+    pub flat: Vec<f64>,
+    /// Sensitivities at (or near, within a tenth of each scale) θ.
+    pub jac: Vec<Vec<f64>>,
+    /// Squared residual against the target.
+    pub cost: f64,
+    /// Iterations used.
+    pub iterations: usize,
+    /// True when it stopped because no step improved or the steps became small.
+    pub converged: bool,
+}
+
+/// Levenberg–Marquardt damped Gauss–Newton on `res` from `theta0` (clamped into the
+/// ranges), at most `max_iterations` sensitivity evaluations: each iteration tries up
+/// to four steps, raising the damping tenfold after a step that fails or does not
+/// lower the cost, lowering it fourfold after one that does; it stops when no step
+/// improves or every step is below a hundredth of its parameter's scale.
+pub(crate) fn damped_gauss_newton<R: Clone>(
+    res: &Residual<'_, R>,
+    theta0: &[f64],
+    max_iterations: usize,
+) -> Result<Solution<R>, DiagnoseError> {
+    let clamp = |theta: &mut [f64]| {
+        for (t, p) in theta.iter_mut().zip(res.params) {
+            *t = t.clamp(p.lo, p.hi);
+        }
+    };
+    let mut theta = theta0.to_vec();
+    clamp(&mut theta);
+    let (mut run, mut f) = match (res.eval)(&theta)? {
+        Some(x) => x,
+        None => {
+            theta.iter_mut().for_each(|t| *t = 0.0);
+            (res.base)()?
+        }
+    };
+    let mut cost = dist2(res.target, &f);
+    let mut jac: Option<(Vec<f64>, Vec<Vec<f64>>)> = None;
+    let mut lambda = 1e-3;
+    let mut iterations = 0;
+    let mut converged = false;
+    for _ in 0..max_iterations {
+        iterations += 1;
+        let j = match &jac {
+            Some((at, j)) if *at == theta => j.clone(),
+            _ => (res.jacobian)(&theta, &f)?,
+        };
+        jac = Some((theta.clone(), j.clone()));
+        let r: Vec<f64> = res.target.iter().zip(&f).map(|(a, b)| a - b).collect();
+        let cols: Vec<&[f64]> = j.iter().map(|c| c.as_slice()).collect();
+        let mut accepted = false;
+        let mut small = false;
+        for _ in 0..4 {
+            let Some(delta) = lstsq(&cols, &r, lambda) else {
+                break;
+            };
+            let mut next: Vec<f64> = theta.iter().zip(&delta).map(|(a, b)| a + b).collect();
+            clamp(&mut next);
+            small = next
+                .iter()
+                .zip(&theta)
+                .zip(res.params)
+                .all(|((a, b), p)| (a - b).abs() < 0.01 * p.scale);
+            if next == theta {
+                break;
+            }
+            let Some((nrun, nf)) = (res.eval)(&next)? else {
+                lambda *= 10.0;
+                continue;
+            };
+            let ncost = dist2(res.target, &nf);
+            if ncost < cost {
+                (theta, run, f, cost) = (next, nrun, nf, ncost);
+                lambda = (lambda / 4.0).max(1e-6);
+                accepted = true;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !accepted || small {
+            converged = true;
+            break;
+        }
+    }
+    // Sensitivities at the optimum for the held-out scores: reuse the last ones when
+    // the final step was small against the scales, else recompute.
+    let jac = match jac {
+        Some((at, j))
+            if at
+                .iter()
+                .zip(&theta)
+                .zip(res.params)
+                .all(|((a, b), p)| (a - b).abs() <= 0.1 * p.scale) =>
+        {
+            j
+        }
+        _ => (res.jacobian)(&theta, &f)?,
+    };
+    Ok(Solution {
+        theta,
+        run,
+        flat: f,
+        jac,
+        cost,
+        iterations,
+        converged,
+    })
 }
 
 /// A candidate refined by forward simulation.
