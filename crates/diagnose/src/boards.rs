@@ -34,10 +34,11 @@ use crate::catalogue::{Effect, ModelKind, Param};
 use crate::channels::{self, Channel, Series};
 use crate::data::{dist2, norm, Data};
 use crate::error::DiagnoseError;
-use crate::fit::{damped_gauss_newton, lstsq, paired_p, HeldOut, Residual};
+use crate::fit::{best_addition, damped_gauss_newton, lstsq, paired_p, HeldOut, Residual};
 use crate::locate::{self, Located};
 use crate::options::Options;
 use crate::outcome::Verdict;
+use crate::rank::{self, Evidence};
 use crate::sim::{Setting, Simulator};
 
 /// One board's case: its base scenario and its recording set.
@@ -111,8 +112,14 @@ pub struct BoardsCandidate {
     /// Share of the base scenarios' held-out-by-trial loss removed.
     pub improvement: f64,
     /// p < alpha and improvement ≥ materiality held out by trial, no parameter flagged,
-    /// and, for a candidate with a shared term, p < alpha held out by board.
+    /// nothing rules it out, and, for a candidate with a shared term, p < alpha held
+    /// out by board.
     pub significant: bool,
+    /// Why the evidence rules it out, if it does: on some board, its fit leaves a
+    /// channel outside the band that none of the terms acting on that board can move
+    /// (`rank::ruled_out` with that board's terms: the shared ones and its own; another
+    /// board's own term acts on none of its channels). Never the answer then.
+    pub ruled_out: Option<String>,
     /// Parameters zero or at a bound within 2 s.e., in words.
     pub flags: Vec<String>,
     /// Board-centre RMSE per board after the refit, m.
@@ -192,6 +199,8 @@ impl BoardsDiagnosis {
             .flatten()
     }
 }
+
+rank::impl_evidence!(BoardsCandidate, |c: &BoardsCandidate| c.name.clone());
 
 struct Board {
     name: String,
@@ -316,19 +325,17 @@ impl Stack {
     fn refine(&self, terms: &[BoardTerm], theta0: &[f64]) -> Result<Fit, DiagnoseError> {
         let f_mean = self.f_mean();
         let params: Vec<Param> = terms.iter().map(|t| self.param(t.effect)).collect();
-        let eval = |theta: &[f64]| self.eval(terms, theta);
-        let base = || {
-            self.eval(terms, &vec![0.0; terms.len()])?
-                .ok_or_else(|| DiagnoseError::Internal("the base scenarios' runs failed".into()))
-        };
-        let jacobian = |theta: &[f64], f: &[f64]| self.jacobian(terms, theta, f);
         let g = damped_gauss_newton(
             &Residual {
                 params: &params,
                 target: &f_mean,
-                eval: &eval,
-                base: &base,
-                jacobian: &jacobian,
+                eval: &|theta| self.eval(terms, theta),
+                base: &|| {
+                    self.eval(terms, &vec![0.0; terms.len()])?.ok_or_else(|| {
+                        DiagnoseError::Internal("the base scenarios' runs failed".into())
+                    })
+                },
+                jacobian: &|theta, f| self.jacobian(terms, theta, f),
             },
             theta0,
             self.max_iterations,
@@ -430,6 +437,120 @@ fn band_rms_map(data: &Data, run: &Series) -> BTreeMap<String, f64> {
         .into_iter()
         .map(|c| (c.key().to_string(), locate::band_rms(data, run, c)))
         .collect()
+}
+
+/// Why a fit of `terms` (every board's run `runs`) cannot be the answer, if it
+/// cannot: the single diagnosis's rule (`rank::ruled_out`) on each board with the
+/// terms that act on it (the shared ones and that board's own), the boards where it
+/// fails named.
+fn boards_ruled_out(terms: &[BoardTerm], boards: &[Board], runs: &[Arc<Series>]) -> Option<String> {
+    let why: Vec<String> = boards
+        .iter()
+        .zip(runs)
+        .enumerate()
+        .filter_map(|(bi, (b, run))| {
+            let acting: Vec<Effect> = terms
+                .iter()
+                .filter(|t| t.board.is_none_or(|o| o == bi))
+                .map(|t| t.effect)
+                .collect();
+            rank::ruled_out(&acting, &b.data, run).map(|w| format!("on {}, {w}", b.name))
+        })
+        .collect();
+    (!why.is_empty()).then(|| why.join("; "))
+}
+
+/// One refined and scored set of terms as [`forward_selection`] sees it.
+#[derive(Debug, Clone)]
+struct Step<T> {
+    terms: Vec<T>,
+    theta: Vec<f64>,
+    /// The refit's flattened prediction.
+    flat: Vec<f64>,
+    /// Its sensitivities there.
+    jac: Vec<Vec<f64>>,
+    /// Its information criterion (lower is better).
+    score: f64,
+    /// No parameter flagged (zero or at a bound within 2 s.e.).
+    unflagged: bool,
+    /// Per term: its fitted change is zero within 2 s.e.
+    zero: Vec<bool>,
+}
+
+fn same_terms<T: PartialEq>(a: &[T], b: &[T]) -> bool {
+    a.len() == b.len() && a.iter().all(|t| b.contains(t))
+}
+
+/// Forward selection on the residual with a backward step, as in a single diagnosis
+/// (`lib.rs`): from `start`, add the term of `pool` (its sensitivity column at the
+/// base) that best explains what the current refit leaves of `target` (linearised,
+/// jointly with the current terms' own sensitivities), refine the larger set
+/// (`refine`), and keep it while it is unflagged and scores better, up to `max_terms`
+/// terms. When it does not, the added term may have made one already chosen redundant
+/// (its change zero within 2 s.e.): those are dropped and the rest refined, kept if it
+/// scores better. Returns the selected set; every set refined went through `refine`.
+fn forward_selection<T, F>(
+    start: Step<T>,
+    pool: &[(T, Vec<f64>)],
+    target: &[f64],
+    max_terms: usize,
+    refine: &mut F,
+) -> Result<Step<T>, DiagnoseError>
+where
+    T: Copy + PartialEq,
+    F: FnMut(&[T], &[f64]) -> Result<Step<T>, DiagnoseError>,
+{
+    let mut cur = start;
+    let mut visited: Vec<Vec<T>> = vec![cur.terms.clone()];
+    while cur.terms.len() < max_terms {
+        let res: Vec<f64> = target.iter().zip(&cur.flat).map(|(a, b)| a - b).collect();
+        let base_cost = norm(&res).powi(2);
+        let pick = best_addition(
+            &cur.theta,
+            &cur.jac,
+            pool.iter().filter(|(t, _)| !cur.terms.contains(t)),
+            &res,
+            base_cost,
+        );
+        let Some((gain, t, theta)) = pick else { break };
+        if gain <= 0.0 {
+            break;
+        }
+        let mut terms = cur.terms.clone();
+        terms.push(t);
+        if visited.iter().any(|v| same_terms(v, &terms)) {
+            break;
+        }
+        visited.push(terms.clone());
+        let next = refine(&terms, &theta)?;
+        if next.unflagged && next.score < cur.score {
+            cur = next;
+            continue;
+        }
+        // The backward step.
+        let (reduced, theta): (Vec<T>, Vec<f64>) = next
+            .terms
+            .iter()
+            .zip(&next.theta)
+            .zip(&next.zero)
+            .filter(|(_, z)| !**z)
+            .map(|((t, th), _)| (*t, *th))
+            .unzip();
+        if reduced.is_empty()
+            || reduced.len() == next.terms.len()
+            || visited.iter().any(|v| same_terms(v, &reduced))
+        {
+            break;
+        }
+        visited.push(reduced.clone());
+        let back = refine(&reduced, &theta)?;
+        if back.unflagged && back.score < cur.score {
+            cur = back;
+        } else {
+            break;
+        }
+    }
+    Ok(cur)
 }
 
 fn term_name(t: &BoardTerm, boards: &[Board]) -> String {
@@ -740,9 +861,11 @@ pub fn diagnose_boards(
             0.0
         };
         let shared = fit.terms.iter().any(|t| t.board.is_none());
+        let ruled_out = boards_ruled_out(&fit.terms, &stack.boards, &fit.runs);
         let significant = p_value < opts.alpha
             && improvement >= opts.materiality
             && flags.is_empty()
+            && ruled_out.is_none()
             && (!shared || p_value_by_board < opts.alpha);
         BoardsCandidate {
             name: fit
@@ -762,6 +885,7 @@ pub fn diagnose_boards(
             p_value_by_board,
             improvement,
             significant,
+            ruled_out,
             flags,
             rmse_after: stack
                 .boards
@@ -800,67 +924,67 @@ pub fn diagnose_boards(
         .collect();
     scored.sort_by(|a, b| a.1.score.total_cmp(&b.1.score));
 
-    // Forward selection on the residual, as in a single diagnosis.
+    // Forward selection on the residual with the backward step, as in a single
+    // diagnosis. It starts from the best unflagged single that beats the base,
+    // preferring one that nothing rules out; a set that the evidence rules out may
+    // still be a step on the way (it says another board needs a term of its own, which
+    // the next step can add), it is only never the answer.
     let base_score = n_eff * base_mean;
-    let mut current = scored
+    let step = |fit: &Fit, c: &BoardsCandidate| Step {
+        terms: fit.terms.clone(),
+        theta: fit.theta.clone(),
+        flat: fit.flat.clone(),
+        jac: fit.jac.clone(),
+        score: c.score,
+        unflagged: c.flags.is_empty(),
+        zero: c
+            .parameters
+            .iter()
+            .map(|p| p.change.abs() <= 2.0 * p.change_se)
+            .collect(),
+    };
+    let eligible: Vec<&(Fit, BoardsCandidate)> = scored
         .iter()
-        .find(|(_, c)| c.flags.is_empty() && c.score < base_score)
-        .cloned();
-    while let Some((fit, cand)) = current.clone() {
-        if fit.terms.len() >= opts.max_effects {
-            break;
-        }
+        .filter(|(_, c)| c.flags.is_empty() && c.score < base_score)
+        .collect();
+    let start = eligible
+        .iter()
+        .find(|(_, c)| c.ruled_out.is_none())
+        .or(eligible.first())
+        .map(|(f, c)| step(f, c));
+    if let Some(start) = start {
         progress(&format!(
             "diagnose: forward selection from {} ({} simulations so far)",
-            cand.name,
+            start
+                .terms
+                .iter()
+                .map(|t| term_name(t, &stack.boards))
+                .collect::<Vec<_>>()
+                .join("+"),
             runs(&stack)
         ));
-        let res: Vec<f64> = f_mean.iter().zip(&fit.flat).map(|(a, b)| a - b).collect();
-        let base_cost = norm(&res).powi(2);
-        let own: Vec<&[f64]> = fit.jac.iter().map(|c| c.as_slice()).collect();
-        let pick = pool
-            .iter()
-            .filter(|(t, _)| !fit.terms.contains(t))
-            .filter_map(|(t, col)| {
-                let mut cols = own.clone();
-                cols.push(col.as_slice());
-                let x = lstsq(&cols, &res, 1e-6)?;
-                let mut pred = res.clone();
-                for (c, xi) in cols.iter().zip(&x) {
-                    for (p, v) in pred.iter_mut().zip(c.iter()) {
-                        *p -= xi * v;
-                    }
-                }
-                Some((base_cost - norm(&pred).powi(2), *t, x))
-            })
-            .max_by(|a, b| a.0.total_cmp(&b.0));
-        let Some((gain, t, x)) = pick else { break };
-        if gain <= 0.0 {
-            break;
-        }
-        let mut terms = fit.terms.clone();
-        terms.push(t);
-        let theta: Vec<f64> = fit
-            .theta
-            .iter()
-            .zip(&x)
-            .map(|(a, d)| a + d)
-            .chain(std::iter::once(x[x.len() - 1]))
-            .collect();
-        let next = stack.refine(&terms, &theta)?;
-        let c = score(&next);
-        let better = c.flags.is_empty() && c.score < cand.score;
-        scored.push((next.clone(), c.clone()));
-        if !better {
-            break;
-        }
-        current = Some((next, c));
+        let mut refine = |terms: &[BoardTerm], theta: &[f64]| {
+            if let Some((f, c)) = scored.iter().find(|(f, _)| same_terms(&f.terms, terms)) {
+                return Ok(step(f, c));
+            }
+            let fit = stack.refine(terms, theta)?;
+            let c = score(&fit);
+            let s = step(&fit, &c);
+            scored.push((fit, c));
+            Ok(s)
+        };
+        forward_selection(start, &pool, &f_mean, opts.max_effects, &mut refine)?;
     }
 
     let mut candidates: Vec<BoardsCandidate> = scored.iter().map(|(_, c)| c.clone()).collect();
+    candidates.sort_by(|a, b| a.score.total_cmp(&b.score));
+    let better_set_aside = rank::better_set_aside(&candidates, opts.alpha, opts.materiality);
+    // Significant first, then those nothing sets aside, each by score: a candidate the
+    // evidence rules out or whose parameters are flagged is listed last.
     candidates.sort_by(|a, b| {
         b.significant
             .cmp(&a.significant)
+            .then(a.set_aside().cmp(&b.set_aside()))
             .then(a.score.total_cmp(&b.score))
     });
     let mut diag = BoardsDiagnosis {
@@ -955,6 +1079,12 @@ pub fn diagnose_boards(
             }
         }
     }
+    if !better_set_aside.is_empty() {
+        diag.verdict_text.push_str(&format!(
+            " Scored better but not the answer: {}.",
+            better_set_aside.join("; ")
+        ));
+    }
     progress(&format!(
         "diagnose: {} ({} simulations, {} simulated now)",
         diag.verdict_text, diag.simulations, diag.simulated
@@ -1037,6 +1167,13 @@ pub fn write_boards_outputs(
             if c.significant { "yes" } else { "no" }
         ));
     }
+    for c in d.candidates.iter().filter(|c| c.ruled_out.is_some()) {
+        md.push_str(&format!(
+            "\nRuled out: {}: {}.\n",
+            c.name,
+            c.ruled_out.as_deref().unwrap_or_default()
+        ));
+    }
     md.push_str(&boards_band_md(d));
     for (e, why) in &d.not_judged {
         md.push_str(&format!("\nNot judged: {}: {why}\n", e.key()));
@@ -1088,4 +1225,71 @@ fn boards_band_md(d: &BoardsDiagnosis) -> String {
         }
     }
     md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A linear model for the selection: a set's refit is the exact least squares of
+    /// the target on its columns, its score the residual's square (weighted far above
+    /// the 1-per-term penalty), a change zero within 2 s.e. when below 1e-6.
+    fn linear_step(cols: &[(char, Vec<f64>)], target: &[f64], terms: &[char]) -> Step<char> {
+        let own: Vec<&[f64]> = terms
+            .iter()
+            .map(|t| cols.iter().find(|(c, _)| c == t).unwrap().1.as_slice())
+            .collect();
+        let theta = lstsq(&own, target, 0.0).unwrap();
+        let mut flat = vec![0.0; target.len()];
+        for (c, th) in own.iter().zip(&theta) {
+            for (f, x) in flat.iter_mut().zip(c.iter()) {
+                *f += th * x;
+            }
+        }
+        let zero: Vec<bool> = theta.iter().map(|t| t.abs() <= 2.0 * 5e-7).collect();
+        Step {
+            terms: terms.to_vec(),
+            score: 1e3 * dist2(target, &flat) + terms.len() as f64,
+            unflagged: zero.iter().all(|z| !z),
+            zero,
+            flat,
+            jac: own.iter().map(|c| c.to_vec()).collect(),
+            theta,
+        }
+    }
+
+    #[test]
+    fn the_backward_step_drops_a_term_the_added_one_made_redundant() {
+        // Three orthogonal directions a, b, e; the target is a + b; c = a + b/2 + e/2
+        // explains the most alone (residual 0.5 against 1 for a or b alone). From c,
+        // forward selection adds b (c + b leaves 0.2), then a: c + b + a fits exactly
+        // with c's change zero, flagged. Only the backward step reaches a + b, which
+        // fits exactly with one term fewer than the triple.
+        let unit =
+            |k: usize| -> Vec<f64> { (0..30).map(|i| f64::from(u8::from(i / 10 == k))).collect() };
+        let (a, b, e) = (unit(0), unit(1), unit(2));
+        let c: Vec<f64> = (0..30).map(|i| a[i] + 0.5 * b[i] + 0.5 * e[i]).collect();
+        let target: Vec<f64> = (0..30).map(|i| a[i] + b[i]).collect();
+        let pool = vec![('a', a), ('b', b), ('c', c)];
+        let singles: Vec<Step<char>> = ['a', 'b', 'c']
+            .iter()
+            .map(|t| linear_step(&pool, &target, &[*t]))
+            .collect();
+        let start = singles
+            .iter()
+            .min_by(|x, y| x.score.total_cmp(&y.score))
+            .unwrap()
+            .clone();
+        assert_eq!(start.terms, vec!['c']);
+        let mut refined: Vec<Vec<char>> = Vec::new();
+        let mut refine = |terms: &[char], _theta: &[f64]| {
+            refined.push(terms.to_vec());
+            Ok(linear_step(&pool, &target, terms))
+        };
+        let got = forward_selection(start, &pool, &target, 3, &mut refine).unwrap();
+        let mut terms = got.terms.clone();
+        terms.sort();
+        assert_eq!(terms, vec!['a', 'b'], "refined on the way: {refined:?}");
+        assert!(got.score < 2.5, "{got:?}");
+    }
 }

@@ -189,27 +189,25 @@ impl<'a> Problem<'a> {
         theta0: &[f64],
         j0: Option<&[Vec<f64>]>,
     ) -> Result<Refined, DiagnoseError> {
-        let eval = |theta: &[f64]| {
-            let run = self.sim.try_eval(&Self::setting(effects, theta))?;
-            Ok(run.map(|run| {
-                let f = self.flat(&run);
-                (run, f)
-            }))
-        };
-        // The linear estimate infeasible, the fit starts from the base scenario's run.
-        let base = || Ok((self.baseline.clone(), self.flat(&self.baseline)));
-        let jacobian = |theta: &[f64], f: &[f64]| match j0 {
-            Some(j0) if theta.iter().all(|t| *t == 0.0) => Ok(j0.to_vec()),
-            _ => self.jacobian(effects, theta, f),
-        };
         let params: Vec<Param> = effects.iter().map(|e| self.param(*e)).collect();
         let g = damped_gauss_newton(
             &Residual {
                 params: &params,
                 target: &self.f_mean,
-                eval: &eval,
-                base: &base,
-                jacobian: &jacobian,
+                eval: &|theta| {
+                    let run = self.sim.try_eval(&Self::setting(effects, theta))?;
+                    Ok(run.map(|run| {
+                        let f = self.flat(&run);
+                        (run, f)
+                    }))
+                },
+                // The linear estimate infeasible, the fit starts from the base
+                // scenario's run.
+                base: &|| Ok((self.baseline.clone(), self.flat(&self.baseline))),
+                jacobian: &|theta, f| match j0 {
+                    Some(j0) if theta.iter().all(|t| *t == 0.0) => Ok(j0.to_vec()),
+                    _ => self.jacobian(effects, theta, f),
+                },
             },
             theta0,
             self.max_iterations,
@@ -407,6 +405,43 @@ pub(crate) fn damped_gauss_newton<R: Clone>(
         iterations,
         converged,
     })
+}
+
+/// The term forward selection adds: of `pool` (each term with its sensitivity column),
+/// the one that, fitted jointly with the current terms' columns `own` (linearised,
+/// ridge 1e-6), most lowers the squared residual `res` from `base_cost`: its gain, the
+/// term and the larger set's starting θ (the current `theta` moved by the joint fit,
+/// the added term's change last). `None` when no joint fit is solvable.
+pub(crate) fn best_addition<'p, T: Copy + 'p>(
+    theta: &[f64],
+    own: &[Vec<f64>],
+    pool: impl IntoIterator<Item = &'p (T, Vec<f64>)>,
+    res: &[f64],
+    base_cost: f64,
+) -> Option<(f64, T, Vec<f64>)> {
+    let own: Vec<&[f64]> = own.iter().map(|c| c.as_slice()).collect();
+    let (gain, term, x) = pool
+        .into_iter()
+        .filter_map(|(t, col)| {
+            let mut cols = own.clone();
+            cols.push(col.as_slice());
+            let x = lstsq(&cols, res, 1e-6)?;
+            let mut pred = res.to_vec();
+            for (c, xi) in cols.iter().zip(&x) {
+                for (p, v) in pred.iter_mut().zip(c.iter()) {
+                    *p -= xi * v;
+                }
+            }
+            Some((base_cost - norm(&pred).powi(2), *t, x))
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0))?;
+    let next = theta
+        .iter()
+        .zip(&x)
+        .map(|(t, d)| t + d)
+        .chain(std::iter::once(x[x.len() - 1]))
+        .collect();
+    Some((gain, term, next))
 }
 
 /// A candidate refined by forward simulation.

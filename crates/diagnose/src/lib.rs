@@ -45,7 +45,7 @@ pub use outcome::{Baseline, Candidate, Diagnosis, NotJudged, ParamValue, Sensiti
 
 use crate::data::{norm, Data};
 use crate::fit::{stlsq, Problem, Refined};
-use crate::rank::Scorer;
+use crate::rank::{Evidence, Scorer};
 use crate::sim::Simulator;
 
 /// Runs a diagnosis; `progress` gets one line per stage.
@@ -395,7 +395,6 @@ pub fn diagnose(
                 .zip(&cur.flat)
                 .map(|(a, b)| a - b)
                 .collect();
-            let own: Vec<&[f64]> = cur.jac.iter().map(|c| c.as_slice()).collect();
             let base_cost = data::dist2(&problem.f_mean, &cur.flat);
             // The pool: every identifiable effect not in the set, with its base column,
             // and each companion whose partner is in the set, with its column at the
@@ -418,24 +417,8 @@ pub fn diagnose(
                     pool.push((c, col.clone()));
                 }
             }
-            let pick = pool
-                .iter()
-                .filter_map(|(e, col)| {
-                    let e = *e;
-                    let mut cols = own.clone();
-                    cols.push(col.as_slice());
-                    let x = fit::lstsq(&cols, &res, 1e-6)?;
-                    let mut pred = res.clone();
-                    for (c, xi) in cols.iter().zip(&x) {
-                        for (p, v) in pred.iter_mut().zip(c.iter()) {
-                            *p -= xi * v;
-                        }
-                    }
-                    let gain = base_cost - data::norm(&pred).powi(2);
-                    Some((gain, e, x))
-                })
-                .max_by(|a, b| a.0.total_cmp(&b.0));
-            let Some((gain, e, x)) = pick else { break };
+            let pick = fit::best_addition(&cur.theta, &cur.jac, &pool, &res, base_cost);
+            let Some((gain, e, theta)) = pick else { break };
             if gain <= 0.0 {
                 break;
             }
@@ -444,13 +427,6 @@ pub fn diagnose(
             let r = match refined_sets.iter().find(|r| same_set(&r.effects, &next)) {
                 Some(r) => r.clone(),
                 None => {
-                    let theta: Vec<f64> = cur
-                        .theta
-                        .iter()
-                        .zip(&x)
-                        .map(|(t, d)| t + d)
-                        .chain(std::iter::once(x[x.len() - 1]))
-                        .collect();
                     let r = problem.refine(&next, &theta, None)?;
                     refined_sets.push(r.clone());
                     candidates.push(scorer.candidate(r.clone()));
@@ -514,21 +490,12 @@ pub fn diagnose(
     candidates.sort_by(|a, b| a.score.total_cmp(&b.score));
     // Candidates the evidence contradicts, or whose parameters are flagged, are listed
     // after the others: they are never the answer (docs/diagnosis.md).
-    let set_aside = |c: &Candidate| c.ruled_out.is_some() || !c.flags.is_empty();
     // Those that scored better than the first eligible one and would have passed the
     // test and the materiality: the verdict names them with the reason.
-    let better_set_aside: Vec<String> = candidates
-        .iter()
-        .take_while(|c| set_aside(c))
-        .filter(|c| c.p_value < opts.alpha && c.improvement >= opts.materiality)
-        .map(|c| match &c.ruled_out {
-            Some(why) => format!("{} is ruled out: {why}", c.name()),
-            None => format!("{} is flagged: {}", c.name(), c.flags.join("; ")),
-        })
-        .collect();
+    let better_set_aside = rank::better_set_aside(&candidates, opts.alpha, opts.materiality);
     candidates.sort_by(|a, b| {
-        set_aside(a)
-            .cmp(&set_aside(b))
+        a.set_aside()
+            .cmp(&b.set_aside())
             .then(a.score.total_cmp(&b.score))
     });
     rank::mark_confounded(&mut candidates);

@@ -191,10 +191,16 @@ pub(crate) fn ruled_out(effects: &[Effect], data: &Data, run: &Series) -> Option
     };
     let untouchable = listed(&|c| effects.iter().all(|e| e.cannot_move().contains(c)));
     if !untouchable.is_empty() {
+        // No effect at all: a several-board candidate on a board that none of its terms
+        // acts on (each is another board's own).
+        let which = if effects.is_empty() {
+            "which none of its terms acts on".to_string()
+        } else {
+            format!("which {} cannot move", names(effects))
+        };
         return Some(format!(
-            "its fit leaves {} outside the band, which {} cannot move",
-            untouchable.join(", "),
-            names(effects)
+            "its fit leaves {} outside the band, {which}",
+            untouchable.join(", ")
         ));
     }
     let meas: Vec<Effect> = effects
@@ -212,6 +218,73 @@ pub(crate) fn ruled_out(effects: &[Effect], data: &Data, run: &Series) -> Option
         ));
     }
     None
+}
+
+/// What the verdict reads of a scored candidate, single or several-board, to set it
+/// aside: the evidence against it, its flags and its test.
+pub(crate) trait Evidence {
+    /// Its name in the report.
+    fn label(&self) -> String;
+    /// Why the evidence rules it out ([`ruled_out`]), if it does.
+    fn ruled_out(&self) -> Option<&str>;
+    /// Its flagged parameters, in words.
+    fn flags(&self) -> &[String];
+    /// One-sided paired p-value of its held-out improvement.
+    fn p_value(&self) -> f64;
+    /// Share of the base scenario's held-out loss it removes.
+    fn improvement(&self) -> f64;
+    /// Never the answer: ruled out or flagged.
+    fn set_aside(&self) -> bool {
+        self.ruled_out().is_some() || !self.flags().is_empty()
+    }
+}
+
+/// Implements [`Evidence`] for a candidate type with the fields `ruled_out`, `flags`,
+/// `p_value` and `improvement`, its name given by `$label` (a function of the
+/// candidate): the single and the several-board candidates read alike.
+macro_rules! impl_evidence {
+    ($t:ty, $label:expr) => {
+        impl $crate::rank::Evidence for $t {
+            fn label(&self) -> String {
+                ($label)(self)
+            }
+            fn ruled_out(&self) -> Option<&str> {
+                self.ruled_out.as_deref()
+            }
+            fn flags(&self) -> &[String] {
+                &self.flags
+            }
+            fn p_value(&self) -> f64 {
+                self.p_value
+            }
+            fn improvement(&self) -> f64 {
+                self.improvement
+            }
+        }
+    };
+}
+pub(crate) use impl_evidence;
+
+impl_evidence!(Candidate, Candidate::name);
+
+/// Of `ranked` (best score first), the candidates set aside that scored better than
+/// the first eligible one and would have passed the test (p < `alpha`) and the
+/// `materiality`, each with the reason, for the verdict's "Scored better but not the
+/// answer".
+pub(crate) fn better_set_aside<C: Evidence>(
+    ranked: &[C],
+    alpha: f64,
+    materiality: f64,
+) -> Vec<String> {
+    ranked
+        .iter()
+        .take_while(|c| c.set_aside())
+        .filter(|c| c.p_value() < alpha && c.improvement() >= materiality)
+        .map(|c| match c.ruled_out() {
+            Some(why) => format!("{} is ruled out: {why}", c.label()),
+            None => format!("{} is flagged: {}", c.label(), c.flags().join("; ")),
+        })
+        .collect()
 }
 
 /// The combinations worth refining: every pair of the `top` best singles that beat the

@@ -134,3 +134,98 @@ fn a_shared_friction_and_one_boards_cog_are_told_apart() {
         t0.elapsed().as_secs_f64()
     );
 }
+
+/// The evidence case: a shared friction change small enough that R1000's own cog shift
+/// dominates the pooled loss, yet large enough that R600's X and speed leave their band
+/// (band RMS 6.6 and 2.3 in the base).
+const SMALL_MU: f64 = 0.003;
+/// R1000's concealed cog shift across in the evidence case, m.
+const COG_Y_LARGE: f64 = 0.005;
+
+/// R600 and R1000 with a small shared friction change and R1000's cog shifted across
+/// concealed, judged with the cog terms alone (friction left out of the catalogue).
+/// `cog_y@R1000` passes the paired test (alpha 0.05: eight trials, four of them
+/// unchanged by it) and the materiality with no parameter flagged, but its fit leaves
+/// R600's X outside the band, which no term of it acts on: it must not be the answer,
+/// and the verdict and report.md must say why.
+#[test]
+fn a_boards_own_term_that_leaves_another_board_outside_its_band_is_not_the_answer() {
+    let t0 = std::time::Instant::now();
+    let dir = temp("boards-evidence");
+    let mut cases = Vec::new();
+    for (i, board) in ["r600", "r1000"].iter().enumerate() {
+        let base = truth(&dir, board, 0.8);
+        let mut t = base.clone();
+        if let SnowModel::LinearSpring { mu_b, .. } = &mut t.snow {
+            *mu_b += SMALL_MU;
+        }
+        if *board == "r1000" {
+            t.effects.cog_shift_m[1] += COG_Y_LARGE;
+        }
+        let (b, set) = case(board, &dir, &t, &base, 4, 60 + i as u64);
+        cases.push(BoardCase {
+            scenario: b,
+            recordings: set,
+        });
+    }
+    let mut opts = Options::new(&cases[0].scenario, &cases[0].recordings);
+    opts.effects = vec![Effect::CogY];
+    opts.alpha = 0.05;
+    let d = carve_diagnose::diagnose_boards(&cases, &opts, &mut |l| eprintln!("{l}"))
+        .expect("diagnose boards");
+    for c in &d.candidates {
+        eprintln!(
+            "  {:<24} score {:>8.1} loss {:.3} (p {:.1e}) improvement {:.2} sig {} \
+             flags {:?} ruled out {:?}",
+            c.name,
+            c.score,
+            c.heldout_loss,
+            c.p_value,
+            c.improvement,
+            c.significant,
+            c.flags,
+            c.ruled_out
+        );
+    }
+    eprintln!("verdict {:?}: {}", d.verdict, d.verdict_text);
+    let own = d
+        .candidates
+        .iter()
+        .find(|c| c.name == "cog_y@R1000")
+        .expect("cog_y@R1000 refined");
+    // Everything but the evidence would make it the answer.
+    assert!(
+        own.p_value < opts.alpha && own.improvement >= opts.materiality && own.flags.is_empty(),
+        "cog_y@R1000 is not a candidate the evidence alone sets aside: p {}, improvement \
+         {}, flags {:?}",
+        own.p_value,
+        own.improvement,
+        own.flags
+    );
+    let why = own.ruled_out.as_deref().expect("cog_y@R1000 ruled out");
+    assert!(
+        why.contains("on R600") && why.contains("X (") && !why.contains("on R1000"),
+        "{why}"
+    );
+    assert!(!own.significant);
+    assert!(
+        d.found().is_none_or(|f| f.ruled_out.is_none()),
+        "{}",
+        d.verdict_text
+    );
+    assert_eq!(d.verdict, Verdict::Unexplained, "{}", d.verdict_text);
+    assert!(
+        d.verdict_text.contains("cog_y@R1000 is ruled out: on R600"),
+        "{}",
+        d.verdict_text
+    );
+    let files = carve_diagnose::boards::write_boards_outputs(&d, &dir.join("out")).unwrap();
+    let md =
+        std::fs::read_to_string(files.iter().find(|p| p.ends_with("report.md")).unwrap()).unwrap();
+    assert!(md.contains("Ruled out: cog_y@R1000: on R600"), "{md}");
+    eprintln!(
+        "boards evidence: {} simulations, {:.1} s",
+        d.simulations,
+        t0.elapsed().as_secs_f64()
+    );
+}
