@@ -19,6 +19,12 @@
 //!   shared parameter is significant only if this also beats the base scenario: a
 //!   shared value must carry over to a board it was not fitted on.
 //!
+//! The search and the evidence are the single diagnosis's: forward selection on the
+//! stacked residual with its backward step (`forward_selection`), and a candidate
+//! whose fit leaves, on any board, a channel outside the band that none of the terms
+//! acting on that board can move is ruled out (`rank::ruled_out` per board), never the
+//! answer, and named with the reason.
+//!
 //! Measurement effects (time offset, marker height) belong to one set's rig and the
 //! static-to-dynamic decay speed needs its partner: they are not judged here (diagnose
 //! each set alone for them).

@@ -611,6 +611,56 @@ mod tests {
     use super::*;
 
     #[test]
+    fn damped_gauss_newton_fits_a_nonlinear_model_within_its_bounds() {
+        // y = exp(−k t) on 40 points, the truth k = 1.5; a k below 0 is an infeasible
+        // run. From k = 0.2 the fit reaches the truth; with the upper bound at 1.0 it
+        // ends on the bound; from an infeasible start it starts at θ = 0 (the base) and
+        // still reaches the truth.
+        let t: Vec<f64> = (0..40).map(|i| i as f64 * 0.05).collect();
+        let model = |k: f64| -> Vec<f64> { t.iter().map(|t| (-k * t).exp()).collect() };
+        let target = model(1.5);
+        let eval = |th: &[f64]| Ok((th[0] >= 0.0).then(|| ((), model(th[0]))));
+        let base = || Ok(((), model(0.0)));
+        let jacobian = |th: &[f64], f: &[f64]| {
+            let h = 1e-7;
+            let fh = model(th[0] + h);
+            Ok(vec![fh.iter().zip(f).map(|(a, b)| (a - b) / h).collect()])
+        };
+        let fit = |hi: f64, theta0: f64| {
+            let params = [Param {
+                name: "k",
+                unit: "1/s",
+                scale: 0.5,
+                lo: -1.0,
+                hi,
+            }];
+            let res = Residual {
+                params: &params,
+                target: &target,
+                eval: &eval,
+                base: &base,
+                jacobian: &jacobian,
+            };
+            damped_gauss_newton(&res, &[theta0], 20).unwrap()
+        };
+        let free = fit(3.0, 0.2);
+        assert!(
+            (free.theta[0] - 1.5).abs() < 1e-4 && free.converged && free.cost < 1e-8,
+            "k {} cost {} after {} iterations",
+            free.theta[0],
+            free.cost,
+            free.iterations
+        );
+        assert_eq!(fit(1.0, 0.2).theta[0], 1.0);
+        let infeasible = fit(3.0, -0.5);
+        assert!(
+            (infeasible.theta[0] - 1.5).abs() < 1e-4,
+            "{}",
+            infeasible.theta[0]
+        );
+    }
+
+    #[test]
     fn lstsq_recovers_a_linear_combination() {
         let a: Vec<f64> = (0..20).map(|i| i as f64).collect();
         let b: Vec<f64> = (0..20).map(|i| ((i * i) % 7) as f64).collect();
