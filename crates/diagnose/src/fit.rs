@@ -189,93 +189,38 @@ impl<'a> Problem<'a> {
         theta0: &[f64],
         j0: Option<&[Vec<f64>]>,
     ) -> Result<Refined, DiagnoseError> {
-        let mut theta = theta0.to_vec();
-        self.clamp(effects, &mut theta);
-        let mut run = match self.sim.try_eval(&Self::setting(effects, &theta))? {
-            Some(r) => r,
-            None => {
-                // The linear estimate is infeasible: start from the base scenario.
-                theta.iter_mut().for_each(|t| *t = 0.0);
-                self.baseline.clone()
-            }
-        };
-        let mut f = self.flat(&run);
-        let mut cost = dist2(&self.f_mean, &f);
-        let mut jac: Option<(Vec<f64>, Vec<Vec<f64>>)> = None;
-        let mut lambda = 1e-3;
-        let mut iterations = 0;
-        let mut converged = false;
-        for _ in 0..self.max_iterations {
-            iterations += 1;
-            let j = match (&jac, j0) {
-                (Some((at, j)), _) if *at == theta => j.clone(),
-                (_, Some(j0)) if theta.iter().all(|t| *t == 0.0) => j0.to_vec(),
-                _ => self.jacobian(effects, &theta, &f)?,
-            };
-            jac = Some((theta.clone(), j.clone()));
-            let r: Vec<f64> = self.f_mean.iter().zip(&f).map(|(a, b)| a - b).collect();
-            let cols: Vec<&[f64]> = j.iter().map(|c| c.as_slice()).collect();
-            let mut accepted = false;
-            let mut small = false;
-            for _ in 0..4 {
-                let Some(delta) = lstsq(&cols, &r, lambda) else {
-                    break;
-                };
-                let mut next: Vec<f64> = theta.iter().zip(&delta).map(|(a, b)| a + b).collect();
-                self.clamp(effects, &mut next);
-                small = next
-                    .iter()
-                    .zip(&theta)
-                    .zip(effects)
-                    .all(|((a, b), e)| (a - b).abs() < 0.01 * self.param(*e).scale);
-                if next == theta {
-                    break;
-                }
-                let Some(nrun) = self.sim.try_eval(&Self::setting(effects, &next))? else {
-                    lambda *= 10.0;
-                    continue;
-                };
-                let nf = self.flat(&nrun);
-                let ncost = dist2(&self.f_mean, &nf);
-                if ncost < cost {
-                    theta = next;
-                    run = nrun;
-                    f = nf;
-                    cost = ncost;
-                    lambda = (lambda / 4.0).max(1e-6);
-                    accepted = true;
-                    break;
-                }
-                lambda *= 10.0;
-            }
-            if !accepted || small {
-                converged = true;
-                break;
-            }
-        }
-        // Sensitivities at the optimum for the held-out scores: reuse the last ones when
-        // the final step was small against the scales, else recompute.
-        let j = match jac {
-            Some((at, j))
-                if at
-                    .iter()
-                    .zip(&theta)
-                    .zip(effects)
-                    .all(|((a, b), e)| (a - b).abs() <= 0.1 * self.param(*e).scale) =>
-            {
-                j
-            }
-            _ => self.jacobian(effects, &theta, &f)?,
-        };
+        let params: Vec<Param> = effects.iter().map(|e| self.param(*e)).collect();
+        let g = damped_gauss_newton(
+            &Residual {
+                params: &params,
+                target: &self.f_mean,
+                eval: &|theta| {
+                    let run = self.sim.try_eval(&Self::setting(effects, theta))?;
+                    Ok(run.map(|run| {
+                        let f = self.flat(&run);
+                        (run, f)
+                    }))
+                },
+                // The linear estimate infeasible, the fit starts from the base
+                // scenario's run.
+                base: &|| Ok((self.baseline.clone(), self.flat(&self.baseline))),
+                jacobian: &|theta, f| match j0 {
+                    Some(j0) if theta.iter().all(|t| *t == 0.0) => Ok(j0.to_vec()),
+                    _ => self.jacobian(effects, theta, f),
+                },
+            },
+            theta0,
+            self.max_iterations,
+        )?;
         Ok(Refined {
             effects: effects.to_vec(),
-            theta,
-            run,
-            flat: f,
-            jac: j,
-            cost,
-            iterations,
-            converged,
+            theta: g.theta,
+            run: g.run,
+            flat: g.flat,
+            jac: g.jac,
+            cost: g.cost,
+            iterations: g.iterations,
+            converged: g.converged,
         })
     }
 
@@ -316,6 +261,187 @@ impl<'a> Problem<'a> {
         let nch = self.data.n_channels().max(1) as f64;
         self.f_trials.iter().map(|t| dist2(t, &f0) / nch).collect()
     }
+}
+
+/// A weighted residual problem as [`damped_gauss_newton`] sees it: how the model's
+/// flattened (weighted) prediction and its sensitivities are produced for a parameter
+/// vector θ. A single diagnosis produces them from one simulator, a several-board one
+/// from every board's, stacked (`boards.rs`); the damping, the step control and the
+/// stopping rules are the same for both.
+pub(crate) struct Residual<'a, R> {
+    /// Each parameter's range (θ is clamped into it) and scale (what counts as a small
+    /// step).
+    pub params: &'a [Param],
+    /// The flattened target: the trials' mean (stacked over boards).
+    pub target: &'a [f64],
+    /// The run at θ and its flattened prediction, or `None` when that run fails (the
+    /// setting is infeasible).
+    pub eval: &'a EvalFn<'a, R>,
+    /// The run and prediction at θ = 0, where the fit starts when `theta0` is
+    /// infeasible.
+    pub base: &'a BaseFn<'a, R>,
+    /// Sensitivity columns at θ, given the flattened prediction there.
+    pub jacobian: &'a JacobianFn<'a>,
+}
+
+/// [`Residual::eval`]: θ to the run and its flattened prediction, `None` if infeasible.
+pub(crate) type EvalFn<'a, R> = dyn Fn(&[f64]) -> Result<Option<(R, Vec<f64>)>, DiagnoseError> + 'a;
+/// [`Residual::base`]: the run and its flattened prediction at θ = 0.
+pub(crate) type BaseFn<'a, R> = dyn Fn() -> Result<(R, Vec<f64>), DiagnoseError> + 'a;
+/// [`Residual::jacobian`]: θ and the prediction there to the sensitivity columns.
+pub(crate) type JacobianFn<'a> =
+    dyn Fn(&[f64], &[f64]) -> Result<Vec<Vec<f64>>, DiagnoseError> + 'a;
+
+/// The outcome of [`damped_gauss_newton`].
+pub(crate) struct Solution<R> {
+    /// Fitted θ.
+    pub theta: Vec<f64>,
+    /// The run at θ.
+    pub run: R,
+    /// Its flattened prediction.
+    pub flat: Vec<f64>,
+    /// Sensitivities at (or near, within a tenth of each scale) θ.
+    pub jac: Vec<Vec<f64>>,
+    /// Squared residual against the target.
+    pub cost: f64,
+    /// Iterations used.
+    pub iterations: usize,
+    /// True when it stopped because no step improved or the steps became small.
+    pub converged: bool,
+}
+
+/// Levenberg–Marquardt damped Gauss–Newton on `res` from `theta0` (clamped into the
+/// ranges), at most `max_iterations` sensitivity evaluations: each iteration tries up
+/// to four steps, raising the damping tenfold after a step that fails or does not
+/// lower the cost, lowering it fourfold after one that does; it stops when no step
+/// improves or every step is below a hundredth of its parameter's scale.
+pub(crate) fn damped_gauss_newton<R: Clone>(
+    res: &Residual<'_, R>,
+    theta0: &[f64],
+    max_iterations: usize,
+) -> Result<Solution<R>, DiagnoseError> {
+    let clamp = |theta: &mut [f64]| {
+        for (t, p) in theta.iter_mut().zip(res.params) {
+            *t = t.clamp(p.lo, p.hi);
+        }
+    };
+    let mut theta = theta0.to_vec();
+    clamp(&mut theta);
+    let (mut run, mut f) = match (res.eval)(&theta)? {
+        Some(x) => x,
+        None => {
+            theta.iter_mut().for_each(|t| *t = 0.0);
+            (res.base)()?
+        }
+    };
+    let mut cost = dist2(res.target, &f);
+    let mut jac: Option<(Vec<f64>, Vec<Vec<f64>>)> = None;
+    let mut lambda = 1e-3;
+    let mut iterations = 0;
+    let mut converged = false;
+    for _ in 0..max_iterations {
+        iterations += 1;
+        let j = match &jac {
+            Some((at, j)) if *at == theta => j.clone(),
+            _ => (res.jacobian)(&theta, &f)?,
+        };
+        jac = Some((theta.clone(), j.clone()));
+        let r: Vec<f64> = res.target.iter().zip(&f).map(|(a, b)| a - b).collect();
+        let cols: Vec<&[f64]> = j.iter().map(|c| c.as_slice()).collect();
+        let mut accepted = false;
+        let mut small = false;
+        for _ in 0..4 {
+            let Some(delta) = lstsq(&cols, &r, lambda) else {
+                break;
+            };
+            let mut next: Vec<f64> = theta.iter().zip(&delta).map(|(a, b)| a + b).collect();
+            clamp(&mut next);
+            small = next
+                .iter()
+                .zip(&theta)
+                .zip(res.params)
+                .all(|((a, b), p)| (a - b).abs() < 0.01 * p.scale);
+            if next == theta {
+                break;
+            }
+            let Some((nrun, nf)) = (res.eval)(&next)? else {
+                lambda *= 10.0;
+                continue;
+            };
+            let ncost = dist2(res.target, &nf);
+            if ncost < cost {
+                (theta, run, f, cost) = (next, nrun, nf, ncost);
+                lambda = (lambda / 4.0).max(1e-6);
+                accepted = true;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !accepted || small {
+            converged = true;
+            break;
+        }
+    }
+    // Sensitivities at the optimum for the held-out scores: reuse the last ones when
+    // the final step was small against the scales, else recompute.
+    let jac = match jac {
+        Some((at, j))
+            if at
+                .iter()
+                .zip(&theta)
+                .zip(res.params)
+                .all(|((a, b), p)| (a - b).abs() <= 0.1 * p.scale) =>
+        {
+            j
+        }
+        _ => (res.jacobian)(&theta, &f)?,
+    };
+    Ok(Solution {
+        theta,
+        run,
+        flat: f,
+        jac,
+        cost,
+        iterations,
+        converged,
+    })
+}
+
+/// The term forward selection adds: of `pool` (each term with its sensitivity column),
+/// the one that, fitted jointly with the current terms' columns `own` (linearised,
+/// ridge 1e-6), most lowers the squared residual `res` from `base_cost`: its gain, the
+/// term and the larger set's starting θ (the current `theta` moved by the joint fit,
+/// the added term's change last). `None` when no joint fit is solvable.
+pub(crate) fn best_addition<'p, T: Copy + 'p>(
+    theta: &[f64],
+    own: &[Vec<f64>],
+    pool: impl IntoIterator<Item = &'p (T, Vec<f64>)>,
+    res: &[f64],
+    base_cost: f64,
+) -> Option<(f64, T, Vec<f64>)> {
+    let own: Vec<&[f64]> = own.iter().map(|c| c.as_slice()).collect();
+    let (gain, term, x) = pool
+        .into_iter()
+        .filter_map(|(t, col)| {
+            let mut cols = own.clone();
+            cols.push(col.as_slice());
+            let x = lstsq(&cols, res, 1e-6)?;
+            let mut pred = res.to_vec();
+            for (c, xi) in cols.iter().zip(&x) {
+                for (p, v) in pred.iter_mut().zip(c.iter()) {
+                    *p -= xi * v;
+                }
+            }
+            Some((base_cost - norm(&pred).powi(2), *t, x))
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0))?;
+    let next = theta
+        .iter()
+        .zip(&x)
+        .map(|(t, d)| t + d)
+        .chain(std::iter::once(x[x.len() - 1]))
+        .collect();
+    Some((gain, term, next))
 }
 
 /// A candidate refined by forward simulation.
@@ -483,6 +609,56 @@ pub fn stlsq(effects: &[Effect], cols: &[Vec<f64>], r: &[f64], threshold: f64) -
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn damped_gauss_newton_fits_a_nonlinear_model_within_its_bounds() {
+        // y = exp(−k t) on 40 points, the truth k = 1.5; a k below 0 is an infeasible
+        // run. From k = 0.2 the fit reaches the truth; with the upper bound at 1.0 it
+        // ends on the bound; from an infeasible start it starts at θ = 0 (the base) and
+        // still reaches the truth.
+        let t: Vec<f64> = (0..40).map(|i| i as f64 * 0.05).collect();
+        let model = |k: f64| -> Vec<f64> { t.iter().map(|t| (-k * t).exp()).collect() };
+        let target = model(1.5);
+        let eval = |th: &[f64]| Ok((th[0] >= 0.0).then(|| ((), model(th[0]))));
+        let base = || Ok(((), model(0.0)));
+        let jacobian = |th: &[f64], f: &[f64]| {
+            let h = 1e-7;
+            let fh = model(th[0] + h);
+            Ok(vec![fh.iter().zip(f).map(|(a, b)| (a - b) / h).collect()])
+        };
+        let fit = |hi: f64, theta0: f64| {
+            let params = [Param {
+                name: "k",
+                unit: "1/s",
+                scale: 0.5,
+                lo: -1.0,
+                hi,
+            }];
+            let res = Residual {
+                params: &params,
+                target: &target,
+                eval: &eval,
+                base: &base,
+                jacobian: &jacobian,
+            };
+            damped_gauss_newton(&res, &[theta0], 20).unwrap()
+        };
+        let free = fit(3.0, 0.2);
+        assert!(
+            (free.theta[0] - 1.5).abs() < 1e-4 && free.converged && free.cost < 1e-8,
+            "k {} cost {} after {} iterations",
+            free.theta[0],
+            free.cost,
+            free.iterations
+        );
+        assert_eq!(fit(1.0, 0.2).theta[0], 1.0);
+        let infeasible = fit(3.0, -0.5);
+        assert!(
+            (infeasible.theta[0] - 1.5).abs() < 1e-4,
+            "{}",
+            infeasible.theta[0]
+        );
+    }
 
     #[test]
     fn lstsq_recovers_a_linear_combination() {
