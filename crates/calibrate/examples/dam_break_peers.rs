@@ -1,22 +1,26 @@
 //! The dam-break angle-of-repose test of `scenarios/calibration/default.ron` (a
 //! quasi-2D slot, Table 2 spheres behind a division plate that is lifted) run from the
-//! same settled packings by carve under several contact-law readings and by LAMMPS
-//! `gran/hooke/history`, so that each reading can be checked against the code it is
-//! named after (`docs/bench/peers/README.md`, "dam-break"; driver
+//! same settled packings by carve under several contact-law readings, by LAMMPS
+//! `gran/hooke/history` and by LIGGGHTS 3.8 `tangential history`, so that each reading
+//! can be checked against the code it is named after (`docs/bench/peers/README.md`, "dam-break"; driver
 //! `docs/bench/peers/run_dambreak.sh`).
 //!
 //!   cargo run --release -p carve-calibrate --example dam_break_peers -- export DIR [SEEDS] [FLOW_S] [SNOW.ron]
-//!   (LAMMPS runs each DIR/seed-N.data with docs/bench/peers/in.dambreak.lmp)
+//!   (LAMMPS runs each DIR/seed-N.data with docs/bench/peers/in.dambreak.lmp, LIGGGHTS
+//!   each DIR/seed-N.lig.data with docs/bench/peers/in.dambreak.lig)
 //!   cargo run --release -p carve-calibrate --example dam_break_peers -- measure DIR
 //!
 //! `export` settles each seed's fill with every particle integrated (no sleeping, as
 //! LAMMPS has none) under the LAMMPS reading, writes the settled packing as a LAMMPS data
-//! file and the plate's box and motion as `DIR/seed-N.vars` (LAMMPS `-var` arguments),
+//! file and the plate's box and motion as `DIR/seed-N.vars` (LAMMPS `-var` arguments);
+//! for LIGGGHTS the same packing with four atom types (`seed-N.lig.data`), the plate as
+//! a box mesh (`seed-N.plate.stl`) and `seed-N.lig.vars`;
 //! then runs carve's flow of `FLOW_S` seconds (default 1.5) from that packing under each
 //! reading and writes the measured angles to `DIR/carve.json`. `SNOW.ron` replaces the
-//! calibration file's Table 2 material (e.g. `scenarios/calibrated/snow.ron`). `measure` reads LAMMPS's
-//! final dumps (`DIR/seed-N.dump`), measures them with the same `measure` function and
-//! prints the table.
+//! calibration file's Table 2 material (e.g. `scenarios/calibrated/snow.ron`). `measure` reads the
+//! peers' final dumps (LAMMPS `DIR/seed-N.dump`, LIGGGHTS `DIR/seed-N.lig.dump`, each
+//! where present), measures them with the same `measure` function and prints one table
+//! per peer.
 
 use std::path::{Path, PathBuf};
 
@@ -61,6 +65,15 @@ fn readings() -> Vec<Reading> {
             law: law(
                 TangentialModel::HistorySpringCap,
                 FrictionCapNormal::Compressive,
+            ),
+        },
+        // What LIGGGHTS 3.8 `tangential history` + fix nve computes: the cap on the
+        // spring alone (dashpot only while sticking), xmu * fabs(Fn).
+        Reading {
+            name: "HistorySpringCap, abs(F_n) (LIGGGHTS reading)",
+            law: law(
+                TangentialModel::HistorySpringCap,
+                FrictionCapNormal::Absolute,
             ),
         },
     ]
@@ -188,6 +201,38 @@ fn export(dir: &Path, seeds: u64, flow_s: f64, snow: Option<&Path>) -> Result<()
             );
             std::fs::write(dir.join(format!("seed-{seed}.vars")), vars + "\n")
                 .map_err(|e| e.to_string())?;
+            // LIGGGHTS (in.dambreak.lig): the same packing with four atom types (1
+            // particles, 2 floor, 3 end and side walls, 4 plate), the plate as a closed
+            // box mesh, dashpots in N*s/m (absolute_damping: eta for pairs and walls alike).
+            let lig_data = dir.join(format!("seed-{seed}.lig.data"));
+            carve_dem::lammps::write_data(&lig_data, packing.particles(), 4, 0.05)
+                .map_err(|e| e.to_string())?;
+            let stl = dir.join(format!("seed-{seed}.plate.stl"));
+            std::fs::write(&stl, box_stl(lo, hi))
+                .map_err(|e| format!("{}: {e}", stl.display()))?;
+            let lig_vars = format!(
+                "-var data {data} -var out {out} -var plate {stl} -var kn {kn} -var kt {kt} \
+                 -var gn {gn} -var gt {gt} -var mu {mu} \
+                 -var mu_floor {floor_mu} -var mu_wall {mu_wall} -var mu_plate {mu_plate} \
+                 -var length {len} -var depth {depth} \
+                 -var speed {speed} -var tclear {t_clear} -var dt {dt} -var nsteps {n}",
+                data = lig_data.display(),
+                out = dir.join(format!("seed-{seed}.lig.dump")).display(),
+                stl = stl.display(),
+                kn = m.k_n,
+                kt = m.k_s,
+                gn = m.eta_n,
+                gt = m.eta_s,
+                mu = m.mu_dynamic,
+                mu_wall = cal.test.boundaries.wall_mu.unwrap_or(m.mu_dynamic),
+                mu_plate = cal.test.boundaries.plate_mu.unwrap_or(m.mu_dynamic),
+                len = cal.test.container.length_m,
+                depth = cal.test.container.depth_m,
+                dt = cal.test.dt_s,
+                n = (flow_s / cal.test.dt_s).round() as u64,
+            );
+            std::fs::write(dir.join(format!("seed-{seed}.lig.vars")), lig_vars + "\n")
+                .map_err(|e| e.to_string())?;
             let state = packing.export_state();
             let mut angles = Vec::new();
             for r in &rs {
@@ -213,6 +258,43 @@ fn export(dir: &Path, seeds: u64, flow_s: f64, snow: Option<&Path>) -> Result<()
     )
     .map_err(|e| e.to_string())?;
     Ok(())
+}
+
+/// The box `lo`..`hi` as an ASCII STL of twelve triangles, normals outward (the
+/// LIGGGHTS plate, `fix mesh/surface`).
+fn box_stl(lo: DVec3, hi: DVec3) -> String {
+    let c = |i: usize| {
+        DVec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        )
+    };
+    // Each face as four corner indices, counter-clockwise seen from outside.
+    let faces = [
+        [0, 2, 3, 1], // z = lo
+        [4, 5, 7, 6], // z = hi
+        [0, 1, 5, 4], // y = lo
+        [2, 6, 7, 3], // y = hi
+        [0, 4, 6, 2], // x = lo
+        [1, 3, 7, 5], // x = hi
+    ];
+    let mut s = String::from("solid plate\n");
+    for f in faces {
+        for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
+            let (a, b, d) = (c(t[0]), c(t[1]), c(t[2]));
+            let n = (b - a).cross(d - a).normalize();
+            s += &format!(
+                "  facet normal {:e} {:e} {:e}\n    outer loop\n",
+                n.x, n.y, n.z
+            );
+            for v in [a, b, d] {
+                s += &format!("      vertex {:.17e} {:.17e} {:.17e}\n", v.x, v.y, v.z);
+            }
+            s += "    endloop\n  endfacet\n";
+        }
+    }
+    s + "endsolid plate\n"
 }
 
 /// Positions and radii of a LAMMPS `write_dump ... custom id x y z radius` file.
@@ -251,12 +333,59 @@ fn mean_ci95(a: &[f64]) -> Result<carve_harness::stats::MeanCi, String> {
     carve_harness::stats::mean_ci95(a).ok_or_else(|| "at least two seeds are needed".into())
 }
 
+/// A peer code whose final dumps `measure` reads: `seed-N.{suffix}`.
+struct Peer {
+    /// The label of the paired-difference row ("minus NAME").
+    name: &'static str,
+    /// The peer's column header.
+    column: &'static str,
+    suffix: &'static str,
+}
+
+const PEERS: [Peer; 2] = [
+    Peer {
+        name: "LAMMPS",
+        column: "LAMMPS gran/hooke/history",
+        suffix: "dump",
+    },
+    Peer {
+        name: "LIGGGHTS",
+        column: "LIGGGHTS 3.8 tangential history",
+        suffix: "lig.dump",
+    },
+];
+
 fn measure_dir(dir: &Path) -> Result<(), String> {
-    let cal = Calibration::load(&config_path()).map_err(|e| e.to_string())?;
     let path = dir.join("carve.json");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let carve: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
     let seeds = carve["seeds"].as_array().ok_or("carve.json: no seeds")?;
+    let first = seeds.first().ok_or("carve.json: no seeds")?["seed"]
+        .as_u64()
+        .ok_or("carve.json: seed")?;
+    let mut printed = 0;
+    for peer in &PEERS {
+        if !dir.join(format!("seed-{first}.{}", peer.suffix)).exists() {
+            continue;
+        }
+        if printed > 0 {
+            println!();
+        }
+        peer_table(seeds, dir, peer)?;
+        printed += 1;
+    }
+    if printed == 0 {
+        return Err(format!(
+            "{}: no peer dumps (seed-{first}.dump or seed-{first}.lig.dump)",
+            dir.display()
+        ));
+    }
+    Ok(())
+}
+
+/// The table of one peer code against carve's readings, paired by packing.
+fn peer_table(seeds: &[serde_json::Value], dir: &Path, peer: &Peer) -> Result<(), String> {
+    let cal = Calibration::load(&config_path()).map_err(|e| e.to_string())?;
     let names: Vec<String> = seeds[0]["carve"]
         .as_array()
         .ok_or("carve.json: no readings")?
@@ -264,17 +393,14 @@ fn measure_dir(dir: &Path) -> Result<(), String> {
         .map(|r| r["reading"].as_str().unwrap_or("?").to_string())
         .collect();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len() + 1];
-    println!(
-        "| seed | LAMMPS gran/hooke/history | {} |",
-        names.join(" | ")
-    );
+    println!("| seed | {} | {} |", peer.column, names.join(" | "));
     println!("|---:|---:|{}", "---:|".repeat(names.len()));
     for s in seeds {
         let seed = s["seed"].as_u64().ok_or("carve.json: seed")?;
-        let (pos, rad) = read_dump(&dir.join(format!("seed-{seed}.dump")))?;
-        let lmp = measure(&pos, &rad, &cal.test.measure).map_err(|e| e.to_string())?;
-        columns[0].push(lmp.angle_deg);
-        let mut row = format!("| {seed} | {:.2} |", lmp.angle_deg);
+        let (pos, rad) = read_dump(&dir.join(format!("seed-{seed}.{}", peer.suffix)))?;
+        let fit = measure(&pos, &rad, &cal.test.measure).map_err(|e| e.to_string())?;
+        columns[0].push(fit.angle_deg);
+        let mut row = format!("| {seed} | {:.2} |", fit.angle_deg);
         for (k, r) in s["carve"]
             .as_array()
             .ok_or("carve.json: readings")?
@@ -293,8 +419,8 @@ fn measure_dir(dir: &Path) -> Result<(), String> {
         row += &format!(" {:.2} ± {:.2} |", ci.mean, ci.sd);
     }
     println!("{row}");
-    // Paired by packing: each reading minus LAMMPS, mean and its 95 % interval.
-    print!("| minus LAMMPS, paired (95 %) | – |");
+    // Paired by packing: each reading minus the peer, mean and its 95 % interval.
+    print!("| minus {}, paired (95 %) | – |", peer.name);
     for c in &columns[1..] {
         let d: Vec<f64> = c.iter().zip(&columns[0]).map(|(a, b)| a - b).collect();
         let ci = mean_ci95(&d)?;
