@@ -4,79 +4,28 @@
 //! checks the xtask binary against the same call).
 
 mod common;
+#[path = "../shared/validate_quick.rs"]
+mod validate_quick;
 
 use common::temp;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-
-use clap::Parser;
 
 fn carve() -> Command {
     Command::new(env!("CARGO_BIN_EXE_carve"))
 }
 
-fn spring_only(dir: &Path) -> PathBuf {
-    carve_jobs::fixtures::spring_only_scenarios(dir).unwrap()
-}
-
-fn normalised(path: &Path) -> serde_json::Value {
-    carve_jobs::fixtures::comparable_summary(path).unwrap()
-}
-
-#[derive(Parser)]
-struct Xtask {
-    #[command(flatten)]
-    args: carve_jobs::validate::ValidateArgs,
-}
-
 #[test]
 fn validate_quick_is_the_library_job() {
     let dir = temp("validate");
-    let sc = spring_only(&dir);
-    let runs = dir.join("runs");
-    let flags = |out: &Path| -> Vec<String> {
-        [
-            "--quick",
-            "--boards",
-            "r600",
-            "--ensemble",
-            "2",
-            "--scenarios",
-            &sc.display().to_string(),
-            "--out",
-            &out.display().to_string(),
-            // A cache of this test's own, not the data root's.
-            "--run-cache",
-            &runs.display().to_string(),
-        ]
-        .map(String::from)
-        .to_vec()
-    };
-    let a = dir.join("carve");
-    let o = carve()
-        .arg("validate")
-        .args(flags(&a))
-        .args(["--threads", "1"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let stderr = String::from_utf8_lossy(&o.stderr);
+    let c = validate_quick::against_the_library(Path::new(env!("CARGO_BIN_EXE_carve")), &dir, "1");
     assert!(
-        stderr.contains("R600 linear spring: inside band"),
-        "{stderr}"
+        c.stderr.contains("R600 linear spring: inside band"),
+        "{}",
+        c.stderr
     );
-
-    let b = dir.join("library");
-    let args = Xtask::try_parse_from(std::iter::once("validate".to_string()).chain(flags(&b)))
-        .unwrap()
-        .args;
-    carve_jobs::validate::run(&args).unwrap();
-
-    let (va, vb) = (
-        normalised(&a.join("summary.json")),
-        normalised(&b.join("summary.json")),
-    );
+    let va = &c.binary;
     assert_eq!(va["boards"][0]["key"], "r600");
     assert_eq!(va["options"]["quick"], true);
     assert!(
@@ -85,11 +34,11 @@ fn validate_quick_is_the_library_job() {
         "the DEM model has no scenario here"
     );
     assert!(
-        va == vb,
+        c.binary == c.library,
         "carve validate and the library job wrote different summaries"
     );
     for f in ["report.md", "trajectories.png", "postures.svg"] {
-        assert!(a.join(f).is_file(), "{f} written");
+        assert!(c.out.join(f).is_file(), "{f} written");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -53,6 +53,7 @@ fn drag_is_found() {
 }
 
 #[test]
+#[ignore = "over a minute on 2 cores beside the other proofs: in the long suite, cargo test -p carve-diagnose --test proof -- --ignored (tests/README.md)"]
 fn speed_dependent_friction_is_found() {
     found(
         "speed-friction",
@@ -123,6 +124,7 @@ fn snow_damping_is_found_on_a_dropped_board() {
 }
 
 #[test]
+#[ignore = "over a minute on 2 cores beside the other proofs: in the long suite, cargo test -p carve-diagnose --test proof -- --ignored (tests/README.md)"]
 fn no_concealed_effect_gives_no_verdict_over_seeds() {
     let dir = temp("none");
     let base = truth_template(&dir, DURATION);
