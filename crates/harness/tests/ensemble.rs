@@ -219,8 +219,9 @@ fn a_set_made_with_other_friction_fails() {
 }
 
 /// The shipped sets against the shipped spring scenarios at full mesh (27 runs of
-/// 1.2 s; about a minute here, so not in the quick suite:
-/// `cargo test -p carve-harness --test ensemble -- --ignored`).
+/// 1.2 s; over a minute here, so in the long suite:
+/// `cargo test -p carve-harness --test ensemble -- --ignored`; with
+/// `CARVE_ENSEMBLE_SEEDED=1` it also prints the seeded ensembles of 8 and 16 runs).
 #[test]
 #[ignore]
 fn shipped_sets_pass_the_shipped_spring_scenarios() {
@@ -233,8 +234,14 @@ fn shipped_sets_pass_the_shipped_spring_scenarios() {
     };
     let v = validate(&opts).unwrap();
     eprintln!("{}", carve_harness::validate::report(&v));
-    // The same with seeded draws (what a measured set would get), for the record.
-    for runs in [8, 16] {
+    // The same with seeded draws (what a measured set would get), for the record
+    // (docs/recordings.md): 72 more runs that assert nothing, so only when asked for.
+    let seeded_runs: &[usize] = if std::env::var_os("CARVE_ENSEMBLE_SEEDED").is_some() {
+        &[8, 16]
+    } else {
+        &[]
+    };
+    for &runs in seeded_runs {
         let seeded = validate(&Options {
             ensemble: EnsembleOptions {
                 recorded_draws: false,
