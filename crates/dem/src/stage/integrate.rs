@@ -25,20 +25,8 @@ impl World {
         }
     }
 
-    /// The particle pass in the copy for this processor's vector units.
-    fn pass_particles_on<L: LawOf>(&mut self, lw: L, pairs: Vec<PairStats>) -> Vec<ChunkStats> {
-        #[cfg(target_arch = "x86_64")]
-        #[allow(unsafe_code)]
-        if self.avx2 {
-            // SAFETY: `avx2` is set only where the processor was found to have AVX2
-            // (`VectorUnits::avx2`).
-            return unsafe { self.pass_particles_avx2(lw, pairs) };
-        }
-        self.pass_particles_base(lw, pairs)
-    }
-
     baseline_and_avx2! {
-    fn pass_particles_base / pass_particles_avx2 <L: LawOf>(
+    fn pass_particles_on / pass_particles_base / pass_particles_avx2 <L: LawOf>(
         &mut self,
         lw: L,
         pairs: Vec<PairStats>,

@@ -40,13 +40,27 @@ use crate::world::World;
 /// it, so the per-chunk work handed to rayon is compiled wide too). The body is the same
 /// tokens twice: Rust never fuses a multiply and an add unless told to, so both copies
 /// compute the same bits; only the width of the registers the compiler may use differs.
-/// `$wide` may be called only where AVX2 was detected ([`World::set_vector_units`]).
+/// `$wide` may be called only where AVX2 was detected ([`World::set_vector_units`]);
+/// `$on`, also generated, calls the copy the world's `avx2` flag chooses, so the one
+/// `unsafe` call of every pass is here.
 macro_rules! baseline_and_avx2 {
     (
         $(#[$m:meta])*
-        fn $base:ident / $wide:ident <$L:ident: LawOf>
+        fn $on:ident / $base:ident / $wide:ident <$L:ident: LawOf>
             (&mut $me:ident $(, $arg:ident: $ty:ty)* $(,)?) -> $ret:ty $body:block
     ) => {
+        /// The pass in the copy for this processor's vector units.
+        fn $on<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            #[allow(unsafe_code)]
+            if $me.avx2 {
+                // SAFETY: `avx2` is set only where the processor was found to have
+                // AVX2 (`VectorUnits::avx2`).
+                return unsafe { $me.$wide($($arg),*) };
+            }
+            $me.$base($($arg),*)
+        }
+
         $(#[$m])*
         fn $base<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
 

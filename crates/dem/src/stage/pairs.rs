@@ -32,18 +32,6 @@ impl World {
         }
     }
 
-    /// The pair pass in the copy for this processor's vector units.
-    fn pass_pairs_on<L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
-        #[cfg(target_arch = "x86_64")]
-        #[allow(unsafe_code)]
-        if self.avx2 {
-            // SAFETY: `avx2` is set only where the processor was found to have AVX2
-            // (`VectorUnits::avx2`).
-            return unsafe { self.pass_pairs_avx2(lw) };
-        }
-        self.pass_pairs_base(lw)
-    }
-
     /// Which owners and chunks the pair pass scans this step, into the reused buffers
     /// `pair_active`, `pair_scan` and `pair_skip`. With sleeping, an owner is scanned only
     /// when it or one of its partners can move (free, and awake or woken): the rest of its
@@ -98,7 +86,7 @@ impl World {
     }
 
     baseline_and_avx2! {
-    fn pass_pairs_base / pass_pairs_avx2 <L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
+    fn pass_pairs_on / pass_pairs_base / pass_pairs_avx2 <L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
         let n = self.particles.len();
         let n_chunks = n.div_ceil(CHUNK);
         let sleep_on = self.model.config.sleep.enabled;
