@@ -40,7 +40,9 @@ use crate::catalogue::{Effect, ModelKind, Param};
 use crate::channels::{self, Channel, Series};
 use crate::data::{dist2, norm, Data};
 use crate::error::DiagnoseError;
-use crate::fit::{best_addition, damped_gauss_newton, lstsq, paired_p, HeldOut, Residual};
+use crate::fit::{
+    damped_gauss_newton, forward_selection, lstsq, paired_p, same_terms, HeldOut, Residual, Step,
+};
 use crate::locate::{self, Located};
 use crate::options::Options;
 use crate::outcome::Verdict;
@@ -466,99 +468,6 @@ fn boards_ruled_out(terms: &[BoardTerm], boards: &[Board], runs: &[Arc<Series>])
     (!why.is_empty()).then(|| why.join("; "))
 }
 
-/// One refined and scored set of terms as [`forward_selection`] sees it.
-#[derive(Debug, Clone)]
-struct Step<T> {
-    terms: Vec<T>,
-    theta: Vec<f64>,
-    /// The refit's flattened prediction.
-    flat: Vec<f64>,
-    /// Its sensitivities there.
-    jac: Vec<Vec<f64>>,
-    /// Its information criterion (lower is better).
-    score: f64,
-    /// No parameter flagged (zero or at a bound within 2 s.e.).
-    unflagged: bool,
-    /// Per term: its fitted change is zero within 2 s.e.
-    zero: Vec<bool>,
-}
-
-fn same_terms<T: PartialEq>(a: &[T], b: &[T]) -> bool {
-    a.len() == b.len() && a.iter().all(|t| b.contains(t))
-}
-
-/// Forward selection on the residual with a backward step, as in a single diagnosis
-/// (`lib.rs`): from `start`, add the term of `pool` (its sensitivity column at the
-/// base) that best explains what the current refit leaves of `target` (linearised,
-/// jointly with the current terms' own sensitivities), refine the larger set
-/// (`refine`), and keep it while it is unflagged and scores better, up to `max_terms`
-/// terms. When it does not, the added term may have made one already chosen redundant
-/// (its change zero within 2 s.e.): those are dropped and the rest refined, kept if it
-/// scores better. Returns the selected set; every set refined went through `refine`.
-fn forward_selection<T, F>(
-    start: Step<T>,
-    pool: &[(T, Vec<f64>)],
-    target: &[f64],
-    max_terms: usize,
-    refine: &mut F,
-) -> Result<Step<T>, DiagnoseError>
-where
-    T: Copy + PartialEq,
-    F: FnMut(&[T], &[f64]) -> Result<Step<T>, DiagnoseError>,
-{
-    let mut cur = start;
-    let mut visited: Vec<Vec<T>> = vec![cur.terms.clone()];
-    while cur.terms.len() < max_terms {
-        let res: Vec<f64> = target.iter().zip(&cur.flat).map(|(a, b)| a - b).collect();
-        let base_cost = norm(&res).powi(2);
-        let pick = best_addition(
-            &cur.theta,
-            &cur.jac,
-            pool.iter().filter(|(t, _)| !cur.terms.contains(t)),
-            &res,
-            base_cost,
-        );
-        let Some((gain, t, theta)) = pick else { break };
-        if gain <= 0.0 {
-            break;
-        }
-        let mut terms = cur.terms.clone();
-        terms.push(t);
-        if visited.iter().any(|v| same_terms(v, &terms)) {
-            break;
-        }
-        visited.push(terms.clone());
-        let next = refine(&terms, &theta)?;
-        if next.unflagged && next.score < cur.score {
-            cur = next;
-            continue;
-        }
-        // The backward step.
-        let (reduced, theta): (Vec<T>, Vec<f64>) = next
-            .terms
-            .iter()
-            .zip(&next.theta)
-            .zip(&next.zero)
-            .filter(|(_, z)| !**z)
-            .map(|((t, th), _)| (*t, *th))
-            .unzip();
-        if reduced.is_empty()
-            || reduced.len() == next.terms.len()
-            || visited.iter().any(|v| same_terms(v, &reduced))
-        {
-            break;
-        }
-        visited.push(reduced.clone());
-        let back = refine(&reduced, &theta)?;
-        if back.unflagged && back.score < cur.score {
-            cur = back;
-        } else {
-            break;
-        }
-    }
-    Ok(cur)
-}
-
 fn term_name(t: &BoardTerm, boards: &[Board]) -> String {
     match t.board {
         Some(b) => format!("{}@{}", t.effect.key(), boards[b].name),
@@ -942,7 +851,8 @@ pub fn diagnose_boards(
         flat: fit.flat.clone(),
         jac: fit.jac.clone(),
         score: c.score,
-        unflagged: c.flags.is_empty(),
+        // A set the evidence rules out may still be a step on the way (above).
+        keep: c.flags.is_empty(),
         zero: c
             .parameters
             .iter()
@@ -979,7 +889,8 @@ pub fn diagnose_boards(
             scored.push((fit, c));
             Ok(s)
         };
-        forward_selection(start, &pool, &f_mean, opts.max_effects, &mut refine)?;
+        let mut pool_of = |_: &Step<BoardTerm>| Ok(pool.clone());
+        forward_selection(start, &mut pool_of, &f_mean, opts.max_effects, &mut refine)?;
     }
 
     let mut candidates: Vec<BoardsCandidate> = scored.iter().map(|(_, c)| c.clone()).collect();
@@ -1256,7 +1167,7 @@ mod tests {
         Step {
             terms: terms.to_vec(),
             score: 1e3 * dist2(target, &flat) + terms.len() as f64,
-            unflagged: zero.iter().all(|z| !z),
+            keep: zero.iter().all(|z| !z),
             zero,
             flat,
             jac: own.iter().map(|c| c.to_vec()).collect(),
@@ -1292,7 +1203,8 @@ mod tests {
             refined.push(terms.to_vec());
             Ok(linear_step(&pool, &target, terms))
         };
-        let got = forward_selection(start, &pool, &target, 3, &mut refine).unwrap();
+        let mut pool_of = |_: &Step<char>| Ok(pool.clone());
+        let got = forward_selection(start, &mut pool_of, &target, 3, &mut refine).unwrap();
         let mut terms = got.terms.clone();
         terms.sort();
         assert_eq!(terms, vec!['a', 'b'], "refined on the way: {refined:?}");

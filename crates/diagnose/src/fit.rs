@@ -444,6 +444,106 @@ pub(crate) fn best_addition<'p, T: Copy + 'p>(
     Some((gain, term, next))
 }
 
+/// One refined and scored set of terms as [`forward_selection`] sees it.
+#[derive(Debug, Clone)]
+pub(crate) struct Step<T> {
+    pub terms: Vec<T>,
+    pub theta: Vec<f64>,
+    /// The refit's flattened prediction.
+    pub flat: Vec<f64>,
+    /// Its sensitivities there.
+    pub jac: Vec<Vec<f64>>,
+    /// Its information criterion (lower is better).
+    pub score: f64,
+    /// Whether the search may move to this set when it scores better: no parameter
+    /// flagged (zero or at a bound within 2 s.e.), and whatever else the caller
+    /// requires (a single diagnosis: nothing rules it out).
+    pub keep: bool,
+    /// Per term: its fitted change is zero within 2 s.e.
+    pub zero: Vec<bool>,
+}
+
+/// Whether two sets hold the same terms, in any order.
+pub(crate) fn same_terms<T: PartialEq>(a: &[T], b: &[T]) -> bool {
+    a.len() == b.len() && a.iter().all(|t| b.contains(t))
+}
+
+/// Forward selection on the residual with a backward step, the search of both the
+/// single and the several-board diagnosis: from `start`, add the term of the pool
+/// (`pool_of` the current set: each term with its sensitivity column) that best
+/// explains what the current refit leaves of `target` (linearised, jointly with the
+/// current terms' own sensitivities: [`best_addition`]), refine the larger set
+/// (`refine`), and move to it while it may be kept and scores better, up to
+/// `max_terms` terms. When it does not, the added term may have made one already
+/// chosen redundant (its change zero within 2 s.e.): those are dropped and the rest
+/// refined, moved to if it may be kept and scores better. No set is refined twice
+/// on the way. Returns the selected set; every set refined went through `refine`.
+pub(crate) fn forward_selection<T, P, F>(
+    start: Step<T>,
+    pool_of: &mut P,
+    target: &[f64],
+    max_terms: usize,
+    refine: &mut F,
+) -> Result<Step<T>, DiagnoseError>
+where
+    T: Copy + PartialEq,
+    P: FnMut(&Step<T>) -> Result<Vec<(T, Vec<f64>)>, DiagnoseError>,
+    F: FnMut(&[T], &[f64]) -> Result<Step<T>, DiagnoseError>,
+{
+    let mut cur = start;
+    let mut visited: Vec<Vec<T>> = vec![cur.terms.clone()];
+    while cur.terms.len() < max_terms {
+        let res: Vec<f64> = target.iter().zip(&cur.flat).map(|(a, b)| a - b).collect();
+        let base_cost = norm(&res).powi(2);
+        let pool = pool_of(&cur)?;
+        let pick = best_addition(
+            &cur.theta,
+            &cur.jac,
+            pool.iter().filter(|(t, _)| !cur.terms.contains(t)),
+            &res,
+            base_cost,
+        );
+        let Some((gain, t, theta)) = pick else { break };
+        if gain <= 0.0 {
+            break;
+        }
+        let mut terms = cur.terms.clone();
+        terms.push(t);
+        if visited.iter().any(|v| same_terms(v, &terms)) {
+            break;
+        }
+        visited.push(terms.clone());
+        let next = refine(&terms, &theta)?;
+        if next.keep && next.score < cur.score {
+            cur = next;
+            continue;
+        }
+        // The backward step.
+        let (reduced, theta): (Vec<T>, Vec<f64>) = next
+            .terms
+            .iter()
+            .zip(&next.theta)
+            .zip(&next.zero)
+            .filter(|(_, z)| !**z)
+            .map(|((t, th), _)| (*t, *th))
+            .unzip();
+        if reduced.is_empty()
+            || reduced.len() == next.terms.len()
+            || visited.iter().any(|v| same_terms(v, &reduced))
+        {
+            break;
+        }
+        visited.push(reduced.clone());
+        let back = refine(&reduced, &theta)?;
+        if back.keep && back.score < cur.score {
+            cur = back;
+        } else {
+            break;
+        }
+    }
+    Ok(cur)
+}
+
 /// A candidate refined by forward simulation.
 #[derive(Debug, Clone)]
 pub struct Refined {

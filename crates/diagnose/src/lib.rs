@@ -44,7 +44,7 @@ pub use options::Options;
 pub use outcome::{Baseline, Candidate, Diagnosis, NotJudged, ParamValue, Sensitivity, Verdict};
 
 use crate::data::{norm, Data};
-use crate::fit::{stlsq, Problem, Refined};
+use crate::fit::{stlsq, Problem, Refined, Step};
 use crate::rank::{Evidence, Scorer};
 use crate::sim::Simulator;
 
@@ -370,45 +370,62 @@ pub fn diagnose(
     // larger set by forward simulation, and keep it while the score improves. This
     // finds effects that show in other channels than the best single's, which pairs
     // of the best singles miss (docs/diagnosis.md).
+    // The search is the several-board diagnosis's too (`fit::forward_selection`); here
+    // a set may be moved to only when nothing rules it out and no parameter is flagged.
+    let step = |r: &Refined, c: &Candidate| Step {
+        terms: r.effects.clone(),
+        theta: r.theta.clone(),
+        flat: r.flat.clone(),
+        jac: r.jac.clone(),
+        score: c.score,
+        keep: c.ruled_out.is_none() && c.flags.is_empty(),
+        zero: r
+            .effects
+            .iter()
+            .map(|e| {
+                c.parameters
+                    .iter()
+                    .find(|p| p.effect == *e)
+                    .is_some_and(|p| p.change.abs() <= 2.0 * p.change_se)
+            })
+            .collect(),
+    };
     let start = candidates
         .iter()
         .find(|c| c.ruled_out.is_none() && c.flags.is_empty() && c.score < n_eff * base_mean)
-        .map(|c| (c.effects.clone(), c.score));
-    if let Some((mut set, mut score)) = start {
-        let mut visited: Vec<Vec<Effect>> = vec![set.clone()];
+        .and_then(|c| {
+            refined_sets
+                .iter()
+                .find(|r| same_set(&r.effects, &c.effects))
+                .map(|r| step(r, c))
+        });
+    if let Some(start) = start {
         progress(&format!(
             "diagnose: forward selection from {} ({} simulations so far)",
-            set.iter().map(|e| e.key()).collect::<Vec<_>>().join("+"),
+            start
+                .terms
+                .iter()
+                .map(|e| e.key())
+                .collect::<Vec<_>>()
+                .join("+"),
             sim.runs()
         ));
-        while set.len() < opts.max_effects {
-            let Some(cur) = refined_sets
-                .iter()
-                .find(|r| same_set(&r.effects, &set))
-                .cloned()
-            else {
-                break;
-            };
-            let res: Vec<f64> = problem
-                .f_mean
-                .iter()
-                .zip(&cur.flat)
-                .map(|(a, b)| a - b)
-                .collect();
-            let base_cost = data::dist2(&problem.f_mean, &cur.flat);
-            // The pool: every identifiable effect not in the set, with its base column,
-            // and each companion whose partner is in the set, with its column at the
-            // set's refit (one more run each).
+        // The pool: every identifiable effect not in the set, with its base column,
+        // and each companion whose partner is in the set, with its column at the
+        // set's refit (one more run each).
+        let mut pool_of = |cur: &Step<Effect>| -> Result<Vec<(Effect, Vec<f64>)>, DiagnoseError> {
             let mut pool: Vec<(Effect, Vec<f64>)> = identifiable
                 .iter()
                 .map(|&i| (probe_effects[i], j0[i].clone()))
-                .filter(|(e, _)| !set.contains(e))
+                .filter(|(e, _)| !cur.terms.contains(e))
                 .collect();
             for &c in &companions {
-                if set.contains(&c) || !c.companion_of().is_some_and(|p| set.contains(&p)) {
+                if cur.terms.contains(&c)
+                    || !c.companion_of().is_some_and(|p| cur.terms.contains(&p))
+                {
                     continue;
                 }
-                let mut ext = set.clone();
+                let mut ext = cur.terms.clone();
                 ext.push(c);
                 let mut th = cur.theta.clone();
                 th.push(0.0);
@@ -417,75 +434,28 @@ pub fn diagnose(
                     pool.push((c, col.clone()));
                 }
             }
-            let pick = fit::best_addition(&cur.theta, &cur.jac, &pool, &res, base_cost);
-            let Some((gain, e, theta)) = pick else { break };
-            if gain <= 0.0 {
-                break;
-            }
-            let mut next = set.clone();
-            next.push(e);
-            let r = match refined_sets.iter().find(|r| same_set(&r.effects, &next)) {
-                Some(r) => r.clone(),
-                None => {
-                    let r = problem.refine(&next, &theta, None)?;
-                    refined_sets.push(r.clone());
-                    candidates.push(scorer.candidate(r.clone()));
-                    r
+            Ok(pool)
+        };
+        let mut refine = |terms: &[Effect], theta: &[f64]| -> Result<Step<Effect>, DiagnoseError> {
+            if let Some(r) = refined_sets.iter().find(|r| same_set(&r.effects, terms)) {
+                if let Some(c) = candidates.iter().find(|c| same_set(&c.effects, terms)) {
+                    return Ok(step(r, c));
                 }
-            };
-            if !visited.iter().any(|v| same_set(v, &next)) {
-                visited.push(next.clone());
-            } else {
-                break;
             }
-            let c = candidates
-                .iter()
-                .find(|c| same_set(&c.effects, &r.effects))
-                .cloned();
-            let Some(c) = c else { break };
-            if c.ruled_out.is_none() && c.flags.is_empty() && c.score < score {
-                set = next;
-                score = c.score;
-                continue;
-            }
-            // A backward step: the larger set may hold a term the added one made
-            // redundant (its change zero within 2 s.e.): drop those and refine the rest.
-            let zero: Vec<Effect> = c
-                .parameters
-                .iter()
-                .filter(|p| p.change.abs() <= 2.0 * p.change_se)
-                .map(|p| p.effect)
-                .collect();
-            if zero.is_empty() || zero.len() >= next.len() {
-                break;
-            }
-            let reduced: Vec<Effect> = next.iter().copied().filter(|e| !zero.contains(e)).collect();
-            if visited.iter().any(|v| same_set(v, &reduced)) {
-                break;
-            }
-            visited.push(reduced.clone());
-            if !refined_sets.iter().any(|r| same_set(&r.effects, &reduced)) {
-                let theta: Vec<f64> = reduced
-                    .iter()
-                    .map(|e| {
-                        c.parameters
-                            .iter()
-                            .find(|p| p.effect == *e)
-                            .map_or(0.0, |p| p.change)
-                    })
-                    .collect();
-                let r = problem.refine(&reduced, &theta, None)?;
-                refined_sets.push(r.clone());
-                candidates.push(scorer.candidate(r));
-            }
-            match candidates.iter().find(|c| same_set(&c.effects, &reduced)) {
-                Some(c) if c.ruled_out.is_none() && c.flags.is_empty() && c.score < score => {
-                    score = c.score;
-                    set = reduced;
-                }
-                _ => break,
-            }
-        }
+            let r = problem.refine(terms, theta, None)?;
+            let c = scorer.candidate(r.clone());
+            let s = step(&r, &c);
+            refined_sets.push(r);
+            candidates.push(c);
+            Ok(s)
+        };
+        fit::forward_selection(
+            start,
+            &mut pool_of,
+            &problem.f_mean,
+            opts.max_effects,
+            &mut refine,
+        )?;
     }
     candidates.sort_by(|a, b| a.score.total_cmp(&b.score));
     // Candidates the evidence contradicts, or whose parameters are flagged, are listed
