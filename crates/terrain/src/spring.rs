@@ -376,62 +376,91 @@ impl<S: Surface> LinearSpring<S> {
         let mut moment = DVec3::ZERO;
         let mut contacts = 0;
         let vs2 = p.slip_speed * p.slip_speed;
-        for e in &self.elements {
-            // Cheap cull: above the highest point of the surface, no contact.
-            if state.origin.z + row_z.dot(e.centre) >= z_cut {
-                continue;
-            }
-            let pos = state.origin + rot * e.centre;
-            let depth = self.surface.height(pos.x, pos.y) - pos.z;
-            if depth <= 0.0 {
-                continue;
-            }
-            let n = rot * e.normal;
-            let ns = self.surface.normal(pos.x, pos.y);
-            // An element that faces away from the snow (board upside down) gets nothing.
-            if n.dot(ns) >= 0.0 {
-                continue;
-            }
-            let dir = match p.reaction {
-                ReactionDirection::ElementNormal => -n,
-                ReactionDirection::SurfaceNormal => ns,
-            };
-            let arm = pos - cog;
-            let v = v0 + w.cross(arm);
-            let f_r = if plain {
-                p.k * e.area * depth
-            } else {
-                let pressure = match p.hardness_pa {
-                    None => p.k * depth,
-                    Some(_) => {
-                        let cell = self.cell_of(pos.x, pos.y);
-                        let d_p = self.groove.get(&cell).copied().unwrap_or(0.0);
-                        let p_e = p.k * (depth - d_p);
-                        let p_v = p.virgin_pressure(depth);
-                        if p_e > p_v {
-                            if let Some(y) = yields.as_deref_mut() {
-                                y.push((cell, depth - p_v / p.k));
-                            }
-                            p_v
-                        } else {
-                            p_e.max(0.0)
-                        }
-                    }
+        // In blocks of `BLOCK` elements and three stages: the contact geometry and normal
+        // force of every element in contact, then their friction scales (a square root
+        // and a division each, independent, so the processor overlaps them), then the
+        // forces, summed in element order. Each element's arithmetic is the one of eq.
+        // (5)–(6) written out in one loop, operation for operation, and the sums keep
+        // their order: the result is the same to the bit, only faster (the division
+        // waiting on its square root had set the pace of the one-loop form).
+        let mut blk = Block::default();
+        for chunk in self.elements.chunks(BLOCK) {
+            blk.len = 0;
+            for e in chunk {
+                // Cheap cull: above the highest point of the surface, no contact.
+                if state.origin.z + row_z.dot(e.centre) >= z_cut {
+                    continue;
+                }
+                let pos = state.origin + rot * e.centre;
+                let depth = self.surface.height(pos.x, pos.y) - pos.z;
+                if depth <= 0.0 {
+                    continue;
+                }
+                let n = rot * e.normal;
+                let ns = self.surface.normal(pos.x, pos.y);
+                // An element that faces away from the snow (board upside down) gets
+                // nothing.
+                if n.dot(ns) >= 0.0 {
+                    continue;
+                }
+                let dir = match p.reaction {
+                    ReactionDirection::ElementNormal => -n,
+                    ReactionDirection::SurfaceNormal => ns,
                 };
-                // Penetration rate of the element centre: d/dt (h(x, y) − z) =
-                // −(n_s · v) / n_s.z for the surface normal n_s = (−h_x, −h_y, 1)/|…|.
-                let rate = -v.dot(ns) / ns.z;
-                (e.area * (pressure + p.damping_n_s_per_m3 * rate)).max(0.0)
-            };
-            if f_r <= 0.0 {
-                continue;
+                let arm = pos - cog;
+                let v = v0 + w.cross(arm);
+                let f_r = if plain {
+                    p.k * e.area * depth
+                } else {
+                    let pressure = match p.hardness_pa {
+                        None => p.k * depth,
+                        Some(_) => {
+                            let cell = self.cell_of(pos.x, pos.y);
+                            let d_p = self.groove.get(&cell).copied().unwrap_or(0.0);
+                            let p_e = p.k * (depth - d_p);
+                            let p_v = p.virgin_pressure(depth);
+                            if p_e > p_v {
+                                if let Some(y) = yields.as_deref_mut() {
+                                    y.push((cell, depth - p_v / p.k));
+                                }
+                                p_v
+                            } else {
+                                p_e.max(0.0)
+                            }
+                        }
+                    };
+                    // Penetration rate of the element centre: d/dt (h(x, y) − z) =
+                    // −(n_s · v) / n_s.z for the surface normal n_s = (−h_x, −h_y, 1)/|…|.
+                    let rate = -v.dot(ns) / ns.z;
+                    (e.area * (pressure + p.damping_n_s_per_m3 * rate)).max(0.0)
+                };
+                if f_r <= 0.0 {
+                    continue;
+                }
+                let v_t = v - dir * v.dot(dir);
+                let k = blk.len;
+                blk.arm[k] = arm;
+                blk.dir[k] = dir;
+                blk.f_r[k] = f_r;
+                blk.v_t[k] = v_t;
+                blk.q[k] = v_t.length_squared() + vs2;
+                blk.len += 1;
             }
-            let v_t = v - dir * v.dot(dir);
-            let f_f = v_t * (-p.mu * f_r / (v_t.length_squared() + vs2).sqrt());
-            let f = dir * f_r + f_f;
-            force += f;
-            moment += arm.cross(f);
-            contacts += 1;
+            let len = blk.len;
+            // Regularised Coulomb friction, eq. (6): −μ F_R / √(|u|² + v_s²) per element.
+            for (s, (&f_r, &q)) in blk.s[..len]
+                .iter_mut()
+                .zip(blk.f_r[..len].iter().zip(&blk.q[..len]))
+            {
+                *s = -p.mu * f_r / q.sqrt();
+            }
+            for k in 0..len {
+                let f_f = blk.v_t[k] * blk.s[k];
+                let f = blk.dir[k] * blk.f_r[k] + f_f;
+                force += f;
+                moment += blk.arm[k].cross(f);
+            }
+            contacts += len;
         }
         (Wrench { force, moment }, contacts)
     }
@@ -594,6 +623,36 @@ impl<S: Surface> LinearSpring<S> {
             ));
         }
         StableStep { dt_max, reason }
+    }
+}
+
+/// Elements per block of [`LinearSpring::evaluate`]'s staged loop: enough for the
+/// processor to overlap the friction's square roots and divisions, few enough for the
+/// block to stay in the first-level cache (about 7 KB).
+const BLOCK: usize = 64;
+
+/// One block's elements in contact, between the stages of [`LinearSpring::evaluate`].
+struct Block {
+    len: usize,
+    arm: [DVec3; BLOCK],
+    dir: [DVec3; BLOCK],
+    f_r: [f64; BLOCK],
+    v_t: [DVec3; BLOCK],
+    q: [f64; BLOCK],
+    s: [f64; BLOCK],
+}
+
+impl Default for Block {
+    fn default() -> Self {
+        Block {
+            len: 0,
+            arm: [DVec3::ZERO; BLOCK],
+            dir: [DVec3::ZERO; BLOCK],
+            f_r: [0.0; BLOCK],
+            v_t: [DVec3::ZERO; BLOCK],
+            q: [0.0; BLOCK],
+            s: [0.0; BLOCK],
+        }
     }
 }
 

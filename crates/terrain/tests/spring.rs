@@ -2,7 +2,8 @@
 
 use approx::assert_relative_eq;
 use carve_ride::{
-    orientation_from_angles, run, EndReason, Pose, RideError, RigidBody, RunResult, StartState,
+    orientation_from_angles, run, BoardState, EndReason, Pose, RideError, RigidBody, RunResult,
+    StartState,
 };
 use carve_terrain::{LinearSpring, ReactionDirection, SpringElement, SpringParams};
 use glam::{DQuat, DVec3};
@@ -282,4 +283,112 @@ fn no_equilibrium_is_an_error() {
     assert!(r.is_err(), "{r:?}");
     let r = snow.equilibrium(&b, DVec3::new(0.0, 0.0, 1.0), start().pose);
     assert!(r.is_err());
+}
+
+/// Eq. (5)–(6) for the elastic model with optional damping, written as the plain loop
+/// over elements the model's staged, blocked loop must reproduce to the bit.
+fn reference_wrench(
+    p: &SpringParams,
+    elements: &[SpringElement],
+    s: &BoardState,
+) -> (DVec3, DVec3, usize) {
+    let rot = glam::DMat3::from_quat(s.orientation);
+    let cog = s.cog();
+    let vs2 = p.slip_speed * p.slip_speed;
+    let (mut force, mut moment, mut contacts) = (DVec3::ZERO, DVec3::ZERO, 0);
+    for e in elements {
+        let pos = s.origin + rot * e.centre;
+        let depth = 0.0 - pos.z;
+        if depth <= 0.0 {
+            continue;
+        }
+        let n = rot * (e.normal / e.normal.length());
+        if n.dot(DVec3::Z) >= 0.0 {
+            continue;
+        }
+        let dir = match p.reaction {
+            ReactionDirection::ElementNormal => -n,
+            _ => DVec3::Z,
+        };
+        let arm = pos - cog;
+        let v = s.velocity + s.angular_velocity.cross(arm);
+        let f_r = if p.damping_n_s_per_m3 == 0.0 {
+            p.k * e.area * depth
+        } else {
+            let rate = -v.dot(DVec3::Z) / 1.0;
+            (e.area * (p.k * depth + p.damping_n_s_per_m3 * rate)).max(0.0)
+        };
+        if f_r <= 0.0 {
+            continue;
+        }
+        let v_t = v - dir * v.dot(dir);
+        let f = dir * f_r + v_t * (-p.mu * f_r / (v_t.length_squared() + vs2).sqrt());
+        force += f;
+        moment += arm.cross(f);
+        contacts += 1;
+    }
+    (force, moment, contacts)
+}
+
+/// The model's wrench is the reference loop's, bit for bit, for a board whose base
+/// spans several of the model's blocks (437 elements, not a multiple of the block),
+/// part of it out of the snow, tilted at the tips, moving and turning; with either
+/// reaction direction, with and without damping.
+#[test]
+fn wrench_is_the_plain_loop_to_the_bit() {
+    let mut elements = base(0.5, 0.133, Some(0.6), 23, 19);
+    // Tilted normals at the tips (kicks), so that the elements' normals differ.
+    for e in elements.iter_mut() {
+        if e.centre.x.abs() > 0.2 {
+            e.normal = DVec3::new(0.3 * e.centre.x.signum(), 0.05, -1.0);
+        }
+    }
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut unit = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for (reaction, damping) in [
+        (ReactionDirection::ElementNormal, 0.0),
+        (ReactionDirection::SurfaceNormal, 0.0),
+        (ReactionDirection::ElementNormal, 2400.0),
+    ] {
+        let params = SpringParams {
+            reaction,
+            damping_n_s_per_m3: damping,
+            ..SpringParams::default()
+        };
+        let snow = LinearSpring::on_plane(params, elements.clone()).unwrap();
+        let mut partial = 0;
+        for _ in 0..200 {
+            let s = BoardState {
+                origin: DVec3::new(unit(), unit(), -0.002 + 0.004 * unit()),
+                orientation: orientation_from_angles(unit(), 0.05 * unit(), 0.05 * unit()),
+                velocity: DVec3::new(2.0 * unit(), 0.3 * unit(), 0.1 * unit()),
+                angular_velocity: DVec3::new(unit(), unit(), unit()),
+                cog_offset: DVec3::new(0.0, 0.01, 0.019),
+            };
+            let (w, n) = snow.wrench(&s);
+            let (f, m, k) = reference_wrench(&params, &elements, &s);
+            assert_eq!(n, k, "contacts");
+            assert_eq!(
+                w.force.to_array().map(f64::to_bits),
+                f.to_array().map(f64::to_bits)
+            );
+            assert_eq!(
+                w.moment.to_array().map(f64::to_bits),
+                m.to_array().map(f64::to_bits)
+            );
+            if k > 64 && k < elements.len() {
+                partial += 1;
+            }
+        }
+        // The poses put part of the base in the snow, over more than one block.
+        assert!(
+            partial > 20,
+            "{partial} poses with a partial contact over blocks"
+        );
+    }
 }
