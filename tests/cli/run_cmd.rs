@@ -2,24 +2,14 @@
 
 mod common;
 
-use common::{root, temp};
+use common::{shipped_copy, temp};
 
 use std::path::PathBuf;
 use std::process::Command;
 
 /// A short copy of the R600 scenario (0.9 s, so the 0.8 s values exist).
 fn short_scenario(dir: &std::path::Path) -> PathBuf {
-    let text = std::fs::read_to_string(root().join("scenarios/paper/r600-spring.ron")).unwrap();
-    let board = root().join("scenarios/boards/r600.ron");
-    let text = text
-        .replace(
-            "\"../boards/r600.ron\"",
-            &format!("{:?}", board.to_str().unwrap()),
-        )
-        .replace("duration_s: 1.2", "duration_s: 0.9");
-    let p = dir.join("short.ron");
-    std::fs::write(&p, text).unwrap();
-    p
+    shipped_copy(dir, "r600-spring.ron", "1.2", "0.9", "short.ron")
 }
 
 #[test]

@@ -5,25 +5,14 @@
 
 mod common;
 
-use common::{root, temp};
+use common::{shipped_copy, temp};
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// A short copy of the R600 spring scenario (0.9 s at 0.1 ms: 9000 steps).
 fn short_spring(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(root().join("scenarios/paper/r600-spring.ron")).unwrap();
-    let board = root().join("scenarios/boards/r600.ron");
-    let text = text
-        .replace(
-            "\"../boards/r600.ron\"",
-            &format!("{:?}", board.to_str().unwrap()),
-        )
-        .replace("duration_s: 1.2", "duration_s: 0.9");
-    assert!(text.contains("duration_s: 0.9"));
-    let p = dir.join("short.ron");
-    std::fs::write(&p, text).unwrap();
-    p
+    shipped_copy(dir, "r600-spring.ron", "1.2", "0.9", "short.ron")
 }
 
 /// [`short_spring`] with a penetration hardness: the plastic spring model, which keeps
@@ -260,18 +249,7 @@ fn resume_refuses_a_changed_scenario_and_a_damaged_checkpoint() {
 /// A short copy of the reduced DEM scenario (R600 on the 0.4 m strip bed, whose settled
 /// bed the shared cache holds), run for `duration` seconds.
 fn short_dem(dir: &Path, duration: &str) -> PathBuf {
-    let board = std::fs::canonicalize(root().join("scenarios/boards/r600.ron")).unwrap();
-    let text = std::fs::read_to_string(root().join("scenarios/paper/r600-dem-quick.ron"))
-        .unwrap()
-        .replace(
-            "\"../boards/r600.ron\"",
-            &format!("{:?}", board.display().to_string()),
-        )
-        .replace("duration_s: 0.85", &format!("duration_s: {duration}"));
-    assert!(text.contains(&format!("duration_s: {duration}")));
-    let p = dir.join("dem.ron");
-    std::fs::write(&p, text).unwrap();
-    p
+    shipped_copy(dir, "r600-dem-quick.ron", "0.85", duration, "dem.ron")
 }
 
 /// Every output file of a finished run, by name, with summary.json's `wall_s` line
@@ -462,16 +440,7 @@ fn dem_run_stopped_interrupted_and_resumed_is_byte_identical() {
 #[ignore]
 fn dem_quick_state_size_and_write_time() {
     let dir = temp("dem-cost");
-    let board = std::fs::canonicalize(root().join("scenarios/boards/r600.ron")).unwrap();
-    let text = std::fs::read_to_string(root().join("scenarios/paper/r600-dem-quick.ron"))
-        .unwrap()
-        .replace(
-            "\"../boards/r600.ron\"",
-            &format!("{:?}", board.display().to_string()),
-        )
-        .replace("duration_s: 0.85", "duration_s: 0.02");
-    let path = dir.join("dem.ron");
-    std::fs::write(&path, text).unwrap();
+    let path = short_dem(&dir, "0.02");
     let mut scenario = carve_scenario::load(&path).unwrap();
     carve_jobs::paths::anchor_cache(&mut scenario);
     let prepared = scenario.prepare(&path).unwrap();

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{root, temp};
+use common::{root, shipped_copy, temp};
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -91,18 +91,7 @@ fn read_pvd(path: &Path) -> Vec<(f64, String)> {
 /// The reduced DEM bed of validate --quick (its settled bed is cached under the data
 /// root's .carve/beds), run for 20 ms.
 fn short_dem(dir: &Path) -> PathBuf {
-    let board = std::fs::canonicalize(root().join("scenarios/boards/r600.ron")).unwrap();
-    let text = std::fs::read_to_string(root().join("scenarios/paper/r600-dem-quick.ron"))
-        .unwrap()
-        .replace(
-            "\"../boards/r600.ron\"",
-            &format!("{:?}", board.display().to_string()),
-        )
-        .replace("duration_s: 0.85", "duration_s: 0.02");
-    assert!(text.contains("duration_s: 0.02"));
-    let p = dir.join("short-dem.ron");
-    std::fs::write(&p, text).unwrap();
-    p
+    shipped_copy(dir, "r600-dem-quick.ron", "0.85", "0.02", "short-dem.ron")
 }
 
 #[test]

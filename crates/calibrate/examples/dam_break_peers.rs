@@ -168,14 +168,29 @@ fn export(dir: &Path, seeds: u64, flow_s: f64, snow: Option<&Path>) -> Result<()
                 .map_err(|e| e.to_string())?;
             let (lo, hi, speed, t_clear) = plate_motion(&packing, &cal)?;
             let m = &cal.start;
-            let floor_mu = cal.test.boundaries.floor_mu.unwrap_or(m.mu_dynamic);
-            let vars = format!(
-                "-var data {data} -var out {out} -var kn {kn} -var kt {kt} \
-                 -var gn {gn} -var gt {gt} -var gnw {gnw} -var gtw {gtw} -var mu {mu} \
+            // What both peers' inputs take alike: springs, friction, container, plate
+            // motion, step.
+            let shared = format!(
+                "-var kn {kn} -var kt {kt} -var mu {mu} \
                  -var mu_floor {floor_mu} -var mu_wall {mu_wall} -var mu_plate {mu_plate} \
                  -var length {len} -var depth {depth} \
-                 -var pxlo {} -var pxhi {} -var pylo {} -var pyhi {} -var pzlo {} -var pzhi {} \
                  -var speed {speed} -var tclear {t_clear} -var dt {dt} -var nsteps {n}",
+                kn = m.k_n,
+                kt = m.k_s,
+                mu = m.mu_dynamic,
+                floor_mu = cal.test.boundaries.floor_mu.unwrap_or(m.mu_dynamic),
+                mu_wall = cal.test.boundaries.wall_mu.unwrap_or(m.mu_dynamic),
+                mu_plate = cal.test.boundaries.plate_mu.unwrap_or(m.mu_dynamic),
+                len = cal.test.container.length_m,
+                depth = cal.test.container.depth_m,
+                dt = cal.test.dt_s,
+                n = (flow_s / cal.test.dt_s).round() as u64,
+            );
+            let vars = format!(
+                "-var data {data} -var out {out} \
+                 -var gn {gn} -var gt {gt} -var gnw {gnw} -var gtw {gtw} \
+                 -var pxlo {} -var pxhi {} -var pylo {} -var pyhi {} -var pzlo {} -var pzhi {} \
+                 {shared}",
                 lo.x,
                 hi.x,
                 lo.y,
@@ -184,20 +199,11 @@ fn export(dir: &Path, seeds: u64, flow_s: f64, snow: Option<&Path>) -> Result<()
                 hi.z,
                 data = data.display(),
                 out = dir.join(format!("seed-{seed}.dump")).display(),
-                kn = m.k_n,
-                kt = m.k_s,
                 // LAMMPS's dashpots are m_eff * gamma: m/2 for a pair, m against a wall.
                 gn = m.eta_n / (m.mass_kg / 2.0),
                 gt = m.eta_s / (m.mass_kg / 2.0),
                 gnw = m.eta_n / m.mass_kg,
                 gtw = m.eta_s / m.mass_kg,
-                mu = m.mu_dynamic,
-                mu_wall = cal.test.boundaries.wall_mu.unwrap_or(m.mu_dynamic),
-                mu_plate = cal.test.boundaries.plate_mu.unwrap_or(m.mu_dynamic),
-                len = cal.test.container.length_m,
-                depth = cal.test.container.depth_m,
-                dt = cal.test.dt_s,
-                n = (flow_s / cal.test.dt_s).round() as u64,
             );
             std::fs::write(dir.join(format!("seed-{seed}.vars")), vars + "\n")
                 .map_err(|e| e.to_string())?;
@@ -211,25 +217,13 @@ fn export(dir: &Path, seeds: u64, flow_s: f64, snow: Option<&Path>) -> Result<()
             std::fs::write(&stl, box_stl(lo, hi))
                 .map_err(|e| format!("{}: {e}", stl.display()))?;
             let lig_vars = format!(
-                "-var data {data} -var out {out} -var plate {stl} -var kn {kn} -var kt {kt} \
-                 -var gn {gn} -var gt {gt} -var mu {mu} \
-                 -var mu_floor {floor_mu} -var mu_wall {mu_wall} -var mu_plate {mu_plate} \
-                 -var length {len} -var depth {depth} \
-                 -var speed {speed} -var tclear {t_clear} -var dt {dt} -var nsteps {n}",
+                "-var data {data} -var out {out} -var plate {stl} \
+                 -var gn {gn} -var gt {gt} {shared}",
                 data = lig_data.display(),
                 out = dir.join(format!("seed-{seed}.lig.dump")).display(),
                 stl = stl.display(),
-                kn = m.k_n,
-                kt = m.k_s,
                 gn = m.eta_n,
                 gt = m.eta_s,
-                mu = m.mu_dynamic,
-                mu_wall = cal.test.boundaries.wall_mu.unwrap_or(m.mu_dynamic),
-                mu_plate = cal.test.boundaries.plate_mu.unwrap_or(m.mu_dynamic),
-                len = cal.test.container.length_m,
-                depth = cal.test.container.depth_m,
-                dt = cal.test.dt_s,
-                n = (flow_s / cal.test.dt_s).round() as u64,
             );
             std::fs::write(dir.join(format!("seed-{seed}.lig.vars")), lig_vars + "\n")
                 .map_err(|e| e.to_string())?;

@@ -889,8 +889,15 @@ pub fn diagnose_boards(
             scored.push((fit, c));
             Ok(s)
         };
-        let mut pool_of = |_: &Step<BoardTerm>| Ok(pool.clone());
-        forward_selection(start, &mut pool_of, &f_mean, opts.max_effects, &mut refine)?;
+        let mut none = |_: &Step<BoardTerm>| Ok(Vec::new());
+        forward_selection(
+            start,
+            &pool,
+            &mut none,
+            &f_mean,
+            opts.max_effects,
+            &mut refine,
+        )?;
     }
 
     let mut candidates: Vec<BoardsCandidate> = scored.iter().map(|(_, c)| c.clone()).collect();
@@ -1203,8 +1210,8 @@ mod tests {
             refined.push(terms.to_vec());
             Ok(linear_step(&pool, &target, terms))
         };
-        let mut pool_of = |_: &Step<char>| Ok(pool.clone());
-        let got = forward_selection(start, &mut pool_of, &target, 3, &mut refine).unwrap();
+        let mut none = |_: &Step<char>| Ok(Vec::new());
+        let got = forward_selection(start, &pool, &mut none, &target, 3, &mut refine).unwrap();
         let mut terms = got.terms.clone();
         terms.sort();
         assert_eq!(terms, vec!['a', 'b'], "refined on the way: {refined:?}");

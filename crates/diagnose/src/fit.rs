@@ -469,8 +469,9 @@ pub(crate) fn same_terms<T: PartialEq>(a: &[T], b: &[T]) -> bool {
 }
 
 /// Forward selection on the residual with a backward step, the search of both the
-/// single and the several-board diagnosis: from `start`, add the term of the pool
-/// (`pool_of` the current set: each term with its sensitivity column) that best
+/// single and the several-board diagnosis: from `start`, add the term not yet in the
+/// set, of `pool` (each term with its sensitivity column) and of `extra` (the columns
+/// that depend on the current set, such as a companion's at the set's refit), that best
 /// explains what the current refit leaves of `target` (linearised, jointly with the
 /// current terms' own sensitivities: [`best_addition`]), refine the larger set
 /// (`refine`), and move to it while it may be kept and scores better, up to
@@ -480,7 +481,8 @@ pub(crate) fn same_terms<T: PartialEq>(a: &[T], b: &[T]) -> bool {
 /// on the way. Returns the selected set; every set refined went through `refine`.
 pub(crate) fn forward_selection<T, P, F>(
     start: Step<T>,
-    pool_of: &mut P,
+    pool: &[(T, Vec<f64>)],
+    extra: &mut P,
     target: &[f64],
     max_terms: usize,
     refine: &mut F,
@@ -494,12 +496,14 @@ where
     let mut visited: Vec<Vec<T>> = vec![cur.terms.clone()];
     while cur.terms.len() < max_terms {
         let res: Vec<f64> = target.iter().zip(&cur.flat).map(|(a, b)| a - b).collect();
-        let base_cost = norm(&res).powi(2);
-        let pool = pool_of(&cur)?;
+        let base_cost = dist2(target, &cur.flat);
+        let extra = extra(&cur)?;
         let pick = best_addition(
             &cur.theta,
             &cur.jac,
-            pool.iter().filter(|(t, _)| !cur.terms.contains(t)),
+            pool.iter()
+                .chain(&extra)
+                .filter(|(t, _)| !cur.terms.contains(t)),
             &res,
             base_cost,
         );

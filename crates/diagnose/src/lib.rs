@@ -44,7 +44,7 @@ pub use options::Options;
 pub use outcome::{Baseline, Candidate, Diagnosis, NotJudged, ParamValue, Sensitivity, Verdict};
 
 use crate::data::{norm, Data};
-use crate::fit::{stlsq, Problem, Refined, Step};
+use crate::fit::{same_terms, stlsq, Problem, Refined, Step};
 use crate::rank::{Evidence, Scorer};
 use crate::sim::Simulator;
 
@@ -396,7 +396,7 @@ pub fn diagnose(
         .and_then(|c| {
             refined_sets
                 .iter()
-                .find(|r| same_set(&r.effects, &c.effects))
+                .find(|r| same_terms(&r.effects, &c.effects))
                 .map(|r| step(r, c))
         });
     if let Some(start) = start {
@@ -410,15 +410,15 @@ pub fn diagnose(
                 .join("+"),
             sim.runs()
         ));
-        // The pool: every identifiable effect not in the set, with its base column,
-        // and each companion whose partner is in the set, with its column at the
-        // set's refit (one more run each).
-        let mut pool_of = |cur: &Step<Effect>| -> Result<Vec<(Effect, Vec<f64>)>, DiagnoseError> {
-            let mut pool: Vec<(Effect, Vec<f64>)> = identifiable
-                .iter()
-                .map(|&i| (probe_effects[i], j0[i].clone()))
-                .filter(|(e, _)| !cur.terms.contains(e))
-                .collect();
+        // The pool: every identifiable effect with its base column, and (`extra`) each
+        // companion whose partner is in the set, with its column at the set's refit
+        // (one more run each).
+        let pool: Vec<(Effect, Vec<f64>)> = identifiable
+            .iter()
+            .map(|&i| (probe_effects[i], j0[i].clone()))
+            .collect();
+        let mut extra = |cur: &Step<Effect>| -> Result<Vec<(Effect, Vec<f64>)>, DiagnoseError> {
+            let mut cols = Vec::new();
             for &c in &companions {
                 if cur.terms.contains(&c)
                     || !c.companion_of().is_some_and(|p| cur.terms.contains(&p))
@@ -429,16 +429,15 @@ pub fn diagnose(
                 ext.push(c);
                 let mut th = cur.theta.clone();
                 th.push(0.0);
-                let cols = problem.jacobian(&ext, &th, &cur.flat)?;
-                if let Some(col) = cols.last() {
-                    pool.push((c, col.clone()));
+                if let Some(col) = problem.jacobian(&ext, &th, &cur.flat)?.pop() {
+                    cols.push((c, col));
                 }
             }
-            Ok(pool)
+            Ok(cols)
         };
         let mut refine = |terms: &[Effect], theta: &[f64]| -> Result<Step<Effect>, DiagnoseError> {
-            if let Some(r) = refined_sets.iter().find(|r| same_set(&r.effects, terms)) {
-                if let Some(c) = candidates.iter().find(|c| same_set(&c.effects, terms)) {
+            if let Some(r) = refined_sets.iter().find(|r| same_terms(&r.effects, terms)) {
+                if let Some(c) = candidates.iter().find(|c| same_terms(&c.effects, terms)) {
                     return Ok(step(r, c));
                 }
             }
@@ -451,7 +450,8 @@ pub fn diagnose(
         };
         fit::forward_selection(
             start,
-            &mut pool_of,
+            &pool,
+            &mut extra,
             &problem.f_mean,
             opts.max_effects,
             &mut refine,
@@ -585,10 +585,6 @@ pub fn diagnose(
         diag.verdict_text, diag.simulations
     ));
     Ok(diag)
-}
-
-fn same_set(a: &[Effect], b: &[Effect]) -> bool {
-    a.len() == b.len() && a.iter().all(|e| b.contains(e))
 }
 
 /// The effects a diagnosis of a `model` scenario considers: the options' list, less the

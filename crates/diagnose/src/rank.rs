@@ -308,14 +308,10 @@ pub(crate) fn combinations(
             combos.push(vec![best[a], best[b]]);
         }
     }
-    if (2..=4).contains(&kept.len()) && !combos.iter().any(|c| same_set(c, kept)) {
+    if (2..=4).contains(&kept.len()) && !combos.iter().any(|c| crate::fit::same_terms(c, kept)) {
         combos.push(kept.to_vec());
     }
     combos
-}
-
-fn same_set(a: &[Effect], b: &[Effect]) -> bool {
-    a.len() == b.len() && a.iter().all(|e| b.contains(e))
 }
 
 /// Marks, for each significant candidate, the significant single effects that neither

@@ -443,16 +443,14 @@ impl<S: Surface> LinearSpring<S> {
                 blk.dir[k] = dir;
                 blk.f_r[k] = f_r;
                 blk.v_t[k] = v_t;
-                blk.q[k] = v_t.length_squared() + vs2;
+                blk.s[k] = v_t.length_squared() + vs2;
                 blk.len += 1;
             }
             let len = blk.len;
-            // Regularised Coulomb friction, eq. (6): −μ F_R / √(|u|² + v_s²) per element.
-            for (s, (&f_r, &q)) in blk.s[..len]
-                .iter_mut()
-                .zip(blk.f_r[..len].iter().zip(&blk.q[..len]))
-            {
-                *s = -p.mu * f_r / q.sqrt();
+            // Regularised Coulomb friction, eq. (6): −μ F_R / √(|u|² + v_s²) per element,
+            // in place of |u|² + v_s².
+            for (s, &f_r) in blk.s[..len].iter_mut().zip(&blk.f_r[..len]) {
+                *s = -p.mu * f_r / s.sqrt();
             }
             for k in 0..len {
                 let f_f = blk.v_t[k] * blk.s[k];
@@ -628,7 +626,7 @@ impl<S: Surface> LinearSpring<S> {
 
 /// Elements per block of [`LinearSpring::evaluate`]'s staged loop: enough for the
 /// processor to overlap the friction's square roots and divisions, few enough for the
-/// block to stay in the first-level cache (about 7 KB).
+/// block to stay in the first-level cache (about 6 KB).
 const BLOCK: usize = 64;
 
 /// One block's elements in contact, between the stages of [`LinearSpring::evaluate`].
@@ -638,7 +636,7 @@ struct Block {
     dir: [DVec3; BLOCK],
     f_r: [f64; BLOCK],
     v_t: [DVec3; BLOCK],
-    q: [f64; BLOCK],
+    /// |u|² + v_s², then the friction's scale −μ F_R / √(|u|² + v_s²).
     s: [f64; BLOCK],
 }
 
@@ -650,7 +648,6 @@ impl Default for Block {
             dir: [DVec3::ZERO; BLOCK],
             f_r: [0.0; BLOCK],
             v_t: [DVec3::ZERO; BLOCK],
-            q: [0.0; BLOCK],
             s: [0.0; BLOCK],
         }
     }
