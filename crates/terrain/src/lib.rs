@@ -16,6 +16,7 @@
 mod groove_state;
 mod spring;
 mod surface;
+mod wrench;
 
 pub use groove_state::GROOVE_STATE_VERSION;
 

@@ -12,6 +12,7 @@ use carve_ride::{
 use carve_io::{check, Violation};
 
 use crate::surface::{PlaneSurface, Surface};
+use crate::wrench::{elastic_wrench, general_wrench, ElementColumns};
 
 /// Multiple of the static load per element assumed by the friction part of the stable
 /// step bound (dynamic loads while the board rocks and edges exceed the static one).
@@ -220,6 +221,8 @@ pub struct LinearSpring<S: Surface = PlaneSurface> {
     params: SpringParams,
     surface: S,
     elements: Vec<SpringElement>,
+    /// The same elements as columns, for the wrench without damping or hardness.
+    columns: ElementColumns,
     total_area: f64,
     /// Elements in contact at the last evaluation.
     last_contacts: usize,
@@ -293,6 +296,7 @@ impl<S: Surface> LinearSpring<S> {
         Ok(Self {
             params,
             surface,
+            columns: ElementColumns::new(&out),
             elements: out,
             total_area,
             last_contacts: 0,
@@ -324,7 +328,7 @@ impl<S: Surface> LinearSpring<S> {
     /// The groove cell holding the slope-frame point (x, y).
     fn cell_of(&self, x: f64, y: f64) -> Cell {
         let c = self.params.groove_cell_m;
-        ((x / c).floor() as i64, (y / c).floor() as i64)
+        (floor_index(x / c), floor_index(y / c))
     }
 
     /// Plastic depth of the groove at the slope-frame point (x, y), m (0 where the snow
@@ -365,102 +369,28 @@ impl<S: Surface> LinearSpring<S> {
         mut yields: Option<&mut Vec<(Cell, f64)>>,
     ) -> (Wrench, usize) {
         let p = &self.params;
-        // Eq. (5) exactly as before when neither optional term is on.
-        let plain = p.damping_n_s_per_m3 == 0.0 && p.hardness_pa.is_none();
-        let cog = state.cog();
-        let rot = DMat3::from_quat(state.orientation);
-        let row_z = rot.row(2);
-        let z_cut = self.surface.max_height();
-        let (v0, w) = (state.velocity, state.angular_velocity);
-        let mut force = DVec3::ZERO;
-        let mut moment = DVec3::ZERO;
-        let mut contacts = 0;
-        let vs2 = p.slip_speed * p.slip_speed;
-        // In blocks of `BLOCK` elements and three stages: the contact geometry and normal
-        // force of every element in contact, then their friction scales (a square root
-        // and a division each, independent, so the processor overlaps them), then the
-        // forces, summed in element order. Each element's arithmetic is the one of eq.
-        // (5)–(6) written out in one loop, operation for operation, and the sums keep
-        // their order: the result is the same to the bit, only faster (the division
-        // waiting on its square root had set the pace of the one-loop form).
-        let mut blk = Block::default();
-        for chunk in self.elements.chunks(BLOCK) {
-            blk.len = 0;
-            for e in chunk {
-                // Cheap cull: above the highest point of the surface, no contact.
-                if state.origin.z + row_z.dot(e.centre) >= z_cut {
-                    continue;
-                }
-                let pos = state.origin + rot * e.centre;
-                let depth = self.surface.height(pos.x, pos.y) - pos.z;
-                if depth <= 0.0 {
-                    continue;
-                }
-                let n = rot * e.normal;
-                let ns = self.surface.normal(pos.x, pos.y);
-                // An element that faces away from the snow (board upside down) gets
-                // nothing.
-                if n.dot(ns) >= 0.0 {
-                    continue;
-                }
-                let dir = match p.reaction {
-                    ReactionDirection::ElementNormal => -n,
-                    ReactionDirection::SurfaceNormal => ns,
-                };
-                let arm = pos - cog;
-                let v = v0 + w.cross(arm);
-                let f_r = if plain {
-                    p.k * e.area * depth
-                } else {
-                    let pressure = match p.hardness_pa {
-                        None => p.k * depth,
-                        Some(_) => {
-                            let cell = self.cell_of(pos.x, pos.y);
-                            let d_p = self.groove.get(&cell).copied().unwrap_or(0.0);
-                            let p_e = p.k * (depth - d_p);
-                            let p_v = p.virgin_pressure(depth);
-                            if p_e > p_v {
-                                if let Some(y) = yields.as_deref_mut() {
-                                    y.push((cell, depth - p_v / p.k));
-                                }
-                                p_v
-                            } else {
-                                p_e.max(0.0)
-                            }
-                        }
-                    };
-                    // Penetration rate of the element centre: d/dt (h(x, y) − z) =
-                    // −(n_s · v) / n_s.z for the surface normal n_s = (−h_x, −h_y, 1)/|…|.
-                    let rate = -v.dot(ns) / ns.z;
-                    (e.area * (pressure + p.damping_n_s_per_m3 * rate)).max(0.0)
-                };
-                if f_r <= 0.0 {
-                    continue;
-                }
-                let v_t = v - dir * v.dot(dir);
-                let k = blk.len;
-                blk.arm[k] = arm;
-                blk.dir[k] = dir;
-                blk.f_r[k] = f_r;
-                blk.v_t[k] = v_t;
-                blk.s[k] = v_t.length_squared() + vs2;
-                blk.len += 1;
-            }
-            let len = blk.len;
-            // Regularised Coulomb friction, eq. (6): −μ F_R / √(|u|² + v_s²) per element,
-            // in place of |u|² + v_s².
-            for (s, &f_r) in blk.s[..len].iter_mut().zip(&blk.f_r[..len]) {
-                *s = -p.mu * f_r / s.sqrt();
-            }
-            for k in 0..len {
-                let f_f = blk.v_t[k] * blk.s[k];
-                let f = blk.dir[k] * blk.f_r[k] + f_f;
-                force += f;
-                moment += blk.arm[k].cross(f);
-            }
-            contacts += len;
+        // Eq. (5)–(6) alone (the paper's, and Table 3's snow) reads no groove.
+        if p.damping_n_s_per_m3 == 0.0 && p.hardness_pa.is_none() {
+            return elastic_wrench(&self.columns, &self.surface, p, state);
         }
-        (Wrench { force, moment }, contacts)
+        let pressure = |x: f64, y: f64, depth: f64| match p.hardness_pa {
+            None => p.k * depth,
+            Some(_) => {
+                let cell = self.cell_of(x, y);
+                let d_p = self.groove.get(&cell).copied().unwrap_or(0.0);
+                let p_e = p.k * (depth - d_p);
+                let p_v = p.virgin_pressure(depth);
+                if p_e > p_v {
+                    if let Some(y) = yields.as_deref_mut() {
+                        y.push((cell, depth - p_v / p.k));
+                    }
+                    p_v
+                } else {
+                    p_e.max(0.0)
+                }
+            }
+        };
+        general_wrench(&self.columns, &self.surface, p, state, pressure)
     }
 
     /// The wrench at `state` on the current groove, then the groove deepened where the
@@ -624,32 +554,17 @@ impl<S: Surface> LinearSpring<S> {
     }
 }
 
-/// Elements per block of [`LinearSpring::evaluate`]'s staged loop: enough for the
-/// processor to overlap the friction's square roots and divisions, few enough for the
-/// block to stay in the first-level cache (about 6 KB).
-const BLOCK: usize = 64;
-
-/// One block's elements in contact, between the stages of [`LinearSpring::evaluate`].
-struct Block {
-    len: usize,
-    arm: [DVec3; BLOCK],
-    dir: [DVec3; BLOCK],
-    f_r: [f64; BLOCK],
-    v_t: [DVec3; BLOCK],
-    /// |u|² + v_s², then the friction's scale −μ F_R / √(|u|² + v_s²).
-    s: [f64; BLOCK],
-}
-
-impl Default for Block {
-    fn default() -> Self {
-        Block {
-            len: 0,
-            arm: [DVec3::ZERO; BLOCK],
-            dir: [DVec3::ZERO; BLOCK],
-            f_r: [0.0; BLOCK],
-            v_t: [DVec3::ZERO; BLOCK],
-            s: [0.0; BLOCK],
-        }
+/// `t.floor() as i64`, without the library call that `floor` is on processors without
+/// SSE4.1 (the x86-64 baseline; it was 6 % of a run with a hardness): truncate, then step
+/// down where truncation went up. The same for every `t`, NaN (0) and the saturated ends
+/// included.
+#[inline]
+fn floor_index(t: f64) -> i64 {
+    let i = t as i64;
+    if (i as f64) > t {
+        i.saturating_sub(1)
+    } else {
+        i
     }
 }
 
@@ -721,5 +636,41 @@ impl<S: Surface> Snow for LinearSpring<S> {
         self.last_contacts = d.last_contacts;
         self.yields.clear();
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_index;
+
+    /// `floor_index` is `floor` then the cast, for cells either side of zero, at and
+    /// between integers, at the ends of the range and beyond, and for NaN.
+    #[test]
+    fn floor_index_is_floor_then_cast() {
+        let mut t = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            -1.0 - f64::EPSILON,
+            1e-300,
+            -1e-300,
+            4.5e15,
+            -4.5e15 - 0.5,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        // A sweep across cells of 5 mm, in metres divided by the cell.
+        t.extend((-4000..4000).map(|k| f64::from(k) * 0.0137 / 0.005));
+        for x in t {
+            assert_eq!(floor_index(x), x.floor() as i64, "{x:e}");
+        }
     }
 }

@@ -312,11 +312,23 @@ fn reference_wrench(
         };
         let arm = pos - cog;
         let v = s.velocity + s.angular_velocity.cross(arm);
-        let f_r = if p.damping_n_s_per_m3 == 0.0 {
+        let f_r = if p.damping_n_s_per_m3 == 0.0 && p.hardness_pa.is_none() {
             p.k * e.area * depth
         } else {
+            // On virgin snow (no groove yet): the plastic depth is 0.
+            let pressure = match p.hardness_pa {
+                None => p.k * depth,
+                Some(_) => {
+                    let (p_e, p_v) = (p.k * (depth - 0.0), p.virgin_pressure(depth));
+                    if p_e > p_v {
+                        p_v
+                    } else {
+                        p_e.max(0.0)
+                    }
+                }
+            };
             let rate = -v.dot(DVec3::Z) / 1.0;
-            (e.area * (p.k * depth + p.damping_n_s_per_m3 * rate)).max(0.0)
+            (e.area * (pressure + p.damping_n_s_per_m3 * rate)).max(0.0)
         };
         if f_r <= 0.0 {
             continue;
@@ -333,7 +345,7 @@ fn reference_wrench(
 /// The model's wrench is the reference loop's, bit for bit, for a board whose base
 /// spans several of the model's blocks (437 elements, not a multiple of the block),
 /// part of it out of the snow, tilted at the tips, moving and turning; with either
-/// reaction direction, with and without damping.
+/// reaction direction, with and without damping, with a hardness (on virgin snow).
 #[test]
 fn wrench_is_the_plain_loop_to_the_bit() {
     let mut elements = base(0.5, 0.133, Some(0.6), 23, 19);
@@ -350,14 +362,17 @@ fn wrench_is_the_plain_loop_to_the_bit() {
             .wrapping_add(1442695040888963407);
         (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
-    for (reaction, damping) in [
-        (ReactionDirection::ElementNormal, 0.0),
-        (ReactionDirection::SurfaceNormal, 0.0),
-        (ReactionDirection::ElementNormal, 2400.0),
+    for (reaction, damping, hardness) in [
+        (ReactionDirection::ElementNormal, 0.0, None),
+        (ReactionDirection::SurfaceNormal, 0.0, None),
+        (ReactionDirection::ElementNormal, 2400.0, None),
+        (ReactionDirection::ElementNormal, 0.0, Some(150.0)),
+        (ReactionDirection::SurfaceNormal, 2400.0, Some(150.0)),
     ] {
         let params = SpringParams {
             reaction,
             damping_n_s_per_m3: damping,
+            hardness_pa: hardness,
             ..SpringParams::default()
         };
         let snow = LinearSpring::on_plane(params, elements.clone()).unwrap();
