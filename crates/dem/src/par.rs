@@ -49,6 +49,10 @@ mod serial {
         fn with_min_len(self, _len: usize) -> Self {
             self
         }
+        /// No splitting to tune.
+        fn with_max_len(self, _len: usize) -> Self {
+            self
+        }
         /// `flat_map`.
         fn flat_map_iter<U: IntoIterator, F: FnMut(Self::Item) -> U>(
             self,

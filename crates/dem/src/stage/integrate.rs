@@ -76,6 +76,7 @@ impl World {
                     .zip(self.chunk_dormant.par_iter_mut()),
             )
             .zip(pairs.into_par_iter())
+            .with_max_len(1)
             .enumerate()
             .map(
                 |(

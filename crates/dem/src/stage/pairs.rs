@@ -150,6 +150,7 @@ impl World {
         let (active, scan) = (&self.work.pair_active[..], &self.work.pair_scan[..]);
         parts
             .into_par_iter()
+            .with_max_len(1)
             .enumerate()
             .map(|(c, (hs, tch, outs))| {
                 let PairOutMut {
