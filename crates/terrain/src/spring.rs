@@ -221,7 +221,7 @@ pub struct LinearSpring<S: Surface = PlaneSurface> {
     params: SpringParams,
     surface: S,
     elements: Vec<SpringElement>,
-    /// The same elements as columns, for the wrench without damping or hardness.
+    /// The same elements as columns, which the wrench reads (`crate::wrench`).
     columns: ElementColumns,
     total_area: f64,
     /// Elements in contact at the last evaluation.
