@@ -168,7 +168,7 @@ fn each_bed_value_is_settled_once_and_moves_the_board() {
 /// bed the diagnosis tried was settled once (the others read from the bed cache), and
 /// a re-run simulates and settles nothing.
 #[test]
-#[ignore = "25 DEM runs, about 65 s on the loaded 2-core machine: cargo test -p carve-diagnose --test dem_bed -- --ignored"]
+#[ignore = "25 DEM runs, about 75 s on 2 idle cores: in the long suite, cargo test -p carve-diagnose --test dem_bed -- --ignored (tests/README.md)"]
 fn particle_stiffness_set_wrong_is_found_and_beds_are_settled_once() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let t0 = std::time::Instant::now();
@@ -272,7 +272,7 @@ fn particle_stiffness_set_wrong_is_found_and_beds_are_settled_once() {
 /// trials' scatter, while the board–particle friction moves it by more than ten times
 /// the scatter (recordings of the base itself, sensitivities only).
 #[test]
-#[ignore = "12 DEM runs, about 30 s: cargo test -p carve-diagnose --test dem_bed -- --ignored"]
+#[ignore = "12 DEM runs, about 90 s on 2 idle cores: in the long suite, cargo test -p carve-diagnose --test dem_bed -- --ignored (tests/README.md)"]
 fn table2_monolayer_is_a_rigid_floor() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = temp("dem-bed-table2");
