@@ -105,17 +105,7 @@ pub(crate) fn elastic_wrench<S: Surface>(
     params: &SpringParams,
     state: &BoardState,
 ) -> (Wrench, usize) {
-    let none = |_: f64, _: f64, _: f64| 0.0;
-    // One copy of the block loop per reaction direction, so the choice is not made per
-    // element.
-    match params.reaction {
-        ReactionDirection::ElementNormal => {
-            blocks::<S, false, false, _>(cols, surface, params, state, none)
-        }
-        ReactionDirection::SurfaceNormal => {
-            blocks::<S, true, false, _>(cols, surface, params, state, none)
-        }
-    }
+    by_reaction::<S, false, _>(cols, surface, params, state, |_, _, _| 0.0)
 }
 
 /// The same with damping or a hardness: F_R = max(ΔA_p (p + C ḋ_p), 0) for the
@@ -128,12 +118,25 @@ pub(crate) fn general_wrench<S: Surface>(
     state: &BoardState,
     pressure: impl FnMut(f64, f64, f64) -> f64,
 ) -> (Wrench, usize) {
+    by_reaction::<S, true, _>(cols, surface, params, state, pressure)
+}
+
+/// One copy of the block loop per reaction direction, so the choice is not made per
+/// element.
+#[inline(always)]
+fn by_reaction<S: Surface, const GENERAL: bool, P: FnMut(f64, f64, f64) -> f64>(
+    cols: &ElementColumns,
+    surface: &S,
+    params: &SpringParams,
+    state: &BoardState,
+    pressure: P,
+) -> (Wrench, usize) {
     match params.reaction {
         ReactionDirection::ElementNormal => {
-            blocks::<S, false, true, _>(cols, surface, params, state, pressure)
+            blocks::<S, false, GENERAL, P>(cols, surface, params, state, pressure)
         }
         ReactionDirection::SurfaceNormal => {
-            blocks::<S, true, true, _>(cols, surface, params, state, pressure)
+            blocks::<S, true, GENERAL, P>(cols, surface, params, state, pressure)
         }
     }
 }
