@@ -15,7 +15,7 @@ use glam::DVec3;
 
 use crate::cache::{self, CacheMiss};
 use crate::error::BedError;
-use crate::spec::{Base, BedSpec, Layout, SlopeGeometry};
+use crate::spec::{Base, BedSpec, Layout, RideFriction, SlopeGeometry};
 
 /// Bumped whenever the meaning of a cached bed changes.
 const BED_FORMAT: &str = "carve-bed v4 / carve-dem 0.1";
@@ -158,6 +158,9 @@ pub fn validate(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(), BedError> {
         }
         _ => {}
     }
+    if let Some(r) = spec.ride_friction {
+        validate_ride(&r, spec.base, tan)?;
+    }
     if let Layout::Strip { width_m, .. } = spec.layout {
         let min = 6.0 * spec.radius_m;
         if !(width_m.is_finite() && width_m >= min && width_m <= geom.width_m) {
@@ -184,6 +187,51 @@ pub fn validate(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(), BedError> {
                     spec.particles,
                     top - floor,
                     spec.settle_max_s
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The ride frictions' checks, each naming its field: coefficients finite and ≥ 0, a
+/// static one not below the dynamic one it pairs with where both are given, and a
+/// friction plane's still above tan(slope angle) (`tan`), which the bed needs during the
+/// run as much as while it settles.
+fn validate_ride(r: &RideFriction, base: Base, tan: f64) -> Result<(), BedError> {
+    let fields = [
+        ("ride_friction.mu_static", r.mu_static),
+        ("ride_friction.mu_dynamic", r.mu_dynamic),
+        ("ride_friction.mu_roll", r.mu_roll),
+        ("ride_friction.base_mu", r.base_mu),
+    ];
+    for (field, v) in fields {
+        if let Some(v) = v {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(BedError::Invalid {
+                    field,
+                    value: v.to_string(),
+                    valid: "must be finite and >= 0 (or left out: the bed's own)".into(),
+                });
+            }
+        }
+    }
+    if let (Some(st), Some(dy)) = (r.mu_static, r.mu_dynamic) {
+        if st < dy {
+            return Err(BedError::Invalid {
+                field: "ride_friction.mu_static",
+                value: st.to_string(),
+                valid: format!("must be at least ride_friction.mu_dynamic = {dy}"),
+            });
+        }
+    }
+    if let (Base::FrictionPlane { .. }, Some(mu)) = (base, r.base_mu) {
+        if mu <= tan {
+            return Err(BedError::Invalid {
+                field: "ride_friction.base_mu",
+                value: mu.to_string(),
+                valid: format!(
+                    "must be above tan(slope angle) = {tan:.3} on a friction plane: the bed would slide off its base during the run"
                 ),
             });
         }
@@ -407,7 +455,8 @@ fn settle(
 
 /// The cache key: a hash of everything that makes the settled bed.
 pub fn key(spec: &BedSpec, geom: &SlopeGeometry, gravity: DVec3) -> u64 {
-    let mut s = spec.clone();
+    // The ride frictions act after the settle: the same bed serves every value of them.
+    let mut s = spec.settled_spec();
     s.cache_dir = String::new();
     carve_io::fnv1a64(format!("{BED_FORMAT}|{s:?}|{geom:?}|{gravity:?}").as_bytes())
 }

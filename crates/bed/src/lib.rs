@@ -30,4 +30,4 @@ pub use error::{BedError, MaterialError};
 pub use material::SnowMaterial;
 pub use snow::{DemSnow, Placement};
 pub use snow_state::{DemSnowStateError, DEM_SNOW_STATE_VERSION};
-pub use spec::{Base, BedSpec, ContactSpec, Layout, SlopeGeometry, PAPER_PARTICLES};
+pub use spec::{Base, BedSpec, ContactSpec, Layout, RideFriction, SlopeGeometry, PAPER_PARTICLES};

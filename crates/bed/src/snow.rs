@@ -122,8 +122,16 @@ impl DemSnow {
         );
         body.com_local = board.mass.cog;
         body.mass = board.mass.mass;
-        let (mut world, ids) =
-            build::laid_world(spec, geom, gravity, dt, board_contact, vec![body])?;
+        // The bed was settled with the spec's own frictions; the run takes its ride
+        // frictions (`BedSpec::ride_friction`).
+        let (mut world, ids) = build::laid_world(
+            &spec.ride_spec(),
+            geom,
+            gravity,
+            dt,
+            board_contact,
+            vec![body],
+        )?;
         world.body_mut(0)?.material = ids.board;
         world.import_state(&state)?;
         Ok(Self {

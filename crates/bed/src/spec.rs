@@ -127,6 +127,40 @@ pub struct BedSpec {
     /// (`carve_scenario::set_bed_cache_root`). Not part of the cache key. Default
     /// `.carve/beds`.
     pub cache_dir: String,
+    /// Frictions that take effect when the board is released, on the bed settled (and
+    /// cached) with the fields above; `None` (the default): the ride keeps the bed's own.
+    /// Not part of the bed's cache key. (Left out of a written scenario when `None`, so
+    /// that scenarios written before it read and write the same.)
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ride_friction: Option<RideFriction>,
+}
+
+/// The bed's frictions during the board's run, where they differ from those it was
+/// settled with. A settled packing is one random realisation of the bed; its friction
+/// is the material's. Changing a friction here rides the same packing with the other
+/// friction, so that a run is smooth in the friction (a study or a fit of it compares
+/// runs on one bed), where changing the spec's own friction settles a new packing whose
+/// randomness swamps the friction's effect (`docs/dem-bed.md`, "Ride frictions").
+/// Springs and dashpots have no such field: the settled overlaps are their balance, and a
+/// spring changed at release would set the bed jumping.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RideFriction {
+    /// Particle–particle static friction coefficient during the run (–); `None`: the
+    /// bed's `particle_contact.mu_static`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mu_static: Option<f64>,
+    /// Particle–particle dynamic friction coefficient during the run (–); `None`: the
+    /// bed's `particle_contact.mu_dynamic`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mu_dynamic: Option<f64>,
+    /// Rolling resistance coefficient μ_r during the run (–); `None`: the bed's
+    /// `particle_contact.mu_roll`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mu_roll: Option<f64>,
+    /// Friction of the plane under the bed during the run (–); `None`: the base's `mu`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base_mu: Option<f64>,
 }
 
 /// The paper's particle count (Table 2).
@@ -153,6 +187,7 @@ impl Default for BedSpec {
             max_overlap_ratio: 0.2,
             sleep: SleepConfig::default().with_enabled(true),
             cache_dir: ".carve/beds".into(),
+            ride_friction: None,
         }
     }
 }
@@ -171,5 +206,32 @@ impl BedSpec {
         self.mass_kg = m.mass_kg;
         self.particle_contact = m.contact();
         self.law = m.law;
+    }
+
+    /// The spec the bed is settled and cached from: this one without its ride frictions.
+    pub fn settled_spec(&self) -> BedSpec {
+        BedSpec {
+            ride_friction: None,
+            ..self.clone()
+        }
+    }
+
+    /// The spec of the board's run: the ride frictions written into the particles'
+    /// contact and the base, no ride frictions left.
+    pub fn ride_spec(&self) -> BedSpec {
+        let mut s = self.settled_spec();
+        if let Some(r) = self.ride_friction {
+            let c = &mut s.particle_contact;
+            c.mu_static = r.mu_static.unwrap_or(c.mu_static);
+            c.mu_dynamic = r.mu_dynamic.unwrap_or(c.mu_dynamic);
+            c.mu_roll = r.mu_roll.unwrap_or(c.mu_roll);
+            if let Some(mu) = r.base_mu {
+                s.base = match s.base {
+                    Base::FrictionPlane { .. } => Base::FrictionPlane { mu },
+                    Base::RoughParticles { .. } => Base::RoughParticles { mu },
+                };
+            }
+        }
+        s
     }
 }

@@ -59,8 +59,9 @@ fn bed_settles_caches_and_rebuilds_on_changed_inputs() {
 }
 
 /// Every parameter of the particles, the base and the contact law changes the settled
-/// bed, so each must change the key (the diagnosis fits them, each value its own bed:
-/// `docs/diagnosis.md`).
+/// bed, so each must change the key (the diagnosis fits the springs and dashpots each
+/// value on its own bed: `docs/diagnosis.md`; frictions that only the ride should see
+/// go into `ride_friction`, which the next test covers).
 #[test]
 fn the_key_changes_with_every_particle_base_and_law_parameter() {
     let (spec, geom) = small();
@@ -100,6 +101,128 @@ fn the_key_changes_with_every_particle_base_and_law_parameter() {
         ..spec.clone()
     };
     assert_ne!(carve_bed::key(&other, &geom, g), k0, "rolling law");
+}
+
+/// Ride frictions act on the bed settled without them: the key, and so the cached bed,
+/// is the one of the spec's own frictions; the board's world takes the ride's values
+/// for the particles and the base (the walls keep their friction); bad values are refused
+/// naming the field.
+#[test]
+fn ride_frictions_ride_the_settled_bed_and_are_checked() {
+    let (mut spec, geom) = small();
+    spec.particles = 600;
+    let g = geom.gravity();
+    let ride = carve_bed::RideFriction {
+        mu_static: Some(0.31),
+        mu_dynamic: Some(0.3),
+        mu_roll: Some(0.5),
+        base_mu: Some(0.6),
+    };
+    let riding = BedSpec {
+        ride_friction: Some(ride),
+        ..spec.clone()
+    };
+    assert_eq!(
+        carve_bed::key(&spec, &geom, g),
+        carve_bed::key(&riding, &geom, g)
+    );
+    let r = riding.ride_spec();
+    assert_eq!(r.ride_friction, None);
+    assert_eq!(
+        (r.particle_contact.mu_static, r.particle_contact.mu_dynamic),
+        (0.31, 0.3)
+    );
+    assert_eq!(r.particle_contact.mu_roll, 0.5);
+    assert_eq!(r.base, carve_bed::Base::FrictionPlane { mu: 0.6 });
+    assert_eq!(r.particle_contact.k_n, spec.particle_contact.k_n);
+    assert_eq!(riding.settled_spec(), spec);
+    // A field left out keeps the bed's own value.
+    let partial = BedSpec {
+        ride_friction: Some(carve_bed::RideFriction {
+            mu_dynamic: Some(0.05),
+            ..Default::default()
+        }),
+        ..spec.clone()
+    };
+    let p = partial.ride_spec();
+    assert_eq!(
+        p.particle_contact.mu_static,
+        spec.particle_contact.mu_static
+    );
+    assert_eq!(p.particle_contact.mu_dynamic, 0.05);
+    assert_eq!(p.base, spec.base);
+
+    // The board's world: the ride's frictions, on the bed the spec's own settled.
+    let (plain, _) = r600_on(&spec, &geom, "ride-plain");
+    let (snow, _) = r600_on(&riding, &geom, "ride-riding");
+    let ids = carve_bed::laid_world(&spec, &geom, g, 1e-5, ContactParams::paper_board(), vec![])
+        .unwrap()
+        .1;
+    let pair = |s: &DemSnow, a, b| *s.world().materials().pair(a, b).unwrap();
+    let snow_snow = pair(&snow, ids.snow, ids.snow);
+    assert_eq!((snow_snow.mu_static, snow_snow.mu_dynamic), (0.31, 0.3));
+    assert_eq!(snow_snow.mu_roll, 0.5);
+    assert_eq!(pair(&snow, ids.snow, ids.base).mu_dynamic, 0.6);
+    // The walls keep their friction (they take the particles' rolling, as they take
+    // their springs).
+    let (wall, wall0) = (
+        pair(&snow, ids.snow, ids.wall),
+        pair(&plain, ids.snow, ids.wall),
+    );
+    assert_eq!(
+        (wall.mu_static, wall.mu_dynamic),
+        (wall0.mu_static, wall0.mu_dynamic)
+    );
+    assert_eq!(wall.mu_roll, 0.5);
+    assert_eq!(pair(&plain, ids.snow, ids.snow), spec.particle_contact);
+    assert_eq!(
+        plain.world().particles().position,
+        snow.world().particles().position,
+        "the same settled bed"
+    );
+
+    // Refused, naming the field.
+    let refused = |ride: carve_bed::RideFriction| {
+        let bad = BedSpec {
+            ride_friction: Some(ride),
+            ..spec.clone()
+        };
+        carve_bed::validate(&bad, &geom).unwrap_err().to_string()
+    };
+    let e = refused(carve_bed::RideFriction {
+        base_mu: Some(0.4),
+        ..Default::default()
+    });
+    assert!(
+        e.contains("ride_friction.base_mu") && e.contains("0.424"),
+        "{e}"
+    );
+    let e = refused(carve_bed::RideFriction {
+        mu_roll: Some(-1.0),
+        ..Default::default()
+    });
+    assert!(e.contains("ride_friction.mu_roll"), "{e}");
+    let e = refused(carve_bed::RideFriction {
+        mu_dynamic: Some(f64::NAN),
+        ..Default::default()
+    });
+    assert!(e.contains("ride_friction.mu_dynamic"), "{e}");
+    let e = refused(carve_bed::RideFriction {
+        mu_static: Some(0.1),
+        mu_dynamic: Some(0.2),
+        ..Default::default()
+    });
+    assert!(e.contains("ride_friction.mu_static"), "{e}");
+    // On a rough base the plane under it only needs to be a friction.
+    let rough = BedSpec {
+        base: carve_bed::Base::RoughParticles { mu: 0.5 },
+        ride_friction: Some(carve_bed::RideFriction {
+            base_mu: Some(0.2),
+            ..Default::default()
+        }),
+        ..spec.clone()
+    };
+    carve_bed::validate(&rough, &geom).unwrap();
 }
 
 #[test]

@@ -8,7 +8,6 @@
 
 use serde::Serialize;
 
-use carve_bed::Base;
 use carve_scenario::{Drag, FrictionLaw, Scenario, SnowModel, SpeedFriction};
 
 use crate::channels::{Channel, Measurement};
@@ -59,13 +58,14 @@ pub enum Effect {
     /// The marker sits higher or lower on the board than the recordings' metadata says
     /// (`marker_offset_m` wrong along the board's Z): a measurement effect.
     MarkerZ,
-    /// The DEM bed's particle–particle friction μ_t set wrong (`snow.bed.
-    /// particle_contact.mu_static` and `mu_dynamic` together). A bed parameter: each
-    /// value is a settled bed of its own ([`Effect::is_bed`]).
+    /// The DEM bed's particle–particle friction μ_t set wrong (static and dynamic
+    /// together). A bed parameter ([`Effect::is_bed`]) that acts from the board's release
+    /// on the base's settled packing (`snow.bed.ride_friction.mu_static` and
+    /// `mu_dynamic`): one packing for every value, so that the runs are smooth in it.
     ParticleFriction,
-    /// The friction of the plane under the DEM bed set wrong (`snow.bed.base`'s μ: the
-    /// friction plane's, or the plane under a rough base's fixed layer). A bed
-    /// parameter.
+    /// The friction of the plane under the DEM bed set wrong (the friction plane's, or
+    /// the plane under a rough base's fixed layer; `snow.bed.ride_friction.base_mu`). A
+    /// bed parameter, acting from the release on the base's packing.
     BaseFriction,
     /// The DEM particles' contact springs set wrong: k_n and k_s of
     /// `snow.bed.particle_contact` scaled together by (1 + θ) (they also carry the
@@ -74,9 +74,9 @@ pub enum Effect {
     /// The DEM particles' contact dashpots set wrong: η_n and η_s of
     /// `snow.bed.particle_contact` scaled together by (1 + θ). A bed parameter.
     ParticleDamping,
-    /// The DEM particles' rolling resistance μ_r (eq. (3)-(4), `snow.bed.
-    /// particle_contact.mu_roll`) scaled by (1 + θ): the bed reading's continuous
-    /// parameter. A bed parameter.
+    /// The DEM particles' rolling resistance μ_r (eq. (3)-(4)) scaled by (1 + θ): the bed
+    /// reading's continuous parameter. A bed parameter, acting from the release on the
+    /// base's packing (`snow.bed.ride_friction.mu_roll`).
     RollingResistance,
 }
 
@@ -237,11 +237,13 @@ impl Effect {
     }
 
     /// True for a parameter of the DEM bed itself (the particles, their contact law,
-    /// the base): a change of it changes the settled bed, so every value the fit tries
-    /// settles a bed of its own once, cached by the bed's key (`carve_bed::key`), which
-    /// every later run of that value reuses (`docs/diagnosis.md`, "The DEM bed's own
-    /// physics"). These effects belong to DEM scenarios only: a spring scenario's
-    /// catalogue does not list them ([`Effect::catalogue`]).
+    /// the base). The springs and dashpots change the settled bed, so every value the
+    /// fit tries of them settles a bed of its own once, cached by the bed's key
+    /// (`carve_bed::key`), which every later run of that value reuses; the frictions
+    /// ([`Effect::settles_anew`] false) act from the release on the base's packing
+    /// (`docs/diagnosis.md`, "The DEM bed's own physics"). These effects belong to DEM
+    /// scenarios only: a spring scenario's catalogue does not list them
+    /// ([`Effect::catalogue`]).
     pub fn is_bed(self) -> bool {
         matches!(
             self,
@@ -251,6 +253,13 @@ impl Effect {
                 | Effect::ParticleDamping
                 | Effect::RollingResistance
         )
+    }
+
+    /// True for a bed parameter whose every value settles a bed of its own (the
+    /// particles' springs and dashpots); false for the frictions, which ride the base's
+    /// packing (`carve_bed::RideFriction`).
+    pub fn settles_anew(self) -> bool {
+        matches!(self, Effect::ParticleStiffness | Effect::ParticleDamping)
     }
 
     /// The effects of `effects` that a scenario of `model` lists: all of them on a DEM
@@ -501,11 +510,11 @@ impl Effect {
             Effect::TimeOffset | Effect::MarkerZ => 0.0,
             Effect::Plastic => spring_hardness().map(|h| 1.0 / h).unwrap_or(0.0),
             Effect::ParticleFriction => match &s.snow {
-                SnowModel::Dem { bed, .. } => bed.particle_contact.mu_dynamic,
+                SnowModel::Dem { bed, .. } => bed.ride_spec().particle_contact.mu_dynamic,
                 _ => 0.0,
             },
             Effect::BaseFriction => match &s.snow {
-                SnowModel::Dem { bed, .. } => bed.base.plane_mu(),
+                SnowModel::Dem { bed, .. } => bed.ride_spec().base.plane_mu(),
                 _ => 0.0,
             },
             // Factor changes: the base scenario is θ = 0.
@@ -545,8 +554,8 @@ impl Effect {
                 };
                 ("hardness_pa", h, "Pa")
             }
-            Effect::ParticleFriction => ("bed.particle_contact.mu_dynamic", b + theta, "-"),
-            Effect::BaseFriction => ("bed.base.mu", b + theta, "-"),
+            Effect::ParticleFriction => ("bed.ride_friction.mu_dynamic", b + theta, "-"),
+            Effect::BaseFriction => ("bed.ride_friction.base_mu", b + theta, "-"),
             Effect::ParticleStiffness => match &s.snow {
                 SnowModel::Dem { bed, .. } => (
                     "bed.particle_contact.k_n",
@@ -565,8 +574,8 @@ impl Effect {
             },
             Effect::RollingResistance => match &s.snow {
                 SnowModel::Dem { bed, .. } => (
-                    "bed.particle_contact.mu_roll",
-                    bed.particle_contact.mu_roll * (1.0 + theta).max(0.0),
+                    "bed.ride_friction.mu_roll",
+                    bed.ride_spec().particle_contact.mu_roll * (1.0 + theta).max(0.0),
                     "-",
                 ),
                 _ => ("bed.particle_contact.mu_roll factor", 1.0 + theta, "-"),
@@ -581,7 +590,7 @@ impl Effect {
     /// delta method.)
     pub fn field_per_change(self, s: &Scenario) -> f64 {
         let bed = match &s.snow {
-            SnowModel::Dem { bed, .. } => Some(&bed.particle_contact),
+            SnowModel::Dem { bed, .. } => Some(bed.ride_spec().particle_contact),
             _ => None,
         };
         match (self, bed) {
@@ -654,27 +663,25 @@ impl Effect {
                     *hardness_pa = (soft > 0.0).then(|| 1.0 / soft);
                 }
             }
-            // The bed's own parameters (the bed's key, and so its cache file, changes
-            // with each: carve_bed::key). A scenario's material file would replace
-            // them when it is prepared: the simulator folds it into the bed first
-            // (`Simulator::new`).
+            // The bed's frictions act from the release on the base's settled packing
+            // (`BedSpec::ride_friction`, not part of the bed's key): a friction changed
+            // in the spec itself would settle a new random packing for every value, and
+            // the fit could not follow runs that jump with the packing. A scenario's
+            // material file would replace the bed's fields when it is prepared: the
+            // simulator folds it into the bed first (`Simulator::new`).
             Effect::ParticleFriction => {
                 if let SnowModel::Dem { bed, .. } = &mut s.snow {
-                    let c = &mut bed.particle_contact;
-                    c.mu_static = (c.mu_static + theta).max(0.0);
-                    c.mu_dynamic = (c.mu_dynamic + theta).max(0.0);
+                    let c = bed.ride_spec().particle_contact;
+                    let r = bed.ride_friction.get_or_insert_with(Default::default);
+                    r.mu_static = Some((c.mu_static + theta).max(0.0));
+                    r.mu_dynamic = Some((c.mu_dynamic + theta).max(0.0));
                 }
             }
             Effect::BaseFriction => {
                 if let SnowModel::Dem { bed, .. } = &mut s.snow {
-                    bed.base = match bed.base {
-                        Base::FrictionPlane { mu } => Base::FrictionPlane {
-                            mu: (mu + theta).max(0.0),
-                        },
-                        Base::RoughParticles { mu } => Base::RoughParticles {
-                            mu: (mu + theta).max(0.0),
-                        },
-                    };
+                    let mu = bed.ride_spec().base.plane_mu();
+                    let r = bed.ride_friction.get_or_insert_with(Default::default);
+                    r.base_mu = Some((mu + theta).max(0.0));
                 }
             }
             Effect::ParticleStiffness => {
@@ -694,7 +701,9 @@ impl Effect {
             }
             Effect::RollingResistance => {
                 if let SnowModel::Dem { bed, .. } = &mut s.snow {
-                    bed.particle_contact.mu_roll *= (1.0 + theta).max(0.0);
+                    let mu_roll = bed.ride_spec().particle_contact.mu_roll;
+                    let r = bed.ride_friction.get_or_insert_with(Default::default);
+                    r.mu_roll = Some(mu_roll * (1.0 + theta).max(0.0));
                 }
             }
         }

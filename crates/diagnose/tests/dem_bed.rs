@@ -311,7 +311,8 @@ fn table2_monolayer_is_a_rigid_floor() {
 /// A bed whose particles come from a material file keeps a bed candidate's change: the
 /// simulator folds the file into the bed (preparing the scenario would replace the
 /// bed's particle fields with the file's), and the folded bed is the file's bed, key
-/// for key. No run.
+/// for key. A friction change rides that bed (same key); a spring change settles
+/// another. No run.
 #[test]
 fn a_material_file_is_folded_into_the_bed_so_a_change_holds() {
     use carve_diagnose::channels::{ObserveOptions, Rig};
@@ -343,20 +344,38 @@ fn a_material_file_is_folded_into_the_bed_so_a_change_holds() {
         unreachable!()
     };
     assert_eq!(*material, None);
-    assert_eq!(bed.particle_contact.mu_dynamic, snow.mu_dynamic + 0.05);
-    assert_eq!(bed.particle_contact.mu_static, snow.mu_static + 0.05);
+    // The change rides the file's settled bed: the bed's own friction stays the file's
+    // (so does its key), the ride's is the file's plus the change.
+    assert_eq!(bed.particle_contact.mu_dynamic, snow.mu_dynamic);
+    let ride = bed.ride_spec().particle_contact;
+    assert_eq!(ride.mu_dynamic, snow.mu_dynamic + 0.05);
+    assert_eq!(ride.mu_static, snow.mu_static + 0.05);
     assert_eq!(bed.law, snow.law);
-    // Unchanged, the folded bed is the bed preparing the file's scenario settles.
+    let geom = base.slope.geometry();
+    let g = base.gravity();
     let SnowModel::Dem { bed: folded, .. } = &sim.base().snow else {
         unreachable!()
     };
+    assert_eq!(
+        carve_bed::key(bed, &geom, g),
+        carve_bed::key(folded, &geom, g)
+    );
+    // A spring change settles a bed of its own.
+    let stiffer = sim.scenario(&[(Effect::ParticleStiffness, 0.1)]);
+    let SnowModel::Dem { bed: stiffer, .. } = &stiffer.snow else {
+        unreachable!()
+    };
+    assert_ne!(
+        carve_bed::key(stiffer, &geom, g),
+        carve_bed::key(folded, &geom, g)
+    );
+    assert!(Effect::ParticleStiffness.settles_anew() && !Effect::ParticleFriction.settles_anew());
+    // Unchanged, the folded bed is the bed preparing the file's scenario settles.
     let SnowModel::Dem { bed: raw, .. } = &base.snow else {
         unreachable!()
     };
     let mut prepared = (**raw).clone();
     carve_scenario::apply_material(&mut prepared, &file).unwrap();
-    let geom = base.slope.geometry();
-    let g = base.gravity();
     assert_eq!(
         carve_bed::key(folded, &geom, g),
         carve_bed::key(&prepared, &geom, g)
