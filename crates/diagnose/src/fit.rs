@@ -63,6 +63,29 @@ fn solve(mut a: Vec<Vec<f64>>) -> Option<Vec<f64>> {
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
+/// The largest departure from its sensitivity's straight line at which an effect's
+/// response still counts as smooth ([`Problem::smoothness`]): half its change. The
+/// spring model's responses depart by 0.0000–0.0018 (drag, board friction, slope
+/// angle: `tests/outside.rs`); a poured DEM bed's by about 2 (μ_t 2.10, the
+/// board–particle friction 1.87: `tests/dem_friction.rs`).
+pub const SMOOTH_DEPARTURE: f64 = 0.5;
+
+/// Whether an effect's forward runs are smooth in its parameter at the fit's step.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Smoothness {
+    /// The effect.
+    pub effect: Effect,
+    /// The finite-difference step of its sensitivity (θ).
+    pub step: f64,
+    /// Where the second run was made (θ): the other side of the base, or twice the step.
+    pub second: f64,
+    /// The second run's distance from the sensitivity's straight line, as a share of
+    /// the change the line predicts there.
+    pub departure: f64,
+    /// Whether `departure` is at most [`SMOOTH_DEPARTURE`].
+    pub smooth: bool,
+}
+
 /// The residual problem: the recordings, the simulator and the baseline.
 pub struct Problem<'a> {
     /// The recordings.
@@ -166,6 +189,65 @@ impl<'a> Problem<'a> {
             });
         }
         Ok(cols)
+    }
+
+    /// How smooth each effect's response is at the base (θ = 0), given its sensitivity
+    /// column `cols[i]` of [`Problem::jacobian`] and the base run flattened, `f0`: one
+    /// more run per effect, on the other side of the base from the column's step (or
+    /// at twice the step where the other side is out of bounds), and its departure
+    /// from the column's straight line, ‖f(θ₂) − f₀ − θ₂ j‖ / (|θ₂| ‖j‖). A response
+    /// smooth at the step departs by about the step times its curvature, far below 1;
+    /// a model whose runs are chaotic at this size (a board meeting particle after
+    /// particle: any change sends it onto other ones) departs by about 1 or more,
+    /// whichever way the parameter moves. An effect with no sensitivity, or whose
+    /// second run fails, is left out.
+    pub fn smoothness(
+        &self,
+        effects: &[Effect],
+        cols: &[Vec<f64>],
+        f0: &[f64],
+    ) -> Result<Vec<Smoothness>, DiagnoseError> {
+        let mut picked = Vec::new();
+        for (&e, col) in effects.iter().zip(cols) {
+            let p = self.param(e);
+            let mut h = 0.25 * p.scale;
+            if h > p.hi || h < p.lo {
+                h = -h;
+            }
+            let second = if (p.lo..=p.hi).contains(&-h) {
+                -h
+            } else {
+                2.0 * h
+            };
+            let slope = norm(col);
+            if slope > 0.0 && (p.lo..=p.hi).contains(&second) {
+                picked.push((e, col, h, second, slope));
+            }
+        }
+        let settings: Vec<Setting> = picked.iter().map(|&(e, _, _, t, _)| vec![(e, t)]).collect();
+        let runs = self.sim.eval_many(&settings)?;
+        Ok(picked
+            .into_iter()
+            .zip(runs)
+            .filter_map(|((effect, col, step, second, slope), run)| {
+                let f = self.flat(run?.as_ref());
+                let off: f64 = f
+                    .iter()
+                    .zip(f0)
+                    .zip(col)
+                    .map(|((a, b), j)| (a - b - second * j).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let departure = off / (second.abs() * slope);
+                Some(Smoothness {
+                    effect,
+                    step,
+                    second,
+                    departure,
+                    smooth: departure <= SMOOTH_DEPARTURE,
+                })
+            })
+            .collect())
     }
 
     fn clamp(&self, effects: &[Effect], theta: &mut [f64]) {

@@ -84,6 +84,7 @@ pub fn diagnose(
         attribution: Vec::new(),
         not_judged: Vec::new(),
         sensitivities: Vec::new(),
+        smoothness: Vec::new(),
         baseline: None,
         scenario: opts.scenario.clone(),
         recordings: opts.recordings.clone(),
@@ -470,6 +471,19 @@ pub fn diagnose(
     });
     rank::mark_confounded(&mut candidates);
     diag.candidates = candidates;
+    // No answer while the base departs: before saying the missing physics lies
+    // outside the catalogue, check that the fit could follow the candidates at all
+    // (one more run each): a model whose runs are chaotic at the fit's step cannot be
+    // fitted from one nominal run, whichever candidate is the truth.
+    let departs = diag.located.iter().any(|l| l.first_exit_s.is_some());
+    let mismatch = base_mean > opts.mismatch_loss && departs;
+    if mismatch && !diag.candidates.first().is_some_and(|c| c.significant) {
+        progress(
+            "diagnose: nothing explains the gap; checking that the candidates' runs are smooth",
+        );
+        let cols: Vec<Vec<f64>> = identifiable.iter().map(|&i| j0[i].clone()).collect();
+        diag.smoothness = problem.smoothness(&id_effects, &cols, &f0)?;
+    }
     diag.simulations = sim.runs();
     diag.simulated = sim.simulated();
     diag.failed_runs = sim.failures();
@@ -503,8 +517,6 @@ pub fn diagnose(
         }
         best => {
             // Nothing explains the gap: is there a gap beyond the scatter at all?
-            let departs = diag.located.iter().any(|l| l.first_exit_s.is_some());
-            let mismatch = base_mean > opts.mismatch_loss && departs;
             let best_words = best.map(|best| {
                 format!(
                     "the best, {} ({}), changes the held-out loss from {:.3} to {:.3} \
@@ -528,11 +540,42 @@ pub fn diagnose(
                 best_words.unwrap_or_else(|| "no candidate is identifiable here".into());
             if mismatch {
                 diag.verdict = Verdict::Unexplained;
+                let rough: Vec<&fit::Smoothness> =
+                    diag.smoothness.iter().filter(|s| !s.smooth).collect();
+                let where_words = if rough.is_empty() {
+                    "The missing physics lies outside the catalogue.".to_string()
+                } else {
+                    format!(
+                        "The fit could not follow {}: {} (a second run on the other side \
+                         of the base departs from the sensitivity's straight line by {}), \
+                         so the runs are chaotic at the fit's step, and one nominal run \
+                         cannot resolve {}. The missing physics may still be among them; \
+                         it is not shown to lie outside the catalogue. A fit of such a \
+                         model needs its runs averaged over the trials' scatter, as the \
+                         trials are.",
+                        if rough.len() == 1 {
+                            "one candidate"
+                        } else {
+                            "these candidates"
+                        },
+                        rough
+                            .iter()
+                            .map(|s| s.effect.key())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        rough
+                            .iter()
+                            .map(|s| format!("{:.2}", s.departure))
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        if rough.len() == 1 { "it" } else { "them" },
+                    )
+                };
                 diag.verdict_text = format!(
                     "Unexplained mismatch: the base scenario departs from the recordings \
                      beyond their scatter (held-out loss {base_mean:.3}; about 1 is within \
-                     it), but no effect of the catalogue explains it: {best_words}. The \
-                     missing physics lies outside the catalogue. {}",
+                     it), but no effect of the catalogue explains it: {best_words}. \
+                     {where_words} {}",
                     diag.located_summary
                 );
             } else {

@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::catalogue::Effect;
 use crate::channels::{Channel, Series};
 use crate::data::Data;
-use crate::fit::Term;
+use crate::fit::{Smoothness, Term};
 use crate::locate::Located;
 use crate::options::Options;
 
@@ -24,7 +24,9 @@ pub enum Verdict {
     /// Nothing beats the base scenario beyond the recordings' own scatter.
     None,
     /// The base scenario departs from the recordings beyond their scatter, but no
-    /// candidate of the catalogue explains it: the missing physics lies outside it.
+    /// candidate of the catalogue explains it: the missing physics lies outside it, or
+    /// (when a candidate's runs are not smooth: [`Diagnosis::smoothness`]) beyond what a
+    /// fit to one nominal run can resolve.
     Unexplained,
     /// The recordings do not allow a verdict (see `not_judged`).
     NotJudged,
@@ -177,6 +179,10 @@ pub struct Diagnosis {
     pub sensitivities: Vec<Sensitivity>,
     /// The base scenario's scores.
     pub baseline: Option<Baseline>,
+    /// When nothing explains a mismatch: whether each identifiable candidate's runs are
+    /// smooth in its parameter at the fit's step ([`crate::fit::Problem::smoothness`]).
+    /// Empty otherwise.
+    pub smoothness: Vec<Smoothness>,
     /// The base scenario file.
     pub scenario: PathBuf,
     /// The recording set.

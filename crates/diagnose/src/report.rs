@@ -186,6 +186,32 @@ pub fn markdown(d: &Diagnosis) -> String {
         }
         s.push('\n');
     }
+    if !d.smoothness.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Are the candidates' runs smooth?\n\n\
+             Nothing explained the mismatch, so each identifiable candidate was run once more, \
+             on the other side of the base from its sensitivity's step (or at twice the step \
+             at a bound). A smooth response lands near the sensitivity's straight line; a \
+             departure above {} of the predicted change means the runs are chaotic at the \
+             fit's step, and the fit cannot follow that candidate.\n\n\
+             | candidate | step | second run at | departure | smooth |\n\
+             | --- | ---: | ---: | ---: | --- |",
+            crate::fit::SMOOTH_DEPARTURE
+        );
+        for m in &d.smoothness {
+            let _ = writeln!(
+                s,
+                "| {} | {:+.4e} | {:+.4e} | {:.3} | {} |",
+                m.effect.key(),
+                m.step,
+                m.second,
+                m.departure,
+                if m.smooth { "yes" } else { "no" }
+            );
+        }
+        s.push('\n');
+    }
     if !d.failed_runs.is_empty() {
         let _ = writeln!(
             s,

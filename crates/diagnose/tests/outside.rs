@@ -62,4 +62,20 @@ fn no_candidate_explaining_it_gives_unexplained() {
     let y = d.located.iter().find(|l| l.channel == Channel::Y).unwrap();
     assert!(y.first_exit_s.is_some(), "Y must depart: {}", y.words);
     assert!(d.verdict_text.contains("outside the catalogue"));
+    // The spring model's runs are smooth in every candidate, so the verdict may say the
+    // physics lies outside the catalogue: each candidate was checked (one more run).
+    for m in &d.smoothness {
+        eprintln!(
+            "smoothness {}: departure {:.4}",
+            m.effect.key(),
+            m.departure
+        );
+    }
+    assert_eq!(d.smoothness.len(), 3, "{:?}", d.smoothness);
+    assert!(
+        d.smoothness.iter().all(|m| m.smooth && m.departure < 0.1),
+        "{:?}",
+        d.smoothness
+    );
+    assert!(!d.verdict_text.contains("chaotic"));
 }
