@@ -315,7 +315,7 @@ fn table2_monolayer_is_a_rigid_floor() {
 /// another. No run.
 #[test]
 fn a_material_file_is_folded_into_the_bed_so_a_change_holds() {
-    use carve_diagnose::channels::{ObserveOptions, Rig};
+    use carve_diagnose::channels::ObserveOptions;
     use carve_diagnose::sim::Simulator;
     let dir = temp("dem-bed-material");
     let mut base = reduced_dem(&dir, DURATION);
@@ -327,11 +327,7 @@ fn a_material_file_is_folded_into_the_bed_so_a_change_holds() {
     *m = Some(file.clone());
     let path = dir.join("base.ron");
     write(&base, &path);
-    let rig = Rig {
-        camera_rate_hz: 100.0,
-        imu_rate_hz: 200.0,
-        accelerometer: true,
-    };
+    let rig = proof_rig();
     let sim = Simulator::new(
         base.clone(),
         &path,

@@ -21,7 +21,7 @@ mod common;
 
 use std::sync::Mutex;
 
-use carve_diagnose::channels::{Channel, ObserveOptions, Rig, Series};
+use carve_diagnose::channels::{Channel, ObserveOptions, Series};
 use carve_diagnose::sim::Simulator;
 use carve_diagnose::{Effect, Options, Verdict};
 use carve_scenario::SnowModel;
@@ -61,11 +61,7 @@ fn bed_frictions_ride_one_settled_bed_with_the_physics_trend() {
     let base = poured(&dir, DURATION);
     let path = dir.join("base.ron");
     write(&base, &path);
-    let rig = Rig {
-        camera_rate_hz: 100.0,
-        imu_rate_hz: 200.0,
-        accelerometer: true,
-    };
+    let rig = proof_rig();
     let grid = carve_diagnose::channels::grid(0.05, DURATION);
     let sim = Simulator::new(base, &path, grid, ObserveOptions::default(), rig);
     let c0 = carve_bed::bed_counts();

@@ -8,7 +8,7 @@ mod common;
 
 use glam::DVec3;
 
-use carve_diagnose::channels::{grid, observe_run, Measurement, ObserveOptions, Rig};
+use carve_diagnose::channels::{grid, observe_run, Measurement, ObserveOptions};
 use carve_diagnose::{Channel, Effect};
 use common::*;
 
@@ -22,11 +22,7 @@ fn camera_effects_leave_the_sensor_channels_untouched() {
     write(&s, &path);
     let mut prep = carve_scenario::prepare_file(&path).unwrap();
     let result = carve_harness::synth::run_prepared(&mut prep).unwrap();
-    let rig = Rig {
-        camera_rate_hz: 100.0,
-        imu_rate_hz: 200.0,
-        accelerometer: true,
-    };
+    let rig = proof_rig();
     let opts = ObserveOptions::default();
     let g = grid(opts.grid_step_s, 0.4);
     let gravity = prep.config.gravity;

@@ -54,7 +54,13 @@ pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Res
         path: path.to_path_buf(),
         line: e.span.start.line,
         col: e.span.start.col,
-        message: e.code.to_string(),
+        message: match e.code {
+            // The parser's own words do not say what an optional field looks like.
+            ron::Error::ExpectedOption => {
+                "Expected option: an optional field is written `Some(value)`, or `None`".into()
+            }
+            code => code.to_string(),
+        },
     })
 }
 
@@ -233,6 +239,21 @@ mod tests {
             "{e}"
         );
         assert_eq!(e.source.kind(), io::ErrorKind::NotFound);
+    }
+
+    #[cfg(feature = "ron")]
+    #[test]
+    fn an_optional_field_without_some_says_how_to_write_it() {
+        #[derive(serde::Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct T {
+            a: Option<f64>,
+        }
+        let p = Path::new("/x/s.ron");
+        let e = parse_ron::<T>("(\n  a: 1.0,\n)", p).unwrap_err();
+        assert_eq!(e.line, 2, "{e:?}");
+        assert!(e.message.contains("`Some(value)`"), "{}", e.message);
+        assert!(parse_ron::<T>("(a: Some(1.0))", p).is_ok());
     }
 
     #[cfg(feature = "ron")]

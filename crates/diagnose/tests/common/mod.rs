@@ -74,6 +74,16 @@ pub fn case(
     (base_path, set)
 }
 
+/// The rig of the proof sets: the camera at 100 Hz, the motion sensor at 200 Hz with
+/// its accelerometer.
+pub fn proof_rig() -> carve_diagnose::channels::Rig {
+    carve_diagnose::channels::Rig {
+        camera_rate_hz: 100.0,
+        imu_rate_hz: 200.0,
+        accelerometer: true,
+    }
+}
+
 /// Runs diagnose with default options (or the given effects).
 pub fn diagnose(base: &Path, set: &Path, effects: Option<&[Effect]>) -> Diagnosis {
     let mut opts = Options::new(base, set);
