@@ -24,7 +24,8 @@ pub const USAGE: &str = "usage: cargo xtask bed-study [--quick] [--readings A,B,
           --readings  a comma-separated subset of the readings (default all):
                       monolayer, poured, poured-rough, strip, strip-rough,
                       poured-rough-roll-milli, poured-rough-roll-free, poured-rough-calibrated,
-                      strip-rough-calibrated
+                      strip-rough-calibrated, poured-rough-calibrated-ride-table2 (the
+                      calibrated packing ridden with Table 2's friction)
           --packing   only settle (or load) each reading's bed and print its first-layer
                       cover, share above the first layer and depth; no board runs
           --seeds     the pour's seeds (default 1): each poured or strip reading is run on a
@@ -49,6 +50,11 @@ enum Friction {
     /// The friction of the material `cargo xtask calibrate` wrote
     /// (scenarios/calibrated/snow.ron), with the bed's law.
     Calibrated,
+    /// Settled with the calibrated friction, ridden with Table 2's (the bed's
+    /// `ride_friction`): the calibrated packing, Table 2's friction under the board,
+    /// so that the friction's share of the difference between the two readings shows
+    /// apart from the packing's.
+    CalibratedRideTable2,
 }
 
 /// One reading of the bed.
@@ -117,6 +123,13 @@ fn readings() -> Vec<Reading> {
             Calibrated,
         ),
         r("strip-rough-calibrated", strip, rough, Literal, Calibrated),
+        r(
+            "poured-rough-calibrated-ride-table2",
+            poured,
+            rough,
+            Literal,
+            CalibratedRideTable2,
+        ),
     ]
 }
 
@@ -350,7 +363,7 @@ fn scenario_for(
         bed.particle_contact.mu_static = 0.12;
         bed.particle_contact.mu_dynamic = 0.12;
     }
-    if let Friction::Calibrated = reading.friction {
+    if let Friction::Calibrated | Friction::CalibratedRideTable2 = reading.friction {
         // The calibrated friction with the bed's own law: the material file's law (the
         // spring-only cap) would let particles spin up (docs/dem-bed.md), and its angle
         // of repose under the total cap is within the seed spread (docs/calibration.md).
@@ -359,6 +372,13 @@ fn scenario_for(
         bed.particle_contact.mu_static = m.mu_static;
         bed.particle_contact.mu_dynamic = m.mu_dynamic;
         *material = None;
+    }
+    if let Friction::CalibratedRideTable2 = reading.friction {
+        bed.ride_friction = Some(carve_bed::RideFriction {
+            mu_static: Some(0.12),
+            mu_dynamic: Some(0.12),
+            ..Default::default()
+        });
     }
     if !matches!(reading.layout, Layout::HexMonolayer) {
         // A poured bed compacts for a second or two (particles above the first layer's
