@@ -1017,7 +1017,7 @@ pub fn diagnose_boards(
 }
 
 /// Writes report.json and report.md of a several-board diagnosis into `dir` (created),
-/// and refitted-<board>.ron per board when missing physics was found; returns the
+/// and `refitted-<board>.ron` per board when missing physics was found; returns the
 /// files written.
 pub fn write_boards_outputs(
     d: &BoardsDiagnosis,
