@@ -185,6 +185,16 @@ fn a_chaotic_bed_is_said_to_be_beyond_the_fit_not_outside_the_catalogue() {
                 "{}",
                 d.verdict_text
             );
+            // report.md carries the check as a table, report.json as `smoothness`.
+            let md = carve_diagnose::report::markdown(&d);
+            assert!(md.contains("## Are the candidates' runs smooth?"), "{md}");
+            assert!(
+                md.contains("| particle_friction |") && md.contains("| no |"),
+                "{md}"
+            );
+            let json = serde_json::to_value(&d).unwrap();
+            assert_eq!(json["smoothness"][0]["effect"], "particle_friction");
+            assert_eq!(json["smoothness"][0]["smooth"], false);
         }
         v => panic!("verdict {v:?}: {}", d.verdict_text),
     }
