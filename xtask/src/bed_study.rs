@@ -359,9 +359,10 @@ fn scenario_for(
         Rolling::Milli => bed.particle_contact.mu_roll *= 1e-3,
         Rolling::Free => bed.law.rolling = RollingModel::None,
     }
+    let table2 = carve_bed::SnowMaterial::table2();
     if let Friction::Table2 = reading.friction {
-        bed.particle_contact.mu_static = 0.12;
-        bed.particle_contact.mu_dynamic = 0.12;
+        bed.particle_contact.mu_static = table2.mu_static;
+        bed.particle_contact.mu_dynamic = table2.mu_dynamic;
     }
     if let Friction::Calibrated | Friction::CalibratedRideTable2 = reading.friction {
         // The calibrated friction with the bed's own law: the material file's law (the
@@ -375,8 +376,8 @@ fn scenario_for(
     }
     if let Friction::CalibratedRideTable2 = reading.friction {
         bed.ride_friction = Some(carve_bed::RideFriction {
-            mu_static: Some(0.12),
-            mu_dynamic: Some(0.12),
+            mu_static: Some(table2.mu_static),
+            mu_dynamic: Some(table2.mu_dynamic),
             ..Default::default()
         });
     }

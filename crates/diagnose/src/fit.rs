@@ -155,11 +155,7 @@ impl<'a> Problem<'a> {
         f0: &[f64],
     ) -> Result<Vec<Vec<f64>>, DiagnoseError> {
         let step = |i: usize, sign: f64| -> (Setting, f64) {
-            let p = self.param(effects[i]);
-            let mut h = sign * 0.25 * p.scale;
-            if theta[i] + h > p.hi || theta[i] + h < p.lo {
-                h = -h;
-            }
+            let h = self.fd_step(effects[i], theta[i], sign);
             let mut s: Setting = effects.iter().copied().zip(theta.iter().copied()).collect();
             s[i].1 += h;
             (s, h)
@@ -191,6 +187,18 @@ impl<'a> Problem<'a> {
         Ok(cols)
     }
 
+    /// The finite-difference step of `e` at `theta`: a quarter of its scale, in the
+    /// direction of `sign`, turned round where it would leave the bounds.
+    fn fd_step(&self, e: Effect, theta: f64, sign: f64) -> f64 {
+        let p = self.param(e);
+        let h = sign * 0.25 * p.scale;
+        if theta + h > p.hi || theta + h < p.lo {
+            -h
+        } else {
+            h
+        }
+    }
+
     /// How smooth each effect's response is at the base (θ = 0), given its sensitivity
     /// column `cols[i]` of [`Problem::jacobian`] and the base run flattened, `f0`: one
     /// more run per effect, on the other side of the base from the column's step (or
@@ -210,10 +218,7 @@ impl<'a> Problem<'a> {
         let mut picked = Vec::new();
         for (&e, col) in effects.iter().zip(cols) {
             let p = self.param(e);
-            let mut h = 0.25 * p.scale;
-            if h > p.hi || h < p.lo {
-                h = -h;
-            }
+            let h = self.fd_step(e, 0.0, 1.0);
             let second = if (p.lo..=p.hi).contains(&-h) {
                 -h
             } else {

@@ -481,8 +481,7 @@ pub fn diagnose(
         progress(
             "diagnose: nothing explains the gap; checking that the candidates' runs are smooth",
         );
-        let cols: Vec<Vec<f64>> = identifiable.iter().map(|&i| j0[i].clone()).collect();
-        diag.smoothness = problem.smoothness(&id_effects, &cols, &f0)?;
+        diag.smoothness = problem.smoothness(&id_effects, &id_cols, &f0)?;
     }
     diag.simulations = sim.runs();
     diag.simulated = sim.simulated();
@@ -540,37 +539,8 @@ pub fn diagnose(
                 best_words.unwrap_or_else(|| "no candidate is identifiable here".into());
             if mismatch {
                 diag.verdict = Verdict::Unexplained;
-                let rough: Vec<&fit::Smoothness> =
-                    diag.smoothness.iter().filter(|s| !s.smooth).collect();
-                let where_words = if rough.is_empty() {
-                    "The missing physics lies outside the catalogue.".to_string()
-                } else {
-                    format!(
-                        "The fit could not follow {}: {} (a second run on the other side \
-                         of the base departs from the sensitivity's straight line by {}), \
-                         so the runs are chaotic at the fit's step, and one nominal run \
-                         cannot resolve {}. The missing physics may still be among them; \
-                         it is not shown to lie outside the catalogue. A fit of such a \
-                         model needs its runs averaged over the trials' scatter, as the \
-                         trials are.",
-                        if rough.len() == 1 {
-                            "one candidate"
-                        } else {
-                            "these candidates"
-                        },
-                        rough
-                            .iter()
-                            .map(|s| s.effect.key())
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                        rough
-                            .iter()
-                            .map(|s| format!("{:.2}", s.departure))
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                        if rough.len() == 1 { "it" } else { "them" },
-                    )
-                };
+                let where_words = beyond_the_fit_words(&diag.smoothness)
+                    .unwrap_or_else(|| "The missing physics lies outside the catalogue.".into());
                 diag.verdict_text = format!(
                     "Unexplained mismatch: the base scenario departs from the recordings \
                      beyond their scatter (held-out loss {base_mean:.3}; about 1 is within \
@@ -628,6 +598,32 @@ pub fn diagnose(
         diag.verdict_text, diag.simulations
     ));
     Ok(diag)
+}
+
+/// The verdict's words for candidates whose runs are not smooth at the fit's step
+/// ([`fit::Problem::smoothness`]), or `None` when every checked one is.
+fn beyond_the_fit_words(smoothness: &[fit::Smoothness]) -> Option<String> {
+    let rough: Vec<&fit::Smoothness> = smoothness.iter().filter(|s| !s.smooth).collect();
+    if rough.is_empty() {
+        return None;
+    }
+    let join = |f: &dyn Fn(&fit::Smoothness) -> String| {
+        rough.iter().map(|s| f(s)).collect::<Vec<_>>().join(", ")
+    };
+    let (which, pronoun) = if rough.len() == 1 {
+        ("one candidate", "it")
+    } else {
+        ("these candidates", "them")
+    };
+    Some(format!(
+        "The fit could not follow {which}: {} (a second run on the other side of the base \
+         departs from the sensitivity's straight line by {}), so the runs are chaotic at \
+         the fit's step, and one nominal run cannot resolve {pronoun}. The missing physics \
+         may still be among them; it is not shown to lie outside the catalogue. A fit of \
+         such a model needs its runs averaged over the trials' scatter, as the trials are.",
+        join(&|s| s.effect.key().to_string()),
+        join(&|s| format!("{:.2}", s.departure)),
+    ))
 }
 
 /// The effects a diagnosis of a `model` scenario considers: the options' list, less the
