@@ -514,8 +514,38 @@ fn dem_quick_state_size_and_write_time() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Run by hand (`cargo test -p carve --test run_resume -- --ignored --nocapture`; about
-/// a minute alone, two DEM runs of 0.805 s): the reduced DEM bed run past the 0.8 s
+/// The reduced DEM scenario on a coarser bed for a run past the 0.8 s report step: the
+/// same 0.4 × 1.4 m slope with 10 mm particles instead of 7 mm (1,550 instead of 3,155,
+/// the same cover), a 20 mm contact mesh and a step of 2e-5 s (the particle–particle
+/// limit grows with √m): a 0.805 s run in a third of the time. Its bed is settled in
+/// `dir`.
+fn coarse_dem(dir: &Path, duration: &str) -> PathBuf {
+    let p = short_dem(dir, duration);
+    let mut text = std::fs::read_to_string(&p).unwrap();
+    for (from, to) in [
+        ("particles: 3155", "particles: 1550"),
+        ("radius_m: 0.007", "radius_m: 0.01"),
+        ("mass_kg: 0.00011", "mass_kg: 0.000321"),
+        ("contact_mesh_m: 0.01", "contact_mesh_m: 0.02"),
+        ("time_step_s: 1e-5", "time_step_s: 2e-5"),
+    ] {
+        assert!(text.contains(from), "{from} not in the quick DEM scenario");
+        text = text.replace(from, to);
+    }
+    let beds = dir.join("beds");
+    text = text.replace(
+        "settle_max_s: 4.0,",
+        &format!(
+            "settle_max_s: 4.0,\n            cache_dir: {:?},",
+            beds.display().to_string()
+        ),
+    );
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Run by hand (`cargo test -p carve --test run_resume -- --ignored --nocapture`; two
+/// DEM runs of 0.805 s on the coarser reduced bed): the DEM bed run past the 0.8 s
 /// report step, stopped before it and after it and resumed each time, writes the
 /// uninterrupted run's files byte for byte (the `*_at_0_8` values of summary.json come
 /// from the sample saved in the checkpoint).
@@ -523,17 +553,18 @@ fn dem_quick_state_size_and_write_time() {
 #[ignore]
 fn dem_run_resumed_past_the_report_step_is_byte_identical() {
     let dir = temp("dem-report");
-    let scenario = short_dem(&dir, "0.805");
+    let scenario = coarse_dem(&dir, "0.805");
     let whole = dir.join("whole");
     ok(&carve(&scenario, &whole, &["--checkpoint-every", "0"]));
     let text = std::fs::read_to_string(whole.join("summary.json")).unwrap();
     assert!(!text.contains("\"x_at_0_8_m\": null"), "{text}");
     let parts = dir.join("parts");
-    ok(&carve(&scenario, &parts, &["--stop-after-steps", "40000"]));
+    // Steps of 2e-5 s: stopped at 0.4 s, then at 0.802 s.
+    ok(&carve(&scenario, &parts, &["--stop-after-steps", "20000"]));
     ok(&carve(
         &scenario,
         &parts,
-        &["--resume", "--stop-after-steps", "80200"],
+        &["--resume", "--stop-after-steps", "40100"],
     ));
     ok(&carve(&scenario, &parts, &["--resume"]));
     assert_same_outputs(&whole, &parts, "stopped before and after 0.8 s, resumed");
