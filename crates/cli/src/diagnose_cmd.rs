@@ -55,6 +55,15 @@ pub struct DiagnoseArgs {
     /// Simulate every forward run, reading and writing no run cache.
     #[arg(long)]
     pub no_run_cache: bool,
+    /// Average every model run over N runs from seeded draws of the trials' release
+    /// scatter (the same draws for every setting), for a model whose single runs are
+    /// chaotic in its parameters (a poured DEM bed: `docs/diagnosis.md`, "Ensemble
+    /// runs"). Costs N times the runs. 0: one nominal run per setting.
+    #[arg(long, default_value_t = 0)]
+    pub ensemble: usize,
+    /// Seed of the ensemble's draws.
+    #[arg(long, default_value_t = carve_harness::ensemble::EnsembleOptions::default().seed)]
+    pub ensemble_seed: u64,
 }
 
 /// What can go wrong in `carve diagnose`.
@@ -103,6 +112,8 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
     opts.alpha = args.alpha;
     opts.observe.align_z = args.align_z;
     opts.run_cache = (!args.no_run_cache).then(|| args.run_cache.clone());
+    opts.ensemble_runs = args.ensemble;
+    opts.ensemble_seed = args.ensemble_seed;
     crate::output::check(&args.out, args.force)?;
     let started = Instant::now();
     if args.scenario.len() > 1 {
@@ -114,6 +125,9 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
     let head = match d.verdict {
         Verdict::MissingPhysics => "missing physics found",
         Verdict::None => "no significant missing physics",
+        Verdict::Unexplained if d.smoothness.iter().any(|m| !m.smooth) => {
+            "unexplained mismatch: beyond the fit (chaotic runs)"
+        }
         Verdict::Unexplained => "unexplained mismatch: outside the catalogue",
         Verdict::NotJudged => "not judged",
     };

@@ -293,8 +293,9 @@ impl Stack {
     }
 
     /// Forward-difference sensitivities of the terms at θ (runs of the columns in
-    /// parallel), a quarter of each parameter's scale, inward at a bound; a column
-    /// whose step fails both ways is zero.
+    /// parallel), a quarter of each parameter's scale (the whole scale for an
+    /// ensemble: `Simulator::step_fraction`), inward at a bound; a column whose step
+    /// fails both ways is zero.
     fn jacobian(
         &self,
         terms: &[BoardTerm],
@@ -305,7 +306,7 @@ impl Stack {
             .into_par_iter()
             .map(|i| {
                 let p = self.param(terms[i].effect);
-                let mut h = 0.25 * p.scale;
+                let mut h = self.boards[0].sim.step_fraction() * p.scale;
                 if theta[i] + h > p.hi {
                     h = -h;
                 }
@@ -554,6 +555,7 @@ fn load_boards(
             &set.meta,
             with_accel,
             opts.run_cache.as_deref(),
+            crate::sim::ensemble_draws(&set, opts.ensemble_runs, opts.ensemble_seed)?,
         );
         let baseline = sim.eval(&[])?;
         let ids: Vec<String> = set.trials.iter().map(|t| t.id.clone()).collect();

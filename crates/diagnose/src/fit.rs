@@ -146,8 +146,9 @@ impl<'a> Problem<'a> {
     }
 
     /// Sensitivity columns of `effects` at `theta` (flattened run at θ given as `f0`):
-    /// forward differences with a quarter of each parameter's scale, stepping inward at
-    /// the upper bound.
+    /// forward differences with a quarter of each parameter's scale (its whole scale
+    /// for an ensemble: [`Simulator::step_fraction`]), stepping inward at the upper
+    /// bound.
     pub fn jacobian(
         &self,
         effects: &[Effect],
@@ -187,11 +188,12 @@ impl<'a> Problem<'a> {
         Ok(cols)
     }
 
-    /// The finite-difference step of `e` at `theta`: a quarter of its scale, in the
-    /// direction of `sign`, turned round where it would leave the bounds.
+    /// The finite-difference step of `e` at `theta`: a quarter of its scale (the whole
+    /// scale for an ensemble), in the direction of `sign`, turned round where it would
+    /// leave the bounds.
     fn fd_step(&self, e: Effect, theta: f64, sign: f64) -> f64 {
         let p = self.param(e);
-        let h = sign * 0.25 * p.scale;
+        let h = sign * self.sim.step_fraction() * p.scale;
         if theta + h > p.hi || theta + h < p.lo {
             -h
         } else {
@@ -340,6 +342,45 @@ impl<'a> Problem<'a> {
             thetas.push(th);
         }
         HeldOut { thetas, losses }
+    }
+
+    /// The standard error the ensemble's own noise gives a refit's parameters, zero
+    /// without an ensemble: a jackknife over the ensemble's member runs at the refit.
+    /// For each member k the mean of the others is refitted, linearised about the
+    /// optimum as the held-out trials are, and the spread of those refits is the
+    /// jackknife's, √((N−1)/N Σ(θ₋ₖ − θ̄)²). (A member run that cannot be read back
+    /// leaves it zero.)
+    pub fn ensemble_se(&self, r: &Refined) -> Vec<f64> {
+        let zeros = vec![0.0; r.theta.len()];
+        let setting: Setting = r
+            .effects
+            .iter()
+            .copied()
+            .zip(r.theta.iter().copied())
+            .collect();
+        let members = match self.sim.members_of(&setting) {
+            Ok(m) if m.len() >= 2 => m,
+            _ => return zeros,
+        };
+        let cols: Vec<&[f64]> = r.jac.iter().map(|c| c.as_slice()).collect();
+        let thetas: Vec<Vec<f64>> = (0..members.len())
+            .map(|k| {
+                let others: Vec<&Series> = members
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != k)
+                    .map(|(_, m)| m.as_ref())
+                    .collect();
+                let f = self.flat(&crate::sim::mean_series(&others));
+                let res: Vec<f64> = f.iter().zip(&r.flat).map(|(a, b)| a - b).collect();
+                lstsq(&cols, &res, 1e-9).unwrap_or_else(|| zeros.clone())
+            })
+            .collect();
+        HeldOut {
+            thetas,
+            losses: Vec::new(),
+        }
+        .jackknife_se()
     }
 
     /// Held-out losses of the baseline (nothing fitted).

@@ -159,6 +159,7 @@ pub fn diagnose(
         &set.meta,
         with_accel,
         opts.run_cache.as_deref(),
+        sim::ensemble_draws(&set, opts.ensemble_runs, opts.ensemble_seed)?,
     );
     let baseline = sim.eval(&[])?;
     let data = Data::new(
@@ -477,10 +478,22 @@ pub fn diagnose(
     // fitted from one nominal run, whichever candidate is the truth.
     let departs = diag.located.iter().any(|l| l.first_exit_s.is_some());
     let mismatch = base_mean > opts.mismatch_loss && departs;
-    if mismatch && !diag.candidates.first().is_some_and(|c| c.significant) {
-        progress(
-            "diagnose: nothing explains the gap; checking that the candidates' runs are smooth",
-        );
+    // And when the answer leaves a residual beyond the scatter: a chaotic candidate's
+    // refit to one nominal run can land anywhere (a poured bed's board friction, truth
+    // +0.04, was fitted at +0.006 with a residual loss of 22), so the residual is then
+    // not evidence of physics outside the catalogue, and the value is not to be trusted.
+    // (With an ensemble the residual has its own words, and the check is not run.)
+    let residual = sim.members() == 1
+        && diag
+            .candidates
+            .first()
+            .is_some_and(|c| c.significant && c.heldout_loss > opts.mismatch_loss);
+    if (mismatch && !diag.candidates.first().is_some_and(|c| c.significant)) || residual {
+        progress(if residual {
+            "diagnose: the answer leaves a residual; checking that the candidates' runs are smooth"
+        } else {
+            "diagnose: nothing explains the gap; checking that the candidates' runs are smooth"
+        });
         diag.smoothness = problem.smoothness(&id_effects, &id_cols, &f0)?;
     }
     diag.simulations = sim.runs();
@@ -492,13 +505,40 @@ pub fn diagnose(
         Some(best) if best.significant => {
             diag.verdict = Verdict::MissingPhysics;
             diag.verdict_text = found_words(best, base_mean, &diag.channels);
-            if best.heldout_loss > opts.mismatch_loss {
+            let members = sim.members();
+            if best.heldout_loss > opts.mismatch_loss && members > 1 {
+                diag.residual_mismatch = true;
+                diag.verdict_text.push_str(&format!(
+                    " After the refit the held-out loss is still {:.3}, beyond the \
+                     recordings' scatter (about 1), but with an ensemble that is not shown to \
+                     be missing physics: each setting's mean of {members} runs carries its \
+                     members' chaos, and the right model's held-out loss scatters with it \
+                     (docs/diagnosis.md, \"Ensemble runs\"); a larger ensemble tells.",
+                    best.heldout_loss
+                ));
+            } else if let Some(words) = beyond_the_fit_words(&diag.smoothness, members)
+                .filter(|_| best.heldout_loss > opts.mismatch_loss)
+            {
+                diag.residual_mismatch = true;
+                diag.verdict_text.push_str(&format!(
+                    " After the refit the held-out loss is still {:.3}, beyond the \
+                     recordings' scatter (about 1), and the fitted value is not to be \
+                     trusted. {words}",
+                    best.heldout_loss
+                ));
+            } else if best.heldout_loss > opts.mismatch_loss {
                 diag.residual_mismatch = true;
                 diag.verdict_text.push_str(&format!(
                     " It explains only part of the gap: after the refit the held-out loss is \
                      still {:.3}, beyond the recordings' scatter (about 1); more physics is \
                      missing, outside the catalogue.",
                     best.heldout_loss
+                ));
+            }
+            if members > 1 {
+                diag.verdict_text.push_str(&format!(
+                    " The uncertainty holds the trials' scatter and the ensemble's own \
+                     noise (a jackknife over its {members} runs at the refit)."
                 ));
             }
             let mut s = sim.scenario(
@@ -539,7 +579,7 @@ pub fn diagnose(
                 best_words.unwrap_or_else(|| "no candidate is identifiable here".into());
             if mismatch {
                 diag.verdict = Verdict::Unexplained;
-                let where_words = beyond_the_fit_words(&diag.smoothness)
+                let where_words = beyond_the_fit_words(&diag.smoothness, sim.members())
                     .unwrap_or_else(|| "The missing physics lies outside the catalogue.".into());
                 diag.verdict_text = format!(
                     "Unexplained mismatch: the base scenario departs from the recordings \
@@ -601,8 +641,9 @@ pub fn diagnose(
 }
 
 /// The verdict's words for candidates whose runs are not smooth at the fit's step
-/// ([`fit::Problem::smoothness`]), or `None` when every checked one is.
-fn beyond_the_fit_words(smoothness: &[fit::Smoothness]) -> Option<String> {
+/// ([`fit::Problem::smoothness`]), or `None` when every checked one is; `members` is
+/// the number of runs averaged per setting (1: nominal runs).
+fn beyond_the_fit_words(smoothness: &[fit::Smoothness], members: usize) -> Option<String> {
     let rough: Vec<&fit::Smoothness> = smoothness.iter().filter(|s| !s.smooth).collect();
     if rough.is_empty() {
         return None;
@@ -615,12 +656,24 @@ fn beyond_the_fit_words(smoothness: &[fit::Smoothness]) -> Option<String> {
     } else {
         ("these candidates", "them")
     };
+    let (runs, remedy) = if members > 1 {
+        (
+            format!("the mean of {members} runs per setting"),
+            "A larger ensemble (--ensemble) averages the chaos further; a response with a \
+             threshold (a bed that holds, then gives way) is not followed by any ensemble.",
+        )
+    } else {
+        (
+            "one nominal run".to_string(),
+            "A fit of such a model needs its runs averaged over the trials' release \
+             scatter, as the trials are: diagnose with an ensemble (--ensemble N).",
+        )
+    };
     Some(format!(
-        "The fit could not follow {which}: {} (a second run on the other side of the base \
-         departs from the sensitivity's straight line by {}), so the runs are chaotic at \
-         the fit's step, and one nominal run cannot resolve {pronoun}. The missing physics \
-         may still be among them; it is not shown to lie outside the catalogue. A fit of \
-         such a model needs its runs averaged over the trials' scatter, as the trials are.",
+        "The fit could not follow {which}: {} (a second setting on the other side of the \
+         base departs from the sensitivity's straight line by {}), so the runs are chaotic \
+         at the fit's step, and {runs} cannot resolve {pronoun}. The missing physics may \
+         still be among them; it is not shown to lie outside the catalogue. {remedy}",
         join(&|s| s.effect.key().to_string()),
         join(&|s| format!("{:.2}", s.departure)),
     ))

@@ -55,6 +55,17 @@ pub struct Options {
     /// are reused from it and new ones stored. Default `None` (no cache) in the
     /// library; `carve diagnose` uses `.carve/runs` unless `--no-run-cache` is given.
     pub run_cache: Option<PathBuf>,
+    /// Runs averaged per setting: each model run is the mean of this many runs from
+    /// seeded draws of the trials' release scatter, the same draws for every setting
+    /// (`docs/diagnosis.md`, "Ensemble runs"); the sensitivities then step each
+    /// parameter by its whole typical size. For a bed whose single runs are chaotic in
+    /// its parameters (a poured DEM bed). Default 0: one nominal run per setting, as for
+    /// a smooth model. At most [`Options::MAX_ENSEMBLE`].
+    pub ensemble_runs: usize,
+    /// Seed of the ensemble's draws (one SplitMix64/Box–Muller stream, as `carve
+    /// synth`'s; the next seed when a synthetic set was made with this one). Default
+    /// 0x5eed_e25e, `carve validate`'s ensemble seed.
+    pub ensemble_seed: u64,
 }
 
 impl Options {
@@ -81,8 +92,13 @@ impl Options {
             pairs_from_top: 3,
             max_effects: 3,
             run_cache: None,
+            ensemble_runs: 0,
+            ensemble_seed: carve_harness::ensemble::EnsembleOptions::default().seed,
         }
     }
+
+    /// Largest ensemble accepted: runs per setting.
+    pub const MAX_ENSEMBLE: usize = 256;
 
     pub(crate) fn check(&self) -> Result<(), DiagnoseError> {
         let bad = |name, value: f64, valid: &str| {
@@ -107,6 +123,16 @@ impl Options {
         }
         if !(self.mismatch_loss.is_finite() && self.mismatch_loss >= 1.0) {
             return bad("mismatch_loss", self.mismatch_loss, "at least 1, finite");
+        }
+        if self.ensemble_runs == 1 || self.ensemble_runs > Self::MAX_ENSEMBLE {
+            return bad(
+                "ensemble_runs",
+                self.ensemble_runs as f64,
+                &format!(
+                    "0 (one nominal run per setting) or 2 to {} runs per setting",
+                    Self::MAX_ENSEMBLE
+                ),
+            );
         }
         if self.effects.is_empty() {
             return Err(DiagnoseError::Option {

@@ -41,12 +41,16 @@ pub struct ParamValue {
     pub name: &'static str,
     /// The fitted change θ from the base scenario.
     pub change: f64,
-    /// Its standard error: the jackknife's over trials, inflated by √max(1, L) with L
-    /// the candidate's mean held-out loss (a misfit beyond the trials' scatter widens
-    /// it).
+    /// Its standard error: the jackknife's over trials, with an ensemble the
+    /// ensemble's own noise added in quadrature, inflated by √max(1, L) with L the
+    /// candidate's mean held-out loss (a misfit beyond the trials' scatter widens it).
     pub change_se: f64,
     /// The jackknife standard error over trials before the inflation.
     pub change_se_jackknife: f64,
+    /// With an ensemble, the standard error the ensemble's own noise gives the refit:
+    /// a jackknife over its member runs at the refit (`fit::Problem::ensemble_se`);
+    /// 0 without one.
+    pub change_se_ensemble: f64,
     /// Unit of the change.
     pub unit: &'static str,
     /// The scenario field the refit sets.

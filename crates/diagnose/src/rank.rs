@@ -40,12 +40,19 @@ impl Scorer<'_> {
     pub fn candidate(&self, r: Refined) -> Candidate {
         let ho = self.problem.held_out(&r);
         let se_jack = ho.jackknife_se();
+        // An ensemble's mean carries its members' noise, which the trials' jackknife
+        // does not see: added in quadrature.
+        let se_ens = self.problem.ensemble_se(&r);
         let mean = ho.losses.iter().sum::<f64>() / self.base_losses.len() as f64;
         // The jackknife sees only the trials' scatter; a refit that leaves a held-out
         // loss L above the scatter's (about 1) misfits by a model-form error the
         // scatter does not cover: the standard errors are inflated by √max(1, L).
         let inflation = mean.max(1.0).sqrt();
-        let se: Vec<f64> = se_jack.iter().map(|s| s * inflation).collect();
+        let se: Vec<f64> = se_jack
+            .iter()
+            .zip(&se_ens)
+            .map(|(j, e)| (j * j + e * e).sqrt() * inflation)
+            .collect();
         let k = r.effects.len() as f64;
         let p_value = paired_p(&self.base_losses, &ho.losses);
         let improvement = if self.base_mean > 0.0 {
@@ -57,8 +64,8 @@ impl Scorer<'_> {
             .effects
             .iter()
             .zip(&r.theta)
-            .zip(se.iter().zip(&se_jack))
-            .map(|((&e, &th), (&se, &se_jack))| {
+            .zip(se.iter().zip(se_jack.iter().zip(&se_ens)))
+            .map(|((&e, &th), (&se, (&se_jack, &se_ens)))| {
                 let p = e.param(ModelKind::of(self.base));
                 let (field, value, field_unit) = e.physical(self.base, th);
                 // H = 1/softness: s.e.(H) = s.e.(softness) H².
@@ -73,6 +80,7 @@ impl Scorer<'_> {
                     change: th,
                     change_se: se,
                     change_se_jackknife: se_jack,
+                    change_se_ensemble: se_ens,
                     unit: p.unit,
                     field,
                     value,

@@ -59,6 +59,15 @@ pub fn markdown(d: &Diagnosis) -> String {
     if d.options.observe.align_z {
         let _ = writeln!(s, "{}\n", ALIGN_Z_WORDS);
     }
+    if d.options.ensemble_runs > 1 {
+        let _ = writeln!(
+            s,
+            "Every model run is the mean of {} runs from seeded draws of the trials' \
+             release scatter (seed {:#x}), the same draws for every setting; the \
+             sensitivities step each parameter by its whole typical size.\n",
+            d.options.ensemble_runs, d.options.ensemble_seed
+        );
+    }
     let _ = writeln!(s, "## Verdict\n\n{}\n", d.verdict_text);
     if !d.located.is_empty() {
         let _ = writeln!(s, "## Where the base scenario leaves the recordings\n");
@@ -102,7 +111,7 @@ pub fn markdown(d: &Diagnosis) -> String {
         );
         let _ = writeln!(
             s,
-            "| rank | candidate | parameters (± s.e.: jackknife × √max(1, held-out loss)) | score | held-out loss | p | removes | RMSE before → after | confounded with |"
+            "| rank | candidate | parameters (± s.e.: jackknife over trials, an ensemble's own noise added, × √max(1, held-out loss)) | score | held-out loss | p | removes | RMSE before → after | confounded with |"
         );
         let _ = writeln!(s, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
         for (i, c) in d.candidates.iter().enumerate() {

@@ -1,6 +1,12 @@
 //! Forward simulations of the base scenario with candidate effects switched on, seen
 //! through the same observation pipeline as the recordings; memoised, and run in
 //! parallel where several are needed at once.
+//!
+//! A setting's model run is one nominal run, or, with an ensemble
+//! ([`Simulator::with_ensemble`]), the mean of runs from the same seeded draws of the
+//! release scatter for every setting: on a bed whose single runs are chaotic in a
+//! parameter, the mean follows the parameter where one run does not
+//! (`docs/diagnosis.md`, "Ensemble runs").
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -36,7 +42,22 @@ pub struct Simulator {
     /// The part of every run's disk-cache key that does not depend on the setting.
     disk_key: String,
     from_disk: AtomicUsize,
+    /// The release draws of an ensemble, the same for every setting; empty: one nominal
+    /// run per setting.
+    draws: Vec<Draw>,
+    /// An ensemble's member runs by (setting, draw), kept for the uncertainty
+    /// ([`Simulator::members_of`]).
+    member_memo: Mutex<MemberMemo>,
 }
+
+/// Member runs by (setting, draw index).
+type MemberMemo = HashMap<(Vec<(Effect, u64)>, usize), Arc<Series>>;
+
+/// The release scatter of one ensemble member: start offsets, heading and ballast
+/// angle, as `carve synth` draws them for a trial (`carve_harness::synth::Draw`; the
+/// sensor biases of a draw are not used: the diagnosis observes its runs without
+/// noise).
+pub type Draw = carve_harness::synth::Draw;
 
 impl Simulator {
     /// A simulator of `base` (loaded from `path`, against which its board path is
@@ -60,12 +81,45 @@ impl Simulator {
             disk: None,
             disk_key: String::new(),
             from_disk: AtomicUsize::new(0),
+            draws: Vec::new(),
+            member_memo: Mutex::new(HashMap::new()),
+        }
+    }
+
+    /// Makes every setting's model run the mean of one run per draw of `draws` (the
+    /// same draws for every setting, so that settings differ by their parameters, not
+    /// by their releases). Each member is a run of its own in the run cache, keyed with
+    /// its draw. An empty list keeps one nominal run per setting.
+    pub fn with_ensemble(mut self, draws: Vec<Draw>) -> Self {
+        self.draws = draws;
+        self
+    }
+
+    /// The ensemble's size: runs averaged per setting (1 without an ensemble).
+    pub fn members(&self) -> usize {
+        self.draws.len().max(1)
+    }
+
+    /// The fraction of each parameter's typical size by which the fit steps it for a
+    /// sensitivity: a quarter for nominal runs (smooth models, where a smaller step
+    /// only cuts the curvature's error); the whole size for an ensemble, whose mean
+    /// still carries the members' noise divided by √N, and a forward difference's
+    /// noise error falls as the step grows.
+    pub fn step_fraction(&self) -> f64 {
+        if self.draws.is_empty() {
+            0.25
+        } else {
+            1.0
         }
     }
 
     /// A simulator of `base` for a recording set whose metadata is `meta`: observed by
     /// the set's rig (its camera and motion-sensor rates; `accelerometer` when the set has
     /// those columns) on `grid`, with finished runs kept under `run_cache` when given.
+    ///
+    /// With `draws` (see [`ensemble_draws`]) every setting's model run is the mean of one
+    /// run per draw ([`Simulator::with_ensemble`]).
+    #[allow(clippy::too_many_arguments)]
     pub fn for_set(
         base: Scenario,
         path: &Path,
@@ -74,13 +128,14 @@ impl Simulator {
         meta: &carve_harness::recording::Metadata,
         accelerometer: bool,
         run_cache: Option<&Path>,
+        draws: Vec<Draw>,
     ) -> Self {
         let rig = Rig {
             camera_rate_hz: meta.camera_rate_hz,
             imu_rate_hz: meta.imu_rate_hz,
             accelerometer,
         };
-        let sim = Self::new(base, path, grid, opts, rig);
+        let sim = Self::new(base, path, grid, opts, rig).with_ensemble(draws);
         match run_cache {
             Some(dir) => sim.with_run_cache(dir),
             None => sim,
@@ -149,13 +204,71 @@ impl Simulator {
         meas
     }
 
-    /// One setting's run: from the disk cache when it holds it, else simulated (and
-    /// stored). `Err` carries the failure's words for a failed run.
-    fn run_cached(&self, setting: &[(Effect, f64)]) -> Result<Series, RunFailure> {
+    /// One setting's model run: its nominal run, or the mean of its ensemble's members.
+    fn run_setting(&self, setting: &[(Effect, f64)]) -> Result<Series, RunFailure> {
+        if self.draws.is_empty() {
+            return self.run_cached(setting, None);
+        }
+        let members = self.member_runs(setting)?;
+        let members: Vec<&Series> = members.iter().map(|m| m.as_ref()).collect();
+        Ok(mean_series(&members))
+    }
+
+    /// The ensemble's member runs of a setting, in draw order whatever the threads (run
+    /// in parallel; memoised).
+    fn member_runs(&self, setting: &[(Effect, f64)]) -> Result<Vec<Arc<Series>>, RunFailure> {
+        let key = Self::key(setting);
+        (0..self.draws.len())
+            .into_par_iter()
+            .map(|k| {
+                let mk = (key.clone(), k);
+                let known = self
+                    .member_memo
+                    .lock()
+                    .ok()
+                    .and_then(|m| m.get(&mk).cloned());
+                if let Some(m) = known {
+                    return Ok(m);
+                }
+                let m = Arc::new(self.run_cached(setting, Some(k))?);
+                if let Ok(mut memo) = self.member_memo.lock() {
+                    memo.insert(mk, m.clone());
+                }
+                Ok(m)
+            })
+            .collect()
+    }
+
+    /// The member runs of a setting's ensemble, in draw order (empty without an
+    /// ensemble): what the uncertainty of a refit reads to see the ensemble's own
+    /// noise. Members already run are not run again.
+    pub fn members_of(&self, setting: &[(Effect, f64)]) -> Result<Vec<Arc<Series>>, DiagnoseError> {
+        if self.draws.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.member_runs(setting).map_err(|f| match f {
+            RunFailure::Now(e) => e,
+            RunFailure::Cached(why) => DiagnoseError::Internal(why),
+        })
+    }
+
+    /// One run (the nominal one, or the ensemble's member `member`): from the disk
+    /// cache when it holds it, else simulated (and stored). `Err` carries the
+    /// failure's words for a failed run.
+    fn run_cached(
+        &self,
+        setting: &[(Effect, f64)],
+        member: Option<usize>,
+    ) -> Result<Series, RunFailure> {
+        let draw = member.map(|k| &self.draws[k]);
         let Some(disk) = &self.disk else {
-            return self.simulate(setting).map_err(RunFailure::Now);
+            return self.simulate(setting, draw).map_err(RunFailure::Now);
         };
-        let key = self.disk_key(setting);
+        let mut key = self.disk_key(setting);
+        if let Some(d) = draw {
+            // Written only for an ensemble's member, so that nominal runs keep their keys.
+            key.push_str(&format!("|draw {d:?}"));
+        }
         match disk.load(&key) {
             Some(Cached::Run(s)) => {
                 self.from_disk.fetch_add(1, Ordering::Relaxed);
@@ -168,7 +281,7 @@ impl Simulator {
             }
             _ => {}
         }
-        let out = self.simulate(setting);
+        let out = self.simulate(setting, draw);
         // Not being able to write the cache costs a re-run later, nothing else.
         let _ = match &out {
             Ok(s) => disk.store(&key, &Cached::Run(s.clone())),
@@ -189,7 +302,7 @@ impl Simulator {
 
     /// Number of distinct runs used so far: simulated now or taken from the run cache
     /// on disk (memoised repeats not counted), so a diagnosis reports the same number
-    /// whether its runs were cached or not.
+    /// whether its runs were cached or not. An ensemble's member is a run.
     pub fn runs(&self) -> usize {
         self.runs.load(Ordering::Relaxed) + self.from_disk.load(Ordering::Relaxed)
     }
@@ -227,7 +340,7 @@ impl Simulator {
         if let Some(Some(s)) = self.cache.lock().map_err(poisoned)?.get(&key) {
             return Ok(s.clone());
         }
-        let series = match self.run_cached(setting) {
+        let series = match self.run_setting(setting) {
             Ok(s) => Arc::new(s),
             Err(RunFailure::Now(e)) => return Err(e),
             Err(RunFailure::Cached(why)) => return Err(DiagnoseError::Internal(why)),
@@ -254,7 +367,7 @@ impl Simulator {
         if let Some(s) = self.cache.lock().map_err(poisoned)?.get(&key) {
             return Ok(s.clone());
         }
-        let out = match self.run_cached(setting) {
+        let out = match self.run_setting(setting) {
             Ok(s) => Some(Arc::new(s)),
             Err(failure) => {
                 let what: Vec<String> = setting
@@ -287,16 +400,23 @@ impl Simulator {
         f
     }
 
-    fn simulate(&self, setting: &[(Effect, f64)]) -> Result<Series, DiagnoseError> {
+    /// One run of a setting, with a member's release draw or at the nominal start.
+    fn simulate(
+        &self,
+        setting: &[(Effect, f64)],
+        draw: Option<&Draw>,
+    ) -> Result<Series, DiagnoseError> {
         let scenario = self.scenario(setting);
         let mut prepared = scenario.prepare(&self.path)?;
+        if let Some(d) = draw {
+            carve_harness::synth::apply_draw(&mut prepared, d)?;
+        }
         let result = carve_harness::synth::run_prepared(&mut prepared)?;
         self.runs.fetch_add(1, Ordering::Relaxed);
-        let meas = Self::measurement(setting);
         Ok(observe_run(
             &result,
             prepared.config.gravity,
-            &meas,
+            &Self::measurement(setting),
             &self.rig,
             &self.grid,
             &self.opts,
@@ -311,6 +431,51 @@ impl Simulator {
         settings: &[Setting],
     ) -> Result<Vec<Option<Arc<Series>>>, DiagnoseError> {
         settings.par_iter().map(|s| self.try_eval(s)).collect()
+    }
+}
+
+/// `runs` seeded draws of the release scatter of `set`'s trials, for an ensemble
+/// ([`Simulator::with_ensemble`]): the scatter `carve synth` documents in a synthetic
+/// set's provenance, else the defaults of a truth scenario's `scatter` section (the
+/// assumptions `carve validate`'s ensemble makes for a measured set,
+/// `carve_harness::ensemble::rig_for`). The stream is seeded with `seed`, or the next
+/// seed when a synthetic set was made with it, so that the model never repeats the
+/// trials' own releases. None for `runs` = 0.
+pub fn ensemble_draws(
+    set: &carve_harness::RecordingSet,
+    runs: usize,
+    seed: u64,
+) -> Result<Vec<Draw>, DiagnoseError> {
+    if runs == 0 {
+        return Ok(Vec::new());
+    }
+    let rig = carve_harness::ensemble::rig_for(set)?;
+    let opts = carve_harness::ensemble::EnsembleOptions {
+        seed,
+        ..Default::default()
+    };
+    let mut rng =
+        carve_harness::stats::Rng::new(carve_harness::ensemble::ensemble_seed(set, &opts));
+    Ok((0..runs)
+        .map(|_| Draw::new(&mut rng, &rig.scatter, &rig.sensor))
+        .collect())
+}
+
+/// The point-by-point mean of runs on one grid (summed in the runs' order). A point
+/// where any run has no value (NaN: a channel not yet defined) has none in the mean.
+pub fn mean_series(runs: &[&Series]) -> Series {
+    let first = &runs[0];
+    let n = runs.len() as f64;
+    let values = (0..first.values.len())
+        .map(|c| {
+            (0..first.grid.len())
+                .map(|k| runs.iter().map(|r| r.values[c][k]).sum::<f64>() / n)
+                .collect()
+        })
+        .collect();
+    Series {
+        grid: first.grid.clone(),
+        values,
     }
 }
 
@@ -374,6 +539,21 @@ fn poisoned<T>(_: T) -> DiagnoseError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The mean is taken point by point in the runs' order, and a point that one run
+    /// lacks (NaN) is missing from the mean.
+    #[test]
+    fn the_ensemble_mean_is_point_by_point() {
+        let series = |a: f64, b: f64| Series {
+            grid: vec![0.0, 0.1],
+            values: vec![vec![a, b], vec![2.0 * a, f64::NAN]],
+        };
+        let m = mean_series(&[&series(1.0, 3.0), &series(2.0, 5.0), &series(6.0, 1.0)]);
+        assert_eq!(m.grid, vec![0.0, 0.1]);
+        assert_eq!(m.values[0], vec![3.0, 3.0]);
+        assert_eq!(m.values[1][0], 6.0);
+        assert!(m.values[1][1].is_nan());
+    }
 
     #[test]
     fn a_step_past_the_stable_limit_is_the_fitters() {

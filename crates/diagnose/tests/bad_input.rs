@@ -271,6 +271,22 @@ fn bad_options_are_refused_before_anything_is_read() {
         }
         other => panic!("grid step 0: {other:?}"),
     }
+    // An ensemble of one run is no average; one beyond the limit is refused too.
+    for runs in [1, Options::MAX_ENSEMBLE + 1] {
+        let mut opts = Options::new(missing, set);
+        opts.ensemble_runs = runs;
+        match carve_diagnose::diagnose(&opts, &mut |_| {}) {
+            Err(e @ DiagnoseError::Option { name, .. }) => {
+                assert_eq!(name, "ensemble_runs");
+                assert!(
+                    e.to_string()
+                        .contains("0 (one nominal run per setting) or 2 to 256"),
+                    "{e}"
+                );
+            }
+            other => panic!("ensemble of {runs}: {other:?}"),
+        }
+    }
 }
 
 #[test]

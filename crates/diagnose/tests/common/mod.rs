@@ -235,3 +235,65 @@ pub fn reduced_dem(dir: &Path, duration: f64) -> Scenario {
     bed.cache_dir = dir.join("beds").display().to_string();
     base
 }
+
+/// The ensemble proof case (`tests/dem_ensemble.rs`, `tests/dem_nominal.rs`): the
+/// reduced poured bed of `tests/dem_friction.rs` (660 particles of 10 mm poured on a
+/// friction plane, Table 2's μ_t; runs of 0.2 s). The concealed change of the board–particle friction (μ_s and μ_d both).
+pub const BOARD_MU_TRUTH: f64 = 0.04;
+/// Stated tolerance of the ensemble's recovery, a share of the truth (measured 6 %).
+pub const BOARD_MU_TOLERANCE: f64 = 0.15;
+/// Runs per setting of the ensemble.
+pub const MEMBERS: usize = 6;
+
+/// The base and the recordings of the truth, 5 trials (seed 5).
+pub fn board_friction_case(dir: &Path) -> (PathBuf, PathBuf) {
+    let mut base = reduced_dem(dir, 0.2);
+    let carve_scenario::SnowModel::Dem { bed, .. } = &mut base.snow else {
+        unreachable!()
+    };
+    bed.layout = carve_bed::Layout::Poured { seed: 1 };
+    bed.settle_max_s = 2.0;
+    let mut truth = base.clone();
+    let carve_scenario::SnowModel::Dem { board_contact, .. } = &mut truth.snow else {
+        unreachable!()
+    };
+    // Written here rather than through the catalogue, so that a catalogue writing the
+    // wrong field fits a model the truth is not.
+    board_contact.mu_static += BOARD_MU_TRUTH;
+    board_contact.mu_dynamic += BOARD_MU_TRUTH;
+    case("board-mu", dir, &truth, &base, 5, 5)
+}
+
+/// The diagnosis with the board friction alone, `iterations` Gauss–Newton iterations,
+/// with finished runs kept in `run_cache` when given.
+pub fn diagnose_friction(
+    base: &Path,
+    set: &Path,
+    ensemble_runs: usize,
+    iterations: usize,
+    run_cache: Option<&Path>,
+) -> carve_diagnose::Diagnosis {
+    let mut opts = carve_diagnose::Options::new(base, set);
+    opts.run_cache = run_cache.map(Path::to_path_buf);
+    opts.effects = vec![carve_diagnose::Effect::Friction];
+    opts.pairs_from_top = 0;
+    opts.max_effects = 1;
+    opts.max_iterations = iterations;
+    opts.ensemble_runs = ensemble_runs;
+    let t0 = std::time::Instant::now();
+    let d = carve_diagnose::diagnose(&opts, &mut |l| eprintln!("{l}")).expect("diagnose");
+    eprintln!(
+        "ensemble {ensemble_runs}: diagnosis {:.1} s, {} runs",
+        t0.elapsed().as_secs_f64(),
+        d.simulations
+    );
+    show(&d);
+    for m in &d.smoothness {
+        eprintln!(
+            "smoothness {}: departure {:.3}",
+            m.effect.key(),
+            m.departure
+        );
+    }
+    d
+}
