@@ -440,7 +440,7 @@ impl Simulator {
 /// assumptions `carve validate`'s ensemble makes for a measured set,
 /// `carve_harness::ensemble::rig_for`). The stream is seeded with `seed`, or the next
 /// seed when a synthetic set was made with it, so that the model never repeats the
-/// trials' own releases. None for `runs` = 0.
+/// trials' own releases. Empty for `runs` = 0.
 pub fn ensemble_draws(
     set: &carve_harness::RecordingSet,
     runs: usize,
@@ -461,8 +461,9 @@ pub fn ensemble_draws(
         .collect())
 }
 
-/// The point-by-point mean of runs on one grid (summed in the runs' order). A point
-/// where any run has no value (NaN: a channel not yet defined) has none in the mean.
+/// The point-by-point mean of runs on one grid (summed in the runs' order; `runs` holds
+/// at least one). A point where any run has no value (NaN: a channel not yet defined)
+/// has none in the mean.
 pub fn mean_series(runs: &[&Series]) -> Series {
     let first = &runs[0];
     let n = runs.len() as f64;

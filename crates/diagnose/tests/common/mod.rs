@@ -121,6 +121,13 @@ pub fn show(d: &Diagnosis) {
     for n in &d.not_judged {
         eprintln!("  not judged {:?}: {}", n.effect, n.reason);
     }
+    for m in &d.smoothness {
+        eprintln!(
+            "  smoothness {}: departure {:.3}",
+            m.effect.key(),
+            m.departure
+        );
+    }
 }
 
 /// The concealed effect is ranked first and significant, its parameter change is
@@ -236,6 +243,19 @@ pub fn reduced_dem(dir: &Path, duration: f64) -> Scenario {
     base
 }
 
+/// The reduced bed of [`reduced_dem`] poured instead of laid as a crystal (seed 1): about
+/// two thirds of the slope covered by the first layer, a second layer over its voids. A
+/// yielding bed, whose runs are chaotic in its parameters (`tests/dem_friction.rs`).
+pub fn poured_dem(dir: &Path, duration: f64) -> Scenario {
+    let mut base = reduced_dem(dir, duration);
+    let carve_scenario::SnowModel::Dem { bed, .. } = &mut base.snow else {
+        unreachable!()
+    };
+    bed.layout = carve_bed::Layout::Poured { seed: 1 };
+    bed.settle_max_s = 2.0;
+    base
+}
+
 /// The ensemble proof case (`tests/dem_ensemble.rs`, `tests/dem_nominal.rs`): the
 /// reduced poured bed of `tests/dem_friction.rs` (660 particles of 10 mm poured on a
 /// friction plane, Table 2's μ_t; runs of 0.2 s). The concealed change of the board–particle friction (μ_s and μ_d both).
@@ -247,12 +267,7 @@ pub const MEMBERS: usize = 6;
 
 /// The base and the recordings of the truth, 5 trials (seed 5).
 pub fn board_friction_case(dir: &Path) -> (PathBuf, PathBuf) {
-    let mut base = reduced_dem(dir, 0.2);
-    let carve_scenario::SnowModel::Dem { bed, .. } = &mut base.snow else {
-        unreachable!()
-    };
-    bed.layout = carve_bed::Layout::Poured { seed: 1 };
-    bed.settle_max_s = 2.0;
+    let base = poured_dem(dir, 0.2);
     let mut truth = base.clone();
     let carve_scenario::SnowModel::Dem { board_contact, .. } = &mut truth.snow else {
         unreachable!()
@@ -288,12 +303,5 @@ pub fn diagnose_friction(
         d.simulations
     );
     show(&d);
-    for m in &d.smoothness {
-        eprintln!(
-            "smoothness {}: departure {:.3}",
-            m.effect.key(),
-            m.departure
-        );
-    }
     d
 }
