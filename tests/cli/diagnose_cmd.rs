@@ -248,5 +248,26 @@ fn refuses_bad_requests_before_any_work() {
     assert!(err.contains(s(&set)), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     assert!(!out3.exists());
+
+    // An ensemble of one run: refused before anything is read, with what is valid.
+    let out4 = d.join("out-ensemble");
+    let o = carve(&[
+        "diagnose",
+        s(&base),
+        "--recordings",
+        s(&set),
+        "--out",
+        s(&out4),
+        "--ensemble",
+        "1",
+    ]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("ensemble_runs") && err.contains("or 2 to 256"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out4.exists());
     let _ = std::fs::remove_dir_all(&d);
 }
