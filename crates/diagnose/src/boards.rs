@@ -86,9 +86,14 @@ pub struct TermValue {
     pub name: &'static str,
     /// The fitted change θ from the base scenarios.
     pub change: f64,
-    /// Its standard error: the jackknife's over every board's trials, inflated by
-    /// √max(1, L) with L the mean held-out-by-trial loss.
+    /// Its standard error: the jackknife's over every board's trials, with ensembles
+    /// their own noise added in quadrature, inflated by √max(1, L) with L the mean
+    /// held-out-by-trial loss.
     pub change_se: f64,
+    /// With ensembles, the standard error their own noise gives the fit (each board's
+    /// jackknife over its members, summed over the boards: `Stack::ensemble_se`); 0
+    /// without.
+    pub change_se_ensemble: f64,
     /// Unit of the change.
     pub unit: &'static str,
 }
@@ -356,6 +361,48 @@ impl Stack {
             flat: g.flat,
             jac: g.jac,
         })
+    }
+
+    /// The standard error the boards' ensembles' own noise gives a fit, zero without
+    /// ensembles: for each board, a jackknife over its members at the fit (the mean of
+    /// all but one member in that board's block, the fit refitted linearised as the
+    /// held-out trials are), the boards' variances summed (their ensembles are drawn
+    /// and run apart). A board whose members cannot be read back adds nothing.
+    fn ensemble_se(&self, fit: &Fit) -> Vec<f64> {
+        let cols: Vec<&[f64]> = fit.jac.iter().map(|c| c.as_slice()).collect();
+        let zeros = vec![0.0; fit.theta.len()];
+        let mut var = zeros.clone();
+        for (bi, b) in self.boards.iter().enumerate() {
+            let members = match b.sim.members_of(&Self::setting(&fit.terms, &fit.theta, bi)) {
+                Ok(m) if m.len() >= 2 => m,
+                _ => continue,
+            };
+            let thetas: Vec<Vec<f64>> = (0..members.len())
+                .map(|k| {
+                    let others: Vec<&Series> = members
+                        .iter()
+                        .enumerate()
+                        .filter(|(i, _)| *i != k)
+                        .map(|(_, m)| m.as_ref())
+                        .collect();
+                    let fb = b.flat(&crate::sim::mean_series(&others));
+                    let mut res = vec![0.0; fit.flat.len()];
+                    for (i, v) in fb.iter().enumerate() {
+                        res[b.offset + i] = v - fit.flat[b.offset + i];
+                    }
+                    lstsq(&cols, &res, 1e-9).unwrap_or_else(|| zeros.clone())
+                })
+                .collect();
+            let se = HeldOut {
+                thetas,
+                losses: Vec::new(),
+            }
+            .jackknife_se();
+            for (v, s) in var.iter_mut().zip(se) {
+                *v += s * s;
+            }
+        }
+        var.iter().map(|v| v.sqrt()).collect()
     }
 
     /// Held out by trial: (held-out θ per trial, loss per trial), boards in order.
@@ -733,13 +780,19 @@ pub fn diagnose_boards(
         let mean = ho.losses.iter().sum::<f64>() / ho.losses.len() as f64;
         let mean_b = by_board.iter().sum::<f64>() / by_board.len() as f64;
         let inflation = mean.max(1.0).sqrt();
-        let se: Vec<f64> = ho.jackknife_se().iter().map(|s| s * inflation).collect();
+        let se_ens = stack.ensemble_se(fit);
+        let se: Vec<f64> = ho
+            .jackknife_se()
+            .iter()
+            .zip(&se_ens)
+            .map(|(j, e)| (j * j + e * e).sqrt() * inflation)
+            .collect();
         let parameters: Vec<TermValue> = fit
             .terms
             .iter()
             .zip(&fit.theta)
-            .zip(&se)
-            .map(|((t, &th), &se)| {
+            .zip(se.iter().zip(&se_ens))
+            .map(|((t, &th), (&se, &se_ens))| {
                 let p = stack.param(t.effect);
                 TermValue {
                     effect: t.effect,
@@ -747,6 +800,7 @@ pub fn diagnose_boards(
                     name: p.name,
                     change: th,
                     change_se: se,
+                    change_se_ensemble: se_ens,
                     unit: p.unit,
                 }
             })

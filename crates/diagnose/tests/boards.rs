@@ -128,11 +128,57 @@ fn a_shared_friction_and_one_boards_cog_are_told_apart() {
         d.baseline_loss
     );
     assert_eq!(d.refitted.len(), 3);
+    // Nominal runs: no ensemble noise in the uncertainty.
+    assert!(best.parameters.iter().all(|p| p.change_se_ensemble == 0.0));
     eprintln!(
         "boards: {} simulations, {:.1} s",
         d.simulations,
         t0.elapsed().as_secs_f64()
     );
+}
+
+/// With an ensemble (`Options::ensemble_runs`) the several-board diagnosis runs every
+/// board's settings as the mean of its own seeded release draws, and its uncertainty
+/// holds each board's ensemble noise: the spring model is smooth, so the shared
+/// friction is still found, and the members (started apart by the draws) give a noise
+/// term above zero.
+#[test]
+fn an_ensemble_over_several_boards_holds_its_own_noise_in_the_uncertainty() {
+    let dir = temp("boards-ensemble");
+    let mut cases = Vec::new();
+    for (i, board) in ["r600", "rst"].iter().enumerate() {
+        let base = truth(&dir, board, 0.4);
+        let mut t = base.clone();
+        if let SnowModel::LinearSpring { mu_b, .. } = &mut t.snow {
+            *mu_b += DELTA_MU;
+        }
+        let (b, set) = case(board, &dir, &t, &base, 4, 60 + i as u64);
+        cases.push(BoardCase {
+            scenario: b,
+            recordings: set,
+        });
+    }
+    let mut opts = Options::new(&cases[0].scenario, &cases[0].recordings);
+    opts.effects = vec![Effect::Friction];
+    opts.ensemble_runs = 3;
+    let d = carve_diagnose::diagnose_boards(&cases, &opts, &mut |l| eprintln!("{l}"))
+        .expect("diagnose boards");
+    assert_eq!(d.verdict, Verdict::MissingPhysics, "{}", d.verdict_text);
+    let best = d.found().unwrap();
+    let p = &best.parameters[0];
+    eprintln!(
+        "ensemble over boards: {:+.5} ± {:.5} (the ensembles' part {:.6}), {} simulations",
+        p.change, p.change_se, p.change_se_ensemble, d.simulations
+    );
+    assert_eq!(p.effect, Effect::Friction);
+    assert!(
+        (p.change - DELTA_MU).abs() <= MU_TOL * DELTA_MU,
+        "shared friction {} for {DELTA_MU}",
+        p.change
+    );
+    assert!(p.change_se_ensemble > 0.0, "{p:?}");
+    assert!(p.change_se >= p.change_se_ensemble, "{p:?}");
+    assert_eq!(d.simulations % 3, 0, "{}", d.simulations);
 }
 
 /// The evidence case: a shared friction change small enough that R1000's own cog shift
