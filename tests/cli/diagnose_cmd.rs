@@ -213,61 +213,42 @@ fn refuses_bad_requests_before_any_work() {
     assert!(!err.contains("diagnose:"), "work started: {err}");
     assert_eq!(files_under(&out), vec![out.join("keep.txt")]);
 
+    // `carve diagnose` of the base against `set` into `out` with `extra` arguments:
+    // refused, without a panic and without the output folder; its error.
+    let refused = |out: &Path, extra: &[&str]| -> String {
+        let mut args = vec![
+            "diagnose",
+            s(&base),
+            "--recordings",
+            s(&set),
+            "--out",
+            s(out),
+        ];
+        args.extend_from_slice(extra);
+        let o = carve(&args);
+        assert!(!o.status.success(), "{extra:?} was accepted");
+        let err = stderr(&o);
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!out.exists(), "{extra:?} wrote {}", out.display());
+        err
+    };
+
     // An unknown effect: refused with the catalogue.
-    let out2 = d.join("out-warp");
-    let o = carve(&[
-        "diagnose",
-        s(&base),
-        "--recordings",
-        s(&set),
-        "--out",
-        s(&out2),
-        "--effects",
-        "drag,warp",
-    ]);
-    assert!(!o.status.success());
-    let err = stderr(&o);
+    let err = refused(&d.join("out-warp"), &["--effects", "drag,warp"]);
     assert!(err.contains("warp"), "{err}");
     for key in carve_diagnose::Effect::ALL.map(|e| e.key()) {
         assert!(err.contains(key), "catalogue lacks {key}: {err}");
     }
-    assert!(!out2.exists());
 
     // A missing recordings folder: named, no panic, nothing written.
-    let out3 = d.join("out-missing");
-    let o = carve(&[
-        "diagnose",
-        s(&base),
-        "--recordings",
-        s(&set),
-        "--out",
-        s(&out3),
-    ]);
-    assert!(!o.status.success());
-    let err = stderr(&o);
+    let err = refused(&d.join("out-missing"), &[]);
     assert!(err.contains(s(&set)), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(!out3.exists());
 
     // An ensemble of one run: refused before anything is read, with what is valid.
-    let out4 = d.join("out-ensemble");
-    let o = carve(&[
-        "diagnose",
-        s(&base),
-        "--recordings",
-        s(&set),
-        "--out",
-        s(&out4),
-        "--ensemble",
-        "1",
-    ]);
-    assert!(!o.status.success());
-    let err = stderr(&o);
+    let err = refused(&d.join("out-ensemble"), &["--ensemble", "1"]);
     assert!(
         err.contains("ensemble_runs") && err.contains("or 2 to 256"),
         "{err}"
     );
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(!out4.exists());
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -41,7 +41,8 @@ use crate::channels::{self, Channel, Series};
 use crate::data::{dist2, norm, Data};
 use crate::error::DiagnoseError;
 use crate::fit::{
-    damped_gauss_newton, forward_selection, lstsq, paired_p, same_terms, HeldOut, Residual, Step,
+    damped_gauss_newton, forward_selection, lstsq, member_jackknife_se, paired_p, same_terms,
+    HeldOut, Residual, Step,
 };
 use crate::locate::{self, Located};
 use crate::options::Options;
@@ -370,34 +371,19 @@ impl Stack {
     /// and run apart). A board whose members cannot be read back adds nothing.
     fn ensemble_se(&self, fit: &Fit) -> Vec<f64> {
         let cols: Vec<&[f64]> = fit.jac.iter().map(|c| c.as_slice()).collect();
-        let zeros = vec![0.0; fit.theta.len()];
-        let mut var = zeros.clone();
+        let mut var = vec![0.0; fit.theta.len()];
         for (bi, b) in self.boards.iter().enumerate() {
             let members = match b.sim.members_of(&Self::setting(&fit.terms, &fit.theta, bi)) {
                 Ok(m) if m.len() >= 2 => m,
                 _ => continue,
             };
-            let thetas: Vec<Vec<f64>> = (0..members.len())
-                .map(|k| {
-                    let others: Vec<&Series> = members
-                        .iter()
-                        .enumerate()
-                        .filter(|(i, _)| *i != k)
-                        .map(|(_, m)| m.as_ref())
-                        .collect();
-                    let fb = b.flat(&crate::sim::mean_series(&others));
-                    let mut res = vec![0.0; fit.flat.len()];
-                    for (i, v) in fb.iter().enumerate() {
-                        res[b.offset + i] = v - fit.flat[b.offset + i];
-                    }
-                    lstsq(&cols, &res, 1e-9).unwrap_or_else(|| zeros.clone())
-                })
-                .collect();
-            let se = HeldOut {
-                thetas,
-                losses: Vec::new(),
-            }
-            .jackknife_se();
+            let se = member_jackknife_se(&members, &cols, |mean| {
+                let mut res = vec![0.0; fit.flat.len()];
+                for (i, v) in b.flat(mean).iter().enumerate() {
+                    res[b.offset + i] = v - fit.flat[b.offset + i];
+                }
+                res
+            });
             for (v, s) in var.iter_mut().zip(se) {
                 *v += s * s;
             }

@@ -363,24 +363,10 @@ impl<'a> Problem<'a> {
             _ => return zeros,
         };
         let cols: Vec<&[f64]> = r.jac.iter().map(|c| c.as_slice()).collect();
-        let thetas: Vec<Vec<f64>> = (0..members.len())
-            .map(|k| {
-                let others: Vec<&Series> = members
-                    .iter()
-                    .enumerate()
-                    .filter(|(i, _)| *i != k)
-                    .map(|(_, m)| m.as_ref())
-                    .collect();
-                let f = self.flat(&crate::sim::mean_series(&others));
-                let res: Vec<f64> = f.iter().zip(&r.flat).map(|(a, b)| a - b).collect();
-                lstsq(&cols, &res, 1e-9).unwrap_or_else(|| zeros.clone())
-            })
-            .collect();
-        HeldOut {
-            thetas,
-            losses: Vec::new(),
-        }
-        .jackknife_se()
+        member_jackknife_se(&members, &cols, |mean| {
+            let f = self.flat(mean);
+            f.iter().zip(&r.flat).map(|(a, b)| a - b).collect()
+        })
     }
 
     /// Held-out losses of the baseline (nothing fitted).
@@ -695,6 +681,35 @@ pub struct Refined {
     pub iterations: usize,
     /// True when the refinement stopped because no step improved or steps became small.
     pub converged: bool,
+}
+
+/// The jackknife standard error of a linearised fit over an ensemble's `members`: for
+/// each member k, `residual` of the mean of the others (its change of the flattened
+/// prediction, zero outside the rows it touches) is refitted on the sensitivity
+/// columns `cols`, and the spread of those refits is the jackknife's,
+/// √((N−1)/N Σ(θ₋ₖ − θ̄)²). What the ensemble's own noise does to the fitted values.
+pub(crate) fn member_jackknife_se(
+    members: &[Arc<Series>],
+    cols: &[&[f64]],
+    residual: impl Fn(&Series) -> Vec<f64>,
+) -> Vec<f64> {
+    let thetas: Vec<Vec<f64>> = (0..members.len())
+        .map(|k| {
+            let others: Vec<&Series> = members
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != k)
+                .map(|(_, m)| m.as_ref())
+                .collect();
+            let res = residual(&crate::sim::mean_series(&others));
+            lstsq(cols, &res, 1e-9).unwrap_or_else(|| vec![0.0; cols.len()])
+        })
+        .collect();
+    HeldOut {
+        thetas,
+        losses: Vec::new(),
+    }
+    .jackknife_se()
 }
 
 /// Leave-one-trial-out results.
