@@ -588,8 +588,12 @@ fn load_boards(
             &set.meta,
             with_accel,
             opts.run_cache.as_deref(),
-            crate::sim::ensemble_draws(&set, opts.ensemble_runs, opts.ensemble_seed)?,
-        );
+        )
+        .with_ensemble(crate::sim::ensemble_draws(
+            &set,
+            opts.ensemble_runs,
+            opts.ensemble_seed,
+        )?);
         let baseline = sim.eval(&[])?;
         let ids: Vec<String> = set.trials.iter().map(|t| t.id.clone()).collect();
         let data = Data::new(ids.clone(), trials, &baseline, chans, &opts.floors);

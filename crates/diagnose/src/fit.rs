@@ -157,7 +157,7 @@ impl<'a> Problem<'a> {
     ) -> Result<Vec<Vec<f64>>, DiagnoseError> {
         let step = |i: usize, sign: f64| -> (Setting, f64) {
             let h = self.fd_step(effects[i], theta[i], sign);
-            let mut s: Setting = effects.iter().copied().zip(theta.iter().copied()).collect();
+            let mut s = Self::setting(effects, theta);
             s[i].1 += h;
             (s, h)
         };
@@ -351,16 +351,9 @@ impl<'a> Problem<'a> {
     /// jackknife's, √((N−1)/N Σ(θ₋ₖ − θ̄)²). (A member run that cannot be read back
     /// leaves it zero.)
     pub fn ensemble_se(&self, r: &Refined) -> Vec<f64> {
-        let zeros = vec![0.0; r.theta.len()];
-        let setting: Setting = r
-            .effects
-            .iter()
-            .copied()
-            .zip(r.theta.iter().copied())
-            .collect();
-        let members = match self.sim.members_of(&setting) {
+        let members = match self.sim.members_of(&Self::setting(&r.effects, &r.theta)) {
             Ok(m) if m.len() >= 2 => m,
-            _ => return zeros,
+            _ => return vec![0.0; r.theta.len()],
         };
         let cols: Vec<&[f64]> = r.jac.iter().map(|c| c.as_slice()).collect();
         member_jackknife_se(&members, &cols, |mean| {

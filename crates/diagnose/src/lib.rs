@@ -159,8 +159,12 @@ pub fn diagnose(
         &set.meta,
         with_accel,
         opts.run_cache.as_deref(),
-        sim::ensemble_draws(&set, opts.ensemble_runs, opts.ensemble_seed)?,
-    );
+    )
+    .with_ensemble(sim::ensemble_draws(
+        &set,
+        opts.ensemble_runs,
+        opts.ensemble_seed,
+    )?);
     let baseline = sim.eval(&[])?;
     let data = Data::new(
         diag.trials.clone(),
@@ -506,34 +510,36 @@ pub fn diagnose(
             diag.verdict = Verdict::MissingPhysics;
             diag.verdict_text = found_words(best, base_mean, &diag.channels);
             let members = sim.members();
-            if best.heldout_loss > opts.mismatch_loss && members > 1 {
+            if best.heldout_loss > opts.mismatch_loss {
                 diag.residual_mismatch = true;
-                diag.verdict_text.push_str(&format!(
-                    " After the refit the held-out loss is still {:.3}, beyond the \
-                     recordings' scatter (about 1), but with an ensemble that is not shown to \
-                     be missing physics: each setting's mean of {members} runs carries its \
-                     members' chaos, and the right model's held-out loss scatters with it \
-                     (docs/diagnosis.md, \"Ensemble runs\"); a larger ensemble tells.",
+                let left = format!(
+                    "the held-out loss is still {:.3}, beyond the recordings' scatter \
+                     (about 1)",
                     best.heldout_loss
-                ));
-            } else if let Some(words) = beyond_the_fit_words(&diag.smoothness, members)
-                .filter(|_| best.heldout_loss > opts.mismatch_loss)
-            {
-                diag.residual_mismatch = true;
-                diag.verdict_text.push_str(&format!(
-                    " After the refit the held-out loss is still {:.3}, beyond the \
-                     recordings' scatter (about 1), and the fitted value is not to be \
-                     trusted. {words}",
-                    best.heldout_loss
-                ));
-            } else if best.heldout_loss > opts.mismatch_loss {
-                diag.residual_mismatch = true;
-                diag.verdict_text.push_str(&format!(
-                    " It explains only part of the gap: after the refit the held-out loss is \
-                     still {:.3}, beyond the recordings' scatter (about 1); more physics is \
-                     missing, outside the catalogue.",
-                    best.heldout_loss
-                ));
+                );
+                // What the residual means: with an ensemble, maybe its own noise; with
+                // one nominal run of a chaotic candidate, a fit that could not follow
+                // it; otherwise, physics the catalogue lacks.
+                let words = if members > 1 {
+                    format!(
+                        " After the refit {left}, but with an ensemble that is not shown \
+                         to be missing physics: each setting's mean of {members} runs \
+                         carries its members' chaos, and the right model's held-out loss \
+                         scatters with it (docs/diagnosis.md, \"Ensemble runs\"); a larger \
+                         ensemble tells."
+                    )
+                } else if let Some(chaos) = beyond_the_fit_words(&diag.smoothness, members) {
+                    format!(
+                        " After the refit {left}, and the fitted value is not to be \
+                         trusted. {chaos}"
+                    )
+                } else {
+                    format!(
+                        " It explains only part of the gap: after the refit {left}; more \
+                         physics is missing, outside the catalogue."
+                    )
+                };
+                diag.verdict_text.push_str(&words);
             }
             if members > 1 {
                 diag.verdict_text.push_str(&format!(

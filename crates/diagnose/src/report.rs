@@ -199,7 +199,8 @@ pub fn markdown(d: &Diagnosis) -> String {
         let _ = writeln!(
             s,
             "## Are the candidates' runs smooth?\n\n\
-             Nothing explained the mismatch, so each identifiable candidate was run once more, \
+             Nothing explained the mismatch, or the answer left a residual beyond the \
+             trials' scatter, so each identifiable candidate was run once more, \
              on the other side of the base from its sensitivity's step (or at twice the step \
              at a bound). A smooth response lands near the sensitivity's straight line; a \
              departure above {} of the predicted change means the runs are chaotic at the \

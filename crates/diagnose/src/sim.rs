@@ -88,8 +88,9 @@ impl Simulator {
 
     /// Makes every setting's model run the mean of one run per draw of `draws` (the
     /// same draws for every setting, so that settings differ by their parameters, not
-    /// by their releases). Each member is a run of its own in the run cache, keyed with
-    /// its draw. An empty list keeps one nominal run per setting.
+    /// by their releases; [`ensemble_draws`] draws them for a set). Each member is a run
+    /// of its own in the run cache, keyed with its draw. An empty list keeps one nominal
+    /// run per setting.
     pub fn with_ensemble(mut self, draws: Vec<Draw>) -> Self {
         self.draws = draws;
         self
@@ -116,10 +117,6 @@ impl Simulator {
     /// A simulator of `base` for a recording set whose metadata is `meta`: observed by
     /// the set's rig (its camera and motion-sensor rates; `accelerometer` when the set has
     /// those columns) on `grid`, with finished runs kept under `run_cache` when given.
-    ///
-    /// With `draws` (see [`ensemble_draws`]) every setting's model run is the mean of one
-    /// run per draw ([`Simulator::with_ensemble`]).
-    #[allow(clippy::too_many_arguments)]
     pub fn for_set(
         base: Scenario,
         path: &Path,
@@ -128,14 +125,13 @@ impl Simulator {
         meta: &carve_harness::recording::Metadata,
         accelerometer: bool,
         run_cache: Option<&Path>,
-        draws: Vec<Draw>,
     ) -> Self {
         let rig = Rig {
             camera_rate_hz: meta.camera_rate_hz,
             imu_rate_hz: meta.imu_rate_hz,
             accelerometer,
         };
-        let sim = Self::new(base, path, grid, opts, rig).with_ensemble(draws);
+        let sim = Self::new(base, path, grid, opts, rig);
         match run_cache {
             Some(dir) => sim.with_run_cache(dir),
             None => sim,
