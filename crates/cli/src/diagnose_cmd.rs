@@ -29,10 +29,11 @@ pub struct DiagnoseArgs {
     pub force: bool,
     /// The candidate effects to consider, comma-separated (default: the whole
     /// catalogue: drag, speed_friction, static_friction, static_decay, friction,
-    /// damping, slope_angle, cog_x, cog_y, time_offset, plastic, marker_z, and on a DEM
-    /// scenario the bed's own particle_friction, base_friction, particle_stiffness,
-    /// particle_damping, rolling_resistance: each value of the stiffness and damping
-    /// settles a bed; the frictions ride the base's settled bed).
+    /// damping, stiffness, slope_angle, cog_x, cog_y, time_offset, plastic, marker_z, and
+    /// on a DEM scenario the bed's own particle_friction, base_friction,
+    /// particle_stiffness, particle_damping, rolling_resistance: each value of the
+    /// particles' stiffness and damping settles a bed; the frictions ride the base's
+    /// settled bed).
     #[arg(long, value_delimiter = ',')]
     pub effects: Vec<String>,
     /// Spacing of the compared time grid, s.

@@ -44,6 +44,9 @@ pub enum Effect {
     /// Snow damping set wrong (linear spring: damping per unit area; DEM: the
     /// board–particle dashpots).
     Damping,
+    /// Snow stiffness set wrong (linear spring: the spring constant per unit area K;
+    /// DEM: the board–particle contact springs k_n, k_s), scaled by (1 + θ).
+    Stiffness,
     /// Slope angle off by a small amount.
     SlopeAngle,
     /// Centre of gravity (ballast) off along the board.
@@ -118,13 +121,14 @@ pub struct Param {
 
 impl Effect {
     /// Every effect, in catalogue order.
-    pub const ALL: [Effect; 17] = [
+    pub const ALL: [Effect; 18] = [
         Effect::Drag,
         Effect::SpeedFriction,
         Effect::StaticFriction,
         Effect::StaticDecay,
         Effect::Friction,
         Effect::Damping,
+        Effect::Stiffness,
         Effect::SlopeAngle,
         Effect::CogX,
         Effect::CogY,
@@ -147,6 +151,7 @@ impl Effect {
             Effect::StaticDecay => "static_decay",
             Effect::Friction => "friction",
             Effect::Damping => "damping",
+            Effect::Stiffness => "stiffness",
             Effect::SlopeAngle => "slope_angle",
             Effect::CogX => "cog_x",
             Effect::CogY => "cog_y",
@@ -175,6 +180,9 @@ impl Effect {
             Effect::StaticDecay => "decay speed of the static-to-dynamic friction",
             Effect::Friction => "board-snow friction coefficient",
             Effect::Damping => "snow damping",
+            Effect::Stiffness => {
+                "snow stiffness (spring constant per area K; DEM: board-particle springs)"
+            }
             Effect::SlopeAngle => "slope angle",
             Effect::CogX => "centre of gravity along the board",
             Effect::CogY => "centre of gravity across the board",
@@ -208,6 +216,9 @@ impl Effect {
                 p("damping_n_s_per_m3", "N s/m^3", 500.0, 0.0, 2.0e4)
             }
             (Effect::Damping, ModelKind::Dem) => p("eta_factor_change", "-", 0.5, -0.9, 9.0),
+            // A factor change: K is known only to its order (Table 3 gives one value for
+            // one snow), and a spring must stay positive.
+            (Effect::Stiffness, _) => p("k_factor_change", "-", 0.25, -0.9, 4.0),
             (Effect::SlopeAngle, _) => p("delta_angle_deg", "deg", 0.25, -3.0, 3.0),
             (Effect::CogX, _) => p("cog_shift_x_m", "m", 0.004, -0.03, 0.03),
             (Effect::CogY, _) => p("cog_shift_y_m", "m", 0.002, -0.03, 0.03),
@@ -372,6 +383,10 @@ impl Effect {
             }
             Effect::Friction => "board-snow friction coefficient mu_b (DEM: mu_s and mu_d) off",
             Effect::Damping => "viscous damping of the snow under the board off",
+            Effect::Stiffness => {
+                "the snow's spring constant per unit area K off by a factor (DEM: the \
+                 board-particle contact springs): how far the snow gives under the board"
+            }
             Effect::SlopeAngle => "the slope's inclination off by a small angle",
             Effect::CogX => "the ballast, hence the centre of gravity, misplaced along the board",
             Effect::CogY => "the ballast, hence the centre of gravity, misplaced across the board",
@@ -435,6 +450,11 @@ impl Effect {
             Effect::Damping => {
                 "the bounce of sinkage, pitch and edge angle decays faster or slower; nothing \
                  changes while the board slides steadily"
+            }
+            Effect::Stiffness => {
+                "sinkage offset from release, and an edge angle held further onto the loaded \
+                 side under an off-centre load (softer snow), so Y drifts further as the board \
+                 turns; the bounce after release is slower"
             }
             Effect::SlopeAngle => {
                 "X as t^2 like friction, but the specific force along the board is unchanged"
@@ -518,7 +538,10 @@ impl Effect {
                 _ => 0.0,
             },
             // Factor changes: the base scenario is θ = 0.
-            Effect::ParticleStiffness | Effect::ParticleDamping | Effect::RollingResistance => 0.0,
+            Effect::Stiffness
+            | Effect::ParticleStiffness
+            | Effect::ParticleDamping
+            | Effect::RollingResistance => 0.0,
         }
     }
 
@@ -539,6 +562,16 @@ impl Effect {
             Effect::Damping => match ModelKind::of(s) {
                 ModelKind::Spring => ("damping_n_s_per_m3", b + theta, "N s/m^3"),
                 ModelKind::Dem => ("board_contact.eta factor", 1.0 + theta, "-"),
+            },
+            Effect::Stiffness => match &s.snow {
+                SnowModel::LinearSpring { k_n_per_m3, .. } => {
+                    ("k_n_per_m3", k_n_per_m3 * stiffness_factor(theta), "N/m^3")
+                }
+                SnowModel::Dem { board_contact, .. } => (
+                    "board_contact.k_n",
+                    board_contact.k_n * stiffness_factor(theta),
+                    "N/m",
+                ),
             },
             Effect::SlopeAngle => ("slope.angle_deg", b + theta, "deg"),
             Effect::CogX => ("cog_shift_m[0]", b + theta, "m"),
@@ -594,6 +627,10 @@ impl Effect {
             _ => None,
         };
         match (self, bed) {
+            (Effect::Stiffness, _) => match &s.snow {
+                SnowModel::LinearSpring { k_n_per_m3, .. } => *k_n_per_m3,
+                SnowModel::Dem { board_contact, .. } => board_contact.k_n,
+            },
             (Effect::ParticleStiffness, Some(c)) => c.k_n,
             (Effect::ParticleDamping, Some(c)) => c.eta_n,
             (Effect::RollingResistance, Some(c)) => c.mu_roll,
@@ -653,6 +690,16 @@ impl Effect {
                     board_contact.eta_s *= f;
                 }
             },
+            Effect::Stiffness => match &mut s.snow {
+                SnowModel::LinearSpring { k_n_per_m3, .. } => {
+                    *k_n_per_m3 *= stiffness_factor(theta)
+                }
+                SnowModel::Dem { board_contact, .. } => {
+                    let f = stiffness_factor(theta);
+                    board_contact.k_n *= f;
+                    board_contact.k_s *= f;
+                }
+            },
             Effect::SlopeAngle => s.slope.angle_deg += theta,
             Effect::CogX => s.effects.cog_shift_m[0] += theta,
             Effect::CogY => s.effects.cog_shift_m[1] += theta,
@@ -686,8 +733,7 @@ impl Effect {
             }
             Effect::ParticleStiffness => {
                 if let SnowModel::Dem { bed, .. } = &mut s.snow {
-                    // A spring must stay positive: the factor is kept above 1 %.
-                    let f = (1.0 + theta).max(0.01);
+                    let f = stiffness_factor(theta);
                     bed.particle_contact.k_n *= f;
                     bed.particle_contact.k_s *= f;
                 }
@@ -708,6 +754,12 @@ impl Effect {
             }
         }
     }
+}
+
+/// The factor (1 + θ) a stiffness change scales a spring by, kept above 1 %: a spring
+/// must stay positive, also where the fitter's trial step overshoots the lower bound.
+fn stiffness_factor(theta: f64) -> f64 {
+    (1.0 + theta).max(0.01)
 }
 
 /// The catalogue as a list of keys, for messages.

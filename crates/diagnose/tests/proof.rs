@@ -110,6 +110,17 @@ fn plastic_sinkage_is_found() {
 }
 
 #[test]
+fn snow_stiffness_is_found() {
+    // Table 3's K is one value for one snow: a snow 30 % softer sinks the board deeper
+    // and tilts it further under the ballast's offset.
+    found("stiffness", Effect::Stiffness, -0.3, 0.15, 2.0, |t| {
+        if let SnowModel::LinearSpring { k_n_per_m3, .. } = &mut t.snow {
+            *k_n_per_m3 *= 0.7;
+        }
+    });
+}
+
+#[test]
 fn snow_damping_is_found_on_a_dropped_board() {
     // A settled board slides without any bounce for damping to act on: drop it.
     let name = "damping";
