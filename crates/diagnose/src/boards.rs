@@ -195,6 +195,10 @@ pub struct BoardsDiagnosis {
     /// Whether the sinkage was measured from the board's height at rest
     /// (`ObserveOptions::align_z`).
     pub align_z: bool,
+    /// True when the verdict's candidate leaves a held-out-by-trial loss above the
+    /// options' `mismatch_loss`: it explains part of the gap, and more is missing (the
+    /// verdict names the channels still outside the band).
+    pub residual_mismatch: bool,
     /// Forward runs used (distinct settings per board), simulated or from the cache.
     pub simulations: usize,
     /// Of those, simulated now. Not in report.json.
@@ -966,6 +970,7 @@ pub fn diagnose_boards(
         candidates,
         not_judged,
         align_z: opts.observe.align_z,
+        residual_mismatch: false,
         simulations: runs(&stack),
         simulated: stack.boards.iter().map(|b| b.sim.simulated()).sum(),
         refitted: Vec::new(),
@@ -997,6 +1002,15 @@ pub fn diagnose_boards(
                 best.heldout_loss_by_board,
                 best.p_value_by_board
             );
+            if best.heldout_loss > opts.mismatch_loss {
+                diag.residual_mismatch = true;
+                let members = stack.boards.iter().map(|b| b.sim.members()).max();
+                diag.verdict_text.push_str(&residual_words(
+                    best,
+                    &stack.boards,
+                    members.unwrap_or(1),
+                ));
+            }
             let i = scored
                 .iter()
                 .position(|(f, _)| f.terms == best.terms)
@@ -1060,6 +1074,53 @@ pub fn diagnose_boards(
         diag.verdict_text, diag.simulations, diag.simulated
     ));
     Ok(diag)
+}
+
+/// What a several-board answer leaves when its held-out loss stays beyond the scatter:
+/// the loss, and each channel still outside a board's band after the refit (band RMS
+/// above 1), so that a term which brings X and speed in is not read as the whole
+/// story while Y and the posture stay out. With an ensemble the residual may be the
+/// ensemble's own noise, as for one board (`docs/diagnosis.md`, "Ensemble runs").
+fn residual_words(best: &BoardsCandidate, boards: &[Board], members: usize) -> String {
+    let mut outside: Vec<String> = Vec::new();
+    for c in Channel::ALL {
+        let on: Vec<String> = boards
+            .iter()
+            .zip(&best.band_rms)
+            .filter_map(|(b, m)| {
+                let v = *m.get(c.key())?;
+                (v > 1.0).then(|| format!("{} {v:.2}", b.name))
+            })
+            .collect();
+        if !on.is_empty() {
+            outside.push(format!("{} ({})", c.label(), on.join(", ")));
+        }
+    }
+    let left = format!(
+        "after the refit the held-out loss is still {:.3}, beyond the recordings' scatter \
+         (about 1)",
+        best.heldout_loss
+    );
+    let channels = if outside.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Outside the band after the refit (band RMS in half-widths): {}.",
+            outside.join("; ")
+        )
+    };
+    if members > 1 {
+        format!(
+            " It may explain only part of the gap: {left}, but with an ensemble that is \
+             not shown to be missing physics: each setting's mean of {members} runs \
+             carries its members' chaos (docs/diagnosis.md, \"Ensemble runs\").{channels}"
+        )
+    } else {
+        format!(
+            " It explains only part of the gap: {left}; more physics is missing, outside \
+             the catalogue.{channels}"
+        )
+    }
 }
 
 /// Writes report.json and report.md of a several-board diagnosis into `dir` (created),

@@ -275,3 +275,60 @@ fn a_boards_own_term_that_leaves_another_board_outside_its_band_is_not_the_answe
         t0.elapsed().as_secs_f64()
     );
 }
+
+/// A shared term that explains part of the gap is not read as the whole story: the
+/// truth has a friction 0.02 higher and a snow that pushes along the slope's normal
+/// (`reaction: SurfaceNormal`, no board turns), which no term models. The verdict may
+/// name the friction, but it must say that more is missing and name the channels the
+/// refit leaves outside a board's band, as a single-board verdict does.
+#[test]
+fn a_partial_answer_over_several_boards_names_what_it_leaves() {
+    let dir = temp("boards-partial");
+    let mut cases = Vec::new();
+    for (i, board) in ["r600", "rst"].iter().enumerate() {
+        let base = truth(&dir, board, 0.8);
+        let mut t = base.clone();
+        if let SnowModel::LinearSpring { mu_b, reaction, .. } = &mut t.snow {
+            *mu_b += DELTA_MU;
+            *reaction = carve_terrain::ReactionDirection::SurfaceNormal;
+        }
+        let (b, set) = case(board, &dir, &t, &base, 4, 60 + i as u64);
+        cases.push(BoardCase {
+            scenario: b,
+            recordings: set,
+        });
+    }
+    let mut opts = Options::new(&cases[0].scenario, &cases[0].recordings);
+    opts.effects = vec![Effect::Friction, Effect::Drag, Effect::CogY];
+    let d = carve_diagnose::diagnose_boards(&cases, &opts, &mut |l| eprintln!("{l}"))
+        .expect("diagnose boards");
+    eprintln!("{}", d.verdict_text);
+    assert_eq!(d.verdict, Verdict::MissingPhysics, "{}", d.verdict_text);
+    let best = d.found().unwrap();
+    assert!(
+        best.heldout_loss > opts.mismatch_loss,
+        "{}",
+        best.heldout_loss
+    );
+    assert!(d.residual_mismatch);
+    let text = &d.verdict_text;
+    assert!(text.contains("more physics is missing"), "{text}");
+    // The channels named are those the refit leaves outside a board's band.
+    assert!(text.contains("Outside the band after the refit"), "{text}");
+    for (bi, b) in d.boards.iter().enumerate() {
+        for (key, &v) in &best.band_rms[bi] {
+            let label = carve_diagnose::Channel::ALL
+                .into_iter()
+                .find(|c| c.key() == key)
+                .unwrap()
+                .label();
+            let named = format!("{} {v:.2}", b.name);
+            assert_eq!(
+                text.contains(&named) && text.contains(label),
+                v > 1.0,
+                "{label} on {}: band RMS {v}: {text}",
+                b.name
+            );
+        }
+    }
+}
