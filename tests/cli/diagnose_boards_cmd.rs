@@ -103,7 +103,15 @@ fn two_boards_at_once_and_the_second_call_reuses_every_run() {
         (stdout, json)
     };
     let (first, json1) = run("out1", &[]);
-    assert!(first.contains("MissingPhysics"), "{first}");
+    // The headline reads as a single diagnosis's does: a full answer, no residual.
+    assert!(
+        first
+            .lines()
+            .next()
+            .unwrap()
+            .contains(": missing physics found ("),
+        "{first}"
+    );
     let v: serde_json::Value = serde_json::from_str(&json1).unwrap();
     assert_eq!(
         v["candidates"][0]["name"], "friction",

@@ -123,15 +123,12 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
     let d = carve_diagnose::diagnose(&opts, &mut |line| eprintln!("{line}"))?;
     crate::output::prepare(&args.out, args.force)?;
     let files = carve_diagnose::report::write_outputs(&d, &args.out)?;
-    let head = match d.verdict {
-        Verdict::MissingPhysics => "missing physics found",
-        Verdict::None => "no significant missing physics",
-        Verdict::Unexplained if d.smoothness.iter().any(|m| !m.smooth) => {
-            "unexplained mismatch: beyond the fit (chaotic runs)"
-        }
-        Verdict::Unexplained => "unexplained mismatch: outside the catalogue",
-        Verdict::NotJudged => "not judged",
-    };
+    let head = headline(
+        d.verdict,
+        d.residual_mismatch,
+        d.smoothness.iter().any(|m| !m.smooth),
+        opts.ensemble_runs > 1,
+    );
     println!(
         "{}: {head} ({} simulations, {} of them from the run cache; {:.1} s)\n{}\nwrote {}",
         d.board,
@@ -150,6 +147,28 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), DiagnoseCmdError> {
         eprintln!("not judged: {what}: {}", n.reason);
     }
     Ok(())
+}
+
+/// The verdict in a few words, for the first line the command prints, read as the
+/// verdict's text reads it: a partial answer (`residual`: the refit leaves a held-out
+/// loss beyond the scatter) says more is missing, unless the runs are chaotic (the
+/// value is not to be trusted) or averaged over an `ensemble` (the residual may be its
+/// noise); a mismatch the fit could not follow is not physics outside the catalogue.
+fn headline(verdict: Verdict, residual: bool, chaotic: bool, ensemble: bool) -> &'static str {
+    match verdict {
+        Verdict::MissingPhysics if residual && ensemble => {
+            "missing physics found (a residual the ensemble's noise may explain)"
+        }
+        Verdict::MissingPhysics if residual && chaotic => {
+            "missing physics found, not to be trusted (chaotic runs)"
+        }
+        Verdict::MissingPhysics if residual => "missing physics found, in part (more is missing)",
+        Verdict::MissingPhysics => "missing physics found",
+        Verdict::None => "no significant missing physics",
+        Verdict::Unexplained if chaotic => "unexplained mismatch: beyond the fit (chaotic runs)",
+        Verdict::Unexplained => "unexplained mismatch: outside the catalogue",
+        Verdict::NotJudged => "not judged",
+    }
 }
 
 /// `carve diagnose` over several boards at once.
@@ -171,13 +190,18 @@ fn run_boards(
     crate::output::prepare(&args.out, args.force)?;
     let files = carve_diagnose::boards::write_boards_outputs(&d, &args.out)?;
     println!(
-        "{}: {:?} ({} simulations, {} of them from the run cache; {:.1} s)\n{}\nwrote {}",
+        "{}: {} ({} simulations, {} of them from the run cache; {:.1} s)\n{}\nwrote {}",
         d.boards
             .iter()
             .map(|b| b.name.as_str())
             .collect::<Vec<_>>()
             .join(", "),
-        d.verdict,
+        headline(
+            d.verdict,
+            d.residual_mismatch,
+            false,
+            opts.ensemble_runs > 1
+        ),
         d.simulations,
         d.simulations - d.simulated,
         started.elapsed().as_secs_f64(),
@@ -192,4 +216,26 @@ fn run_boards(
         eprintln!("not judged: {}: {why}", e.key());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_partial_answer_never_reads_as_a_full_one() {
+        let full = headline(Verdict::MissingPhysics, false, false, false);
+        for (chaotic, ensemble) in [(false, false), (true, false), (false, true), (true, true)] {
+            let part = headline(Verdict::MissingPhysics, true, chaotic, ensemble);
+            assert_ne!(part, full);
+            // Only a residual that neither chaos nor an ensemble's noise can account
+            // for is called more missing physics.
+            assert_eq!(part.contains("more is missing"), !chaotic && !ensemble);
+        }
+        // The reading of the verdict's text is kept apart from the reading of the fit.
+        assert_ne!(
+            headline(Verdict::Unexplained, false, true, false),
+            headline(Verdict::Unexplained, false, false, false)
+        );
+    }
 }
