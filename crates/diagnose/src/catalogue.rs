@@ -770,3 +770,69 @@ pub fn keys() -> String {
         .collect::<Vec<_>>()
         .join(", ")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped(name: &str) -> Scenario {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenarios/paper")
+            .join(name);
+        carve_scenario::load(&p).unwrap()
+    }
+
+    #[test]
+    fn a_stiffness_change_scales_each_models_own_springs() {
+        let base = shipped("r600-spring.ron");
+        let SnowModel::LinearSpring { k_n_per_m3: k0, .. } = base.snow else {
+            panic!("a spring scenario")
+        };
+        let mut s = base.clone();
+        Effect::Stiffness.apply(&mut s, -0.3);
+        let SnowModel::LinearSpring { k_n_per_m3: k, .. } = s.snow else {
+            unreachable!()
+        };
+        assert_eq!(k, k0 * 0.7);
+        assert_eq!(
+            Effect::Stiffness.physical(&base, -0.3),
+            ("k_n_per_m3", k0 * 0.7, "N/m^3")
+        );
+        assert_eq!(Effect::Stiffness.field_per_change(&base), k0);
+        // A step past the lower bound keeps the spring positive.
+        let mut soft = base.clone();
+        Effect::Stiffness.apply(&mut soft, -5.0);
+        let SnowModel::LinearSpring { k_n_per_m3: k, .. } = soft.snow else {
+            unreachable!()
+        };
+        assert!(k > 0.0);
+
+        let base = shipped("r600-dem.ron");
+        let SnowModel::Dem {
+            board_contact: b0,
+            bed: bed0,
+            ..
+        } = &base.snow
+        else {
+            panic!("a DEM scenario")
+        };
+        let mut s = base.clone();
+        Effect::Stiffness.apply(&mut s, 0.5);
+        let SnowModel::Dem {
+            board_contact: b,
+            bed,
+            ..
+        } = &s.snow
+        else {
+            unreachable!()
+        };
+        assert_eq!((b.k_n, b.k_s), (b0.k_n * 1.5, b0.k_s * 1.5));
+        // The board's springs only: the bed (and so its cache key) is untouched.
+        assert_eq!(bed.particle_contact, bed0.particle_contact);
+        assert_eq!(
+            Effect::Stiffness.physical(&base, 0.5).0,
+            "board_contact.k_n"
+        );
+        assert_eq!(Effect::Stiffness.base_value(&base), 0.0);
+    }
+}
