@@ -21,7 +21,7 @@ pub const USAGE: &str =
             scenarios/recordings/concealed-drag/r600 (drag concealed, C_d A 0.008 m^2),
             about 2 minutes a case; dem-made: the three boards' linear spring scenarios
             at once against scenarios/recordings/dem-made/{r600,r1000,rst} (made by
-            carve synth on the carving DEM bed), about 3 minutes. Writes report.json,
+            carve synth on the carving DEM bed), about 4 minutes. Writes report.json,
             report.md (and, one board, before_after.png/.svg and refitted.ron; several,
             refitted-<board>.ron) per case into --out (default out/diagnose). Finished
             forward runs are kept in the run cache .carve/runs (at the repository root)
