@@ -224,6 +224,15 @@ impl Snow for Tap {
         self.snow_mut().settle(body, gravity, requested)
     }
 
+    fn settle_level(
+        &mut self,
+        body: &RigidBody,
+        gravity: DVec3,
+        requested: Pose,
+    ) -> Result<Pose, SnowError> {
+        self.snow_mut().settle_level(body, gravity, requested)
+    }
+
     fn max_stable_step(&self, body: &RigidBody, gravity: DVec3) -> StableStep {
         self.snow().max_stable_step(body, gravity)
     }

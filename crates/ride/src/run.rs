@@ -81,6 +81,9 @@ pub struct StartState {
     pub angular_velocity: DVec3,
     /// When true, the snow model's [`Snow::settle`] adjusts the pose to rest on the snow.
     pub settle: bool,
+    /// With `settle`, rest the board held level ([`Snow::settle_level`]: only its height
+    /// solved) instead of at its full equilibrium.
+    pub hold_level: bool,
 }
 
 /// Why a run ended.
@@ -290,6 +293,9 @@ pub fn run_controlled(
 
     let pose = if let Some(r) = &resume {
         r.start_pose
+    } else if start.settle && start.hold_level {
+        snow.settle_level(body, cfg.gravity, start.pose)
+            .map_err(snow_err)?
     } else if start.settle {
         snow.settle(body, cfg.gravity, start.pose)
             .map_err(snow_err)?

@@ -49,6 +49,20 @@ pub trait Snow: Send {
         Ok(requested)
     }
 
+    /// Returns the pose in which the board rests on the snow held level at `requested`'s
+    /// attitude (only its height solved), as a hand or a placement rig holds a board
+    /// while it sinks and then lets go; the run then releases it there and it tips onto
+    /// its loaded edge. The default is [`Snow::settle`], for models whose settle already
+    /// holds the attitude (the DEM bed's placement).
+    fn settle_level(
+        &mut self,
+        body: &RigidBody,
+        gravity: DVec3,
+        requested: Pose,
+    ) -> Result<Pose, SnowError> {
+        self.settle(body, gravity, requested)
+    }
+
     /// The largest stable explicit time step for this board, s.
     fn max_stable_step(&self, body: &RigidBody, gravity: DVec3) -> StableStep;
 

@@ -125,6 +125,15 @@ impl Snow for FrictionLawSnow {
         self.inner.settle(body, gravity, requested)
     }
 
+    fn settle_level(
+        &mut self,
+        body: &RigidBody,
+        gravity: DVec3,
+        requested: Pose,
+    ) -> Result<Pose, SnowError> {
+        self.inner.settle_level(body, gravity, requested)
+    }
+
     /// The inner model's limit, or the law's if lower: near rest the regularised force
     /// is a damping of rate γ = |Δμ| F_n / (m v_r) with F_n ≤ 2 m |g| (a generous bound
     /// on the normal load), stable for γ dt < 2.

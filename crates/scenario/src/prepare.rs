@@ -259,6 +259,7 @@ impl Scenario {
             velocity: DVec3::from_array(st.velocity_m_s),
             angular_velocity: DVec3::from_array(st.angular_velocity_rad_s),
             settle: st.settle,
+            hold_level: st.hold_level,
         };
         Ok(Prepared {
             scenario: self.clone(),

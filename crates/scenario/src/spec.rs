@@ -231,6 +231,15 @@ pub struct Start {
     /// touching the undisturbed surface, level.
     #[serde(default = "default_true")]
     pub settle: bool,
+    /// With `settle`, hold the board level while it comes to rest (only its sinkage
+    /// solved, its pitch and edge angle zero) and release it there, so that it tips onto
+    /// its loaded edge after the release: what the DEM bed's placement does
+    /// (`docs/dem-bed.md`, "Placement") and a hand that puts a board down level and lets
+    /// go. Default false: the linear spring model starts at its full equilibrium, tilted
+    /// by the ballast's offset. The paper says only that the board starts at rest
+    /// (section 5). The DEM bed always holds the board level, so it ignores the field.
+    #[serde(default)]
+    pub hold_level: bool,
 }
 
 impl Default for Start {
@@ -242,6 +251,7 @@ impl Default for Start {
             velocity_m_s: [0.0; 3],
             angular_velocity_rad_s: [0.0; 3],
             settle: true,
+            hold_level: false,
         }
     }
 }

@@ -88,3 +88,35 @@ fn calibrated_material_replaces_the_bed_parameters() {
             .unwrap_err();
     assert!(err.contains("missing.ron"), "{err}");
 }
+
+/// `start.hold_level` reaches the run: R600 held level starts untilted at its level
+/// sinkage and, released, tips past the tilt its full equilibrium starts with (the
+/// ballast sits 11 mm off the centre line).
+#[test]
+fn held_level_the_paper_r600_starts_untilted_and_tips() {
+    let path = scenario("r600");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let held = text.replace("settle: true", "settle: true, hold_level: true");
+    assert_ne!(held, text);
+    let s = carve_scenario::parse(&held, &path).unwrap();
+    assert!(s.start.hold_level);
+    let mut level = s.prepare(&path).unwrap();
+    assert!(level.start.hold_level);
+    let mut full = prepare_file(&path).unwrap();
+    assert!(!full.start.hold_level);
+    let edge = |q| carve_ride::Posture::new(q, glam::DVec3::ZERO, 1.0).edge;
+    let dt = full.scenario.time_step_s;
+    let a = ride(&mut level, 0.3, dt);
+    let b = ride(&mut full, 0.3, dt);
+    assert_eq!(edge(a.start_pose.orientation), 0.0);
+    let start_tilt = edge(b.start_pose.orientation).abs();
+    eprintln!(
+        "held level: start edge 0, largest {:.3} deg; full equilibrium: start {:.3} deg, \
+         largest {:.3} deg",
+        a.max_abs_edge.to_degrees(),
+        start_tilt.to_degrees(),
+        b.max_abs_edge.to_degrees()
+    );
+    assert!(start_tilt > 0.005, "{start_tilt}");
+    assert!(a.max_abs_edge > 1.5 * start_tilt, "{}", a.max_abs_edge);
+}

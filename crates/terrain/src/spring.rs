@@ -409,24 +409,16 @@ impl<S: Surface> LinearSpring<S> {
         out
     }
 
-    /// The pose in which the board rests on the snow at zero velocity: the board centre
-    /// keeps `requested`'s in-plane position and heading; its height, pitch and edge
-    /// angle are solved (Newton's method) so that the reaction balances gravity's normal
-    /// component and has no moment about the centre of mass in the slope plane.
-    pub fn equilibrium(
-        &self,
-        body: &RigidBody,
-        gravity: DVec3,
-        requested: Pose,
-    ) -> Result<Pose, SnowError> {
+    /// The board's weight normal to the slope, N, if the snow can carry it at rest: gravity
+    /// must press the board into the snow, and a plastic snow must hold the weight on the
+    /// base's area below its hardness.
+    fn settle_weight(&self, body: &RigidBody, gravity: DVec3) -> Result<f64, SnowError> {
         let g_n = -gravity.z;
         if !(g_n.is_finite() && g_n > 0.0) {
             return Err(SnowError(format!(
                 "cannot settle: gravity {gravity} m/s² does not press the board into the snow"
             )));
         }
-        let heading = Posture::new(requested.orientation, DVec3::ZERO, f64::INFINITY).heading;
-        let (x0, y0) = (requested.origin.x, requested.origin.y);
         let weight = body.mass * g_n;
         if let Some(h) = self.params.hardness_pa {
             if weight >= h * self.total_area {
@@ -439,6 +431,32 @@ impl<S: Surface> LinearSpring<S> {
                 )));
             }
         }
+        Ok(weight)
+    }
+
+    /// The sinkage of the whole base pressed uniformly by `weight` (N), m: the settles'
+    /// first guess. With a hardness, on the virgin curve p_v(δ) = W/A.
+    fn plate_sinkage(&self, weight: f64) -> f64 {
+        let sink = weight / (self.params.k * self.total_area);
+        match self.params.hardness_pa {
+            Some(h) => sink / (1.0 - weight / (self.total_area * h)),
+            None => sink,
+        }
+    }
+
+    /// The pose in which the board rests on the snow at zero velocity: the board centre
+    /// keeps `requested`'s in-plane position and heading; its height, pitch and edge
+    /// angle are solved (Newton's method) so that the reaction balances gravity's normal
+    /// component and has no moment about the centre of mass in the slope plane.
+    pub fn equilibrium(
+        &self,
+        body: &RigidBody,
+        gravity: DVec3,
+        requested: Pose,
+    ) -> Result<Pose, SnowError> {
+        let weight = self.settle_weight(body, gravity)?;
+        let heading = Posture::new(requested.orientation, DVec3::ZERO, f64::INFINITY).heading;
+        let (x0, y0) = (requested.origin.x, requested.origin.y);
         let pose_of = |u: [f64; 3]| Pose {
             origin: DVec3::new(x0, y0, u[0]),
             orientation: orientation_from_angles(heading, u[1], u[2]),
@@ -450,11 +468,7 @@ impl<S: Surface> LinearSpring<S> {
         };
         // Start: uniform sinkage of the whole base, level board, surface height at the
         // centre.
-        let mut sink = weight / (self.params.k * self.total_area);
-        if let Some(h) = self.params.hardness_pa {
-            // The level plate's sinkage on the virgin curve p_v(δ) = W/A.
-            sink /= 1.0 - weight / (self.total_area * h);
-        }
+        let sink = self.plate_sinkage(weight);
         let h0 = self.surface.height(x0, y0);
         let mut u = [h0 - sink, 0.0, 0.0];
         let length_scale = self
@@ -501,6 +515,64 @@ impl<S: Surface> LinearSpring<S> {
              centre of mass {} m): is the centre of mass above the base?",
             body.mass, body.cog
         )))
+    }
+
+    /// The pose in which the board, held at `requested`'s attitude (its pitch and edge
+    /// angle kept), rests on the snow at zero velocity: only the height of the board
+    /// centre is solved, so that the reaction's component normal to the slope balances
+    /// gravity's; the moments are left to act at the release. Newton's method on the
+    /// height, its derivative by a central difference.
+    pub fn equilibrium_level(
+        &self,
+        body: &RigidBody,
+        gravity: DVec3,
+        requested: Pose,
+    ) -> Result<Pose, SnowError> {
+        let weight = self.settle_weight(body, gravity)?;
+        let pose_at = |z: f64| Pose {
+            origin: DVec3::new(requested.origin.x, requested.origin.y, z),
+            orientation: requested.orientation,
+        };
+        let residual = |z: f64| {
+            let (w, _) = self.wrench(&BoardState::at_rest(pose_at(z), body.cog));
+            w.force.z - weight
+        };
+        let sink = self.plate_sinkage(weight);
+        let (x0, y0) = (requested.origin.x, requested.origin.y);
+        let mut z = self.surface.height(x0, y0) - sink;
+        let tol = 1e-11 * weight;
+        for _ in 0..100 {
+            let r = residual(z);
+            if r.abs() < tol {
+                return Ok(pose_at(z));
+            }
+            let h = 1e-4 * sink.max(1e-9);
+            let slope = (residual(z + h) - residual(z - h)) / (2.0 * h);
+            if !(slope.is_finite() && slope.abs() > 0.0) {
+                break;
+            }
+            // Keep each step modest so a poor start cannot throw the board off.
+            let lim = 5.0 * sink.max(1e-4);
+            z -= (r / slope).clamp(-lim, lim);
+            if !z.is_finite() {
+                break;
+            }
+        }
+        Err(SnowError(format!(
+            "could not find the level board's resting height on the linear spring snow \
+             (mass {} kg, weight normal to the slope {weight:.4} N)",
+            body.mass
+        )))
+    }
+
+    /// Puts the board to rest at `pose`: with a hardness the board was pressed into
+    /// virgin snow, and the cells under it keep the plastic depth of their loading to
+    /// that pose on the virgin curve.
+    fn rest_at(&mut self, pose: Pose, body: &RigidBody) -> Pose {
+        if self.params.hardness_pa.is_some() {
+            self.press(&BoardState::at_rest(pose, body.cog));
+        }
+        pose
     }
 
     /// The stable step bound of [`Snow::max_stable_step`], s, with its derivation.
@@ -580,12 +652,17 @@ impl<S: Surface> Snow for LinearSpring<S> {
         requested: Pose,
     ) -> Result<Pose, SnowError> {
         let pose = self.equilibrium(body, gravity, requested)?;
-        if self.params.hardness_pa.is_some() {
-            // The board was pressed into virgin snow: the cells under it keep the
-            // plastic depth of their loading to the equilibrium on the virgin curve.
-            self.press(&BoardState::at_rest(pose, body.cog));
-        }
-        Ok(pose)
+        Ok(self.rest_at(pose, body))
+    }
+
+    fn settle_level(
+        &mut self,
+        body: &RigidBody,
+        gravity: DVec3,
+        requested: Pose,
+    ) -> Result<Pose, SnowError> {
+        let pose = self.equilibrium_level(body, gravity, requested)?;
+        Ok(self.rest_at(pose, body))
     }
 
     fn max_stable_step(&self, body: &RigidBody, gravity: DVec3) -> StableStep {

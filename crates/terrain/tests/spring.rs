@@ -21,6 +21,7 @@ fn start() -> StartState {
         velocity: DVec3::ZERO,
         angular_velocity: DVec3::ZERO,
         settle: true,
+        hold_level: false,
     }
 }
 
@@ -90,6 +91,58 @@ fn level_slope_offset_cog_tilts_toward_it() {
         .unwrap();
     let yb = pose.orientation * DVec3::Y;
     assert!(yb.z < 0.0, "the +Y edge (cog side) must be lower: {yb}");
+}
+
+/// Held level (`StartState::hold_level`), a board whose centre of mass sits 11 mm off
+/// its centre line rests at the level plate's sinkage m g / (K A), untilted; released
+/// there, it tips onto the side of its centre of mass and, eq. (5) having no damping,
+/// swings through its full equilibrium's tilt to about twice it (an undamped
+/// oscillator released from rest at zero reaches twice its equilibrium; measured
+/// 1.89).
+#[test]
+fn held_level_the_board_rests_untilted_and_tips_after_release() {
+    let elements = base(0.5, 0.133, None, 50, 14);
+    let area: f64 = elements.iter().map(|e| e.area).sum();
+    let b = paper_like(DVec3::new(0.0, 0.011, 0.019));
+    let g = DVec3::new(0.0, 0.0, -G);
+    let mut snow = LinearSpring::on_plane(SpringParams::default(), elements).unwrap();
+    let level = snow.equilibrium_level(&b, g, start().pose).unwrap();
+    assert_eq!(level.orientation, DQuat::IDENTITY);
+    assert_relative_eq!(
+        -level.origin.z,
+        b.mass * G / (1.67e5 * area),
+        max_relative = 1e-9
+    );
+    let (w, _) = snow.wrench(&BoardState::at_rest(level, b.cog));
+    assert_relative_eq!(w.force.z, b.mass * G, max_relative = 1e-9);
+    assert!(
+        w.moment.x.abs() > 1e-3,
+        "held level, the cog's moment acts: {}",
+        w.moment
+    );
+    let full = snow.equilibrium(&b, g, start().pose).unwrap();
+    let full_edge = (full.orientation * DVec3::Y).z;
+    assert!(
+        full_edge < 0.0,
+        "the full equilibrium tilts to the cog: {full_edge}"
+    );
+
+    let held = StartState {
+        hold_level: true,
+        ..start()
+    };
+    let res = run(&b, &mut snow, &held, &config(1e-4, 0.1, g), &mut |_| {}).unwrap();
+    assert_eq!(res.start_pose, level);
+    let lowest = res
+        .samples
+        .iter()
+        .map(|s| (s.state.orientation * DVec3::Y).z)
+        .fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "held level: full equilibrium's +Y edge {full_edge:.3e}, lowest after release {lowest:.3e}"
+    );
+    let swing = lowest / full_edge;
+    assert!((1.7..2.2).contains(&swing), "{lowest} against {full_edge}");
 }
 
 /// A flat plate released on the 23° slope accelerates at g (sin θ − μ_b cos θ).
