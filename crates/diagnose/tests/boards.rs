@@ -9,7 +9,7 @@ mod common;
 use std::path::Path;
 
 use carve_diagnose::boards::BoardTerm;
-use carve_diagnose::{BoardCase, Effect, Options, Verdict};
+use carve_diagnose::{Effect, Options, Verdict};
 use carve_scenario::{Scenario, SnowModel};
 use common::*;
 
@@ -41,22 +41,21 @@ fn truth(dir: &Path, board: &str, duration: f64) -> Scenario {
 fn a_shared_friction_and_one_boards_cog_are_told_apart() {
     let t0 = std::time::Instant::now();
     let dir = temp("boards");
-    let mut cases = Vec::new();
-    for (i, board) in ["r600", "r1000", "rst"].iter().enumerate() {
-        let base = truth(&dir, board, 0.8);
-        let mut t = base.clone();
-        if let SnowModel::LinearSpring { mu_b, .. } = &mut t.snow {
-            *mu_b += DELTA_MU;
-        }
-        if *board == "r1000" {
-            t.effects.cog_shift_m[1] += COG_Y;
-        }
-        let (b, set) = case(board, &dir, &t, &base, 4, 40 + i as u64);
-        cases.push(BoardCase {
-            scenario: b,
-            recordings: set,
-        });
-    }
+    let cases = board_cases(
+        &dir,
+        &["r600", "r1000", "rst"],
+        |board| truth(&dir, board, 0.8),
+        |board, t| {
+            if let SnowModel::LinearSpring { mu_b, .. } = &mut t.snow {
+                *mu_b += DELTA_MU;
+            }
+            if board == "r1000" {
+                t.effects.cog_shift_m[1] += COG_Y;
+            }
+        },
+        4,
+        40,
+    );
     let mut opts = Options::new(&cases[0].scenario, &cases[0].recordings);
     opts.effects = vec![Effect::Friction, Effect::Drag, Effect::CogY];
     let d = carve_diagnose::diagnose_boards(&cases, &opts, &mut |l| eprintln!("{l}"))
@@ -145,19 +144,18 @@ fn a_shared_friction_and_one_boards_cog_are_told_apart() {
 #[test]
 fn an_ensemble_over_several_boards_holds_its_own_noise_in_the_uncertainty() {
     let dir = temp("boards-ensemble");
-    let mut cases = Vec::new();
-    for (i, board) in ["r600", "rst"].iter().enumerate() {
-        let base = truth(&dir, board, 0.4);
-        let mut t = base.clone();
-        if let SnowModel::LinearSpring { mu_b, .. } = &mut t.snow {
-            *mu_b += DELTA_MU;
-        }
-        let (b, set) = case(board, &dir, &t, &base, 4, 60 + i as u64);
-        cases.push(BoardCase {
-            scenario: b,
-            recordings: set,
-        });
-    }
+    let cases = board_cases(
+        &dir,
+        &["r600", "rst"],
+        |board| truth(&dir, board, 0.4),
+        |_, t| {
+            if let SnowModel::LinearSpring { mu_b, .. } = &mut t.snow {
+                *mu_b += DELTA_MU;
+            }
+        },
+        4,
+        60,
+    );
     let mut opts = Options::new(&cases[0].scenario, &cases[0].recordings);
     opts.effects = vec![Effect::Friction];
     opts.ensemble_runs = 3;
@@ -198,22 +196,21 @@ const COG_Y_LARGE: f64 = 0.005;
 fn a_boards_own_term_that_leaves_another_board_outside_its_band_is_not_the_answer() {
     let t0 = std::time::Instant::now();
     let dir = temp("boards-evidence");
-    let mut cases = Vec::new();
-    for (i, board) in ["r600", "r1000"].iter().enumerate() {
-        let base = truth(&dir, board, 0.8);
-        let mut t = base.clone();
-        if let SnowModel::LinearSpring { mu_b, .. } = &mut t.snow {
-            *mu_b += SMALL_MU;
-        }
-        if *board == "r1000" {
-            t.effects.cog_shift_m[1] += COG_Y_LARGE;
-        }
-        let (b, set) = case(board, &dir, &t, &base, 4, 60 + i as u64);
-        cases.push(BoardCase {
-            scenario: b,
-            recordings: set,
-        });
-    }
+    let cases = board_cases(
+        &dir,
+        &["r600", "r1000"],
+        |board| truth(&dir, board, 0.8),
+        |board, t| {
+            if let SnowModel::LinearSpring { mu_b, .. } = &mut t.snow {
+                *mu_b += SMALL_MU;
+            }
+            if board == "r1000" {
+                t.effects.cog_shift_m[1] += COG_Y_LARGE;
+            }
+        },
+        4,
+        60,
+    );
     let mut opts = Options::new(&cases[0].scenario, &cases[0].recordings);
     opts.effects = vec![Effect::CogY];
     opts.alpha = 0.05;
@@ -284,20 +281,19 @@ fn a_boards_own_term_that_leaves_another_board_outside_its_band_is_not_the_answe
 #[test]
 fn a_partial_answer_over_several_boards_names_what_it_leaves() {
     let dir = temp("boards-partial");
-    let mut cases = Vec::new();
-    for (i, board) in ["r600", "rst"].iter().enumerate() {
-        let base = truth(&dir, board, 0.8);
-        let mut t = base.clone();
-        if let SnowModel::LinearSpring { mu_b, reaction, .. } = &mut t.snow {
-            *mu_b += DELTA_MU;
-            *reaction = carve_terrain::ReactionDirection::SurfaceNormal;
-        }
-        let (b, set) = case(board, &dir, &t, &base, 4, 60 + i as u64);
-        cases.push(BoardCase {
-            scenario: b,
-            recordings: set,
-        });
-    }
+    let cases = board_cases(
+        &dir,
+        &["r600", "rst"],
+        |board| truth(&dir, board, 0.8),
+        |_, t| {
+            if let SnowModel::LinearSpring { mu_b, reaction, .. } = &mut t.snow {
+                *mu_b += DELTA_MU;
+                *reaction = carve_terrain::ReactionDirection::SurfaceNormal;
+            }
+        },
+        4,
+        60,
+    );
     let mut opts = Options::new(&cases[0].scenario, &cases[0].recordings);
     opts.effects = vec![Effect::Friction, Effect::Drag, Effect::CogY];
     let d = carve_diagnose::diagnose_boards(&cases, &opts, &mut |l| eprintln!("{l}"))

@@ -18,7 +18,7 @@ mod common;
 
 use std::path::Path;
 
-use carve_diagnose::{BoardCase, Effect, Options, Verdict};
+use carve_diagnose::{Effect, Options, Verdict};
 use carve_scenario::{Scenario, SnowModel};
 use common::*;
 
@@ -47,21 +47,20 @@ fn base_for(dir: &Path, board: &str) -> Scenario {
 fn a_shared_board_friction_is_found_over_two_boards_on_a_poured_bed() {
     let t0 = std::time::Instant::now();
     let dir = temp("dem-boards");
-    let mut cases = Vec::new();
-    for (i, board) in ["r600", "rst"].iter().enumerate() {
-        let base = base_for(&dir, board);
-        let mut truth = base.clone();
-        let SnowModel::Dem { board_contact, .. } = &mut truth.snow else {
-            unreachable!()
-        };
-        board_contact.mu_static += BOARD_MU_TRUTH;
-        board_contact.mu_dynamic += BOARD_MU_TRUTH;
-        let (b, set) = case(board, &dir, &truth, &base, 4, 5 + i as u64);
-        cases.push(BoardCase {
-            scenario: b,
-            recordings: set,
-        });
-    }
+    let cases = board_cases(
+        &dir,
+        &["r600", "rst"],
+        |board| base_for(&dir, board),
+        |_, truth| {
+            let SnowModel::Dem { board_contact, .. } = &mut truth.snow else {
+                unreachable!()
+            };
+            board_contact.mu_static += BOARD_MU_TRUTH;
+            board_contact.mu_dynamic += BOARD_MU_TRUTH;
+        },
+        4,
+        5,
+    );
     let mut opts = Options::new(&cases[0].scenario, &cases[0].recordings);
     opts.effects = vec![Effect::Friction];
     opts.max_effects = 1;

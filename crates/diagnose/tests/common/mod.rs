@@ -74,6 +74,33 @@ pub fn case(
     (base_path, set)
 }
 
+/// One case per board for a several-board diagnosis: `base(board)` is the board's base
+/// scenario, `conceal(board, truth)` writes the concealed effects into its truth, and
+/// `trials` trials are synthesised per board with seeds `seed0`, `seed0 + 1`, ….
+pub fn board_cases(
+    dir: &Path,
+    boards: &[&str],
+    base: impl Fn(&str) -> Scenario,
+    conceal: impl Fn(&str, &mut Scenario),
+    trials: usize,
+    seed0: u64,
+) -> Vec<carve_diagnose::BoardCase> {
+    boards
+        .iter()
+        .enumerate()
+        .map(|(i, board)| {
+            let b = base(board);
+            let mut t = b.clone();
+            conceal(board, &mut t);
+            let (scenario, recordings) = case(board, dir, &t, &b, trials, seed0 + i as u64);
+            carve_diagnose::BoardCase {
+                scenario,
+                recordings,
+            }
+        })
+        .collect()
+}
+
 /// The rig of the proof sets: the camera at 100 Hz, the motion sensor at 200 Hz with
 /// its accelerometer.
 pub fn proof_rig() -> carve_diagnose::channels::Rig {
