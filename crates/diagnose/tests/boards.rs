@@ -23,12 +23,7 @@ const COG_TOL: f64 = 0.20;
 
 /// A board's shipped spring truth scenario on its 10 mm mesh, `duration` s long.
 fn truth(dir: &Path, board: &str, duration: f64) -> Scenario {
-    let text = std::fs::read_to_string(root().join(format!("scenarios/boards/{board}.ron")))
-        .unwrap()
-        .replace("resolution_m: 0.0035", "resolution_m: 0.01");
-    assert!(text.contains("resolution_m: 0.01"));
-    let bp = dir.join(format!("{board}-board.ron"));
-    std::fs::write(&bp, text).unwrap();
+    let bp = coarse_mesh(dir, board, &format!("{board}-board.ron"));
     let mut s =
         carve_scenario::load(&root().join(format!("scenarios/truth/{board}-spring-truth.ron")))
             .unwrap();

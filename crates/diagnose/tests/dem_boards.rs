@@ -32,13 +32,7 @@ const TOLERANCE: f64 = 0.2;
 /// boards: one settle, cached in `dir`).
 fn base_for(dir: &Path, board: &str) -> Scenario {
     let mut s = poured_dem(dir, 0.2);
-    let text = std::fs::read_to_string(root().join(format!("scenarios/boards/{board}.ron")))
-        .unwrap()
-        .replace("resolution_m: 0.0035", "resolution_m: 0.01");
-    assert!(text.contains("resolution_m: 0.01"));
-    let p = dir.join(format!("{board}-board.ron"));
-    std::fs::write(&p, text).unwrap();
-    s.board = p;
+    s.board = coarse_mesh(dir, board, &format!("{board}-board.ron"));
     s
 }
 

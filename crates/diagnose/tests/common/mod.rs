@@ -26,11 +26,17 @@ pub fn temp(name: &str) -> PathBuf {
 /// The R600 board at 10 mm mesh resolution (the spring model then has about 700
 /// elements instead of 5,900: the proof runs take 0.1 s each), written into `dir`.
 pub fn coarse_board(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(root().join("scenarios/boards/r600.ron"))
+    coarse_mesh(dir, "r600", "board.ron")
+}
+
+/// The shipped board file `scenarios/boards/<board>.ron` with its mesh at 10 mm,
+/// written as `dir/<file>`.
+pub fn coarse_mesh(dir: &Path, board: &str, file: &str) -> PathBuf {
+    let text = std::fs::read_to_string(root().join(format!("scenarios/boards/{board}.ron")))
         .unwrap()
         .replace("resolution_m: 0.0035", "resolution_m: 0.01");
     assert!(text.contains("resolution_m: 0.01"));
-    let p = dir.join("board.ron");
+    let p = dir.join(file);
     std::fs::write(&p, text).unwrap();
     p
 }
