@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use carve_board::Board;
 use carve_dem::{ContactParams, MeshShape, RigidBody as DemBody, World};
-use carve_ride::{BoardState, Pose, RigidBody, Snow, SnowError, StableStep, Wrench};
+use carve_ride::{BoardState, Hold, Pose, RigidBody, Snow, SnowError, StableStep, Wrench};
 use glam::DVec3;
 
 use crate::build::{self, Origin};
@@ -263,12 +263,14 @@ impl Snow for DemSnow {
     /// Lowers the board, held at the requested in-plane position and attitude, onto the
     /// bed: at a constant speed until it first touches, then sinking under its weight
     /// (only its motion normal to the slope free) until it rests on the bed. Returns that
-    /// pose; the run then releases it.
+    /// pose; the run then releases it. The attitude is always held, so `hold` changes
+    /// nothing: both readings of it are this placement.
     fn settle(
         &mut self,
         body: &RigidBody,
         gravity: DVec3,
         requested: Pose,
+        _hold: Hold,
     ) -> Result<Pose, SnowError> {
         let pl = self.placement;
         let dt = self.world.config().dt;

@@ -5,7 +5,7 @@ mod common;
 
 use carve_bed::{cache, settled_state, BedSpec, DemSnow, Origin, SlopeGeometry};
 use carve_dem::ContactParams;
-use carve_ride::{run, Pose, Snow, StartState};
+use carve_ride::{run, Hold, Pose, Snow, StartState};
 use common::{quiet, r600_on, run_config, temp_dir};
 use glam::{DQuat, DVec3};
 
@@ -299,7 +299,7 @@ fn ride(sleep: bool, name: &str) -> (DemSnow, carve_ride::RunResult, Pose) {
         origin: DVec3::ZERO,
         orientation: DQuat::IDENTITY,
     };
-    let placed = snow.settle(&body, g, requested).unwrap();
+    let placed = snow.settle(&body, g, requested, Hold::Free).unwrap();
     let start = StartState {
         pose: placed,
         velocity: DVec3::ZERO,

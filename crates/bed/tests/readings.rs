@@ -7,7 +7,7 @@ mod common;
 
 use carve_bed::{settled_state, Base, BedSpec, Layout, Origin, SlopeGeometry};
 use carve_dem::{ContactParams, Mobility};
-use carve_ride::{Pose, Snow};
+use carve_ride::{Hold, Pose, Snow};
 use common::{quiet, r600_on, run_config, temp_dir};
 use glam::{DQuat, DVec3};
 
@@ -165,7 +165,7 @@ fn sink_under_board(layout: Layout, base: Base, name: &str) -> f64 {
         origin: DVec3::new(0.0, 0.0, 0.0),
         orientation: DQuat::IDENTITY,
     };
-    snow.settle(&body, g, requested).unwrap();
+    snow.settle(&body, g, requested, Hold::Free).unwrap();
     snow.placement_sink_m()
 }
 

@@ -25,7 +25,7 @@ use std::sync::{Arc, Mutex};
 use carve_bed::DemSnow;
 use carve_dem::vtk::{pvd, vtp_mesh, vtp_points, PointData};
 use carve_dem::Mobility;
-use carve_ride::{BoardState, Pose, RigidBody, Snow, SnowError, StableStep, Wrench};
+use carve_ride::{BoardState, Hold, Pose, RigidBody, Snow, SnowError, StableStep, Wrench};
 use carve_scenario::{Prepared, SnowModel};
 use glam::DVec3;
 
@@ -220,17 +220,9 @@ impl Snow for Tap {
         body: &RigidBody,
         gravity: DVec3,
         requested: Pose,
+        hold: Hold,
     ) -> Result<Pose, SnowError> {
-        self.snow_mut().settle(body, gravity, requested)
-    }
-
-    fn settle_level(
-        &mut self,
-        body: &RigidBody,
-        gravity: DVec3,
-        requested: Pose,
-    ) -> Result<Pose, SnowError> {
-        self.snow_mut().settle_level(body, gravity, requested)
+        self.snow_mut().settle(body, gravity, requested, hold)
     }
 
     fn max_stable_step(&self, body: &RigidBody, gravity: DVec3) -> StableStep {

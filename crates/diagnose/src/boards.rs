@@ -1077,10 +1077,9 @@ pub fn diagnose_boards(
 }
 
 /// What a several-board answer leaves when its held-out loss stays beyond the scatter:
-/// the loss, and each channel still outside a board's band after the refit (band RMS
-/// above 1), so that a term which brings X and speed in is not read as the whole
-/// story while Y and the posture stay out. With an ensemble the residual may be the
-/// ensemble's own noise, as for one board (`docs/diagnosis.md`, "Ensemble runs").
+/// one board's residual words (`crate::residual_words`), then each channel still outside
+/// a board's band after the refit (band RMS above 1), so that a term which brings X and
+/// speed in is not read as the whole story while Y and the posture stay out.
 fn residual_words(best: &BoardsCandidate, boards: &[Board], members: usize) -> String {
     let mut outside: Vec<String> = Vec::new();
     for c in Channel::ALL {
@@ -1096,31 +1095,14 @@ fn residual_words(best: &BoardsCandidate, boards: &[Board], members: usize) -> S
             outside.push(format!("{} ({})", c.label(), on.join(", ")));
         }
     }
-    let left = format!(
-        "after the refit the held-out loss is still {:.3}, beyond the recordings' scatter \
-         (about 1)",
-        best.heldout_loss
-    );
-    let channels = if outside.is_empty() {
-        String::new()
-    } else {
-        format!(
+    let mut words = crate::residual_words(best.heldout_loss, members, None);
+    if !outside.is_empty() {
+        words.push_str(&format!(
             " Outside the band after the refit (band RMS in half-widths): {}.",
             outside.join("; ")
-        )
-    };
-    if members > 1 {
-        format!(
-            " It may explain only part of the gap: {left}, but with an ensemble that is \
-             not shown to be missing physics: each setting's mean of {members} runs \
-             carries its members' chaos (docs/diagnosis.md, \"Ensemble runs\").{channels}"
-        )
-    } else {
-        format!(
-            " It explains only part of the gap: {left}; more physics is missing, outside \
-             the catalogue.{channels}"
-        )
+        ));
     }
+    words
 }
 
 /// Writes report.json and report.md of a several-board diagnosis into `dir` (created),

@@ -592,7 +592,7 @@ impl Effect {
             Effect::ParticleStiffness => match &s.snow {
                 SnowModel::Dem { bed, .. } => (
                     "bed.particle_contact.k_n",
-                    bed.particle_contact.k_n * (1.0 + theta).max(0.0),
+                    bed.particle_contact.k_n * stiffness_factor(theta),
                     "N/m",
                 ),
                 _ => ("bed.particle_contact.k_n factor", 1.0 + theta, "-"),

@@ -512,34 +512,9 @@ pub fn diagnose(
             let members = sim.members();
             if best.heldout_loss > opts.mismatch_loss {
                 diag.residual_mismatch = true;
-                let left = format!(
-                    "the held-out loss is still {:.3}, beyond the recordings' scatter \
-                     (about 1)",
-                    best.heldout_loss
-                );
-                // What the residual means: with an ensemble, maybe its own noise; with
-                // one nominal run of a chaotic candidate, a fit that could not follow
-                // it; otherwise, physics the catalogue lacks.
-                let words = if members > 1 {
-                    format!(
-                        " After the refit {left}, but with an ensemble that is not shown \
-                         to be missing physics: each setting's mean of {members} runs \
-                         carries its members' chaos, and the right model's held-out loss \
-                         scatters with it (docs/diagnosis.md, \"Ensemble runs\"); a larger \
-                         ensemble tells."
-                    )
-                } else if let Some(chaos) = beyond_the_fit_words(&diag.smoothness, members) {
-                    format!(
-                        " After the refit {left}, and the fitted value is not to be \
-                         trusted. {chaos}"
-                    )
-                } else {
-                    format!(
-                        " It explains only part of the gap: after the refit {left}; more \
-                         physics is missing, outside the catalogue."
-                    )
-                };
-                diag.verdict_text.push_str(&words);
+                let chaos = beyond_the_fit_words(&diag.smoothness, members);
+                diag.verdict_text
+                    .push_str(&residual_words(best.heldout_loss, members, chaos));
             }
             if members > 1 {
                 diag.verdict_text.push_str(&format!(
@@ -644,6 +619,31 @@ pub fn diagnose(
         diag.verdict_text, diag.simulations
     ));
     Ok(diag)
+}
+
+/// What an answer's residual means, in the verdict's words, when its refit leaves a
+/// held-out loss `loss` above the mismatch threshold: with an ensemble of `members`
+/// runs, maybe the ensemble's own noise; with one nominal run of a chaotic candidate
+/// (`chaos`, the smoothness check's words), a fit that could not follow it; otherwise,
+/// physics the catalogue lacks. One board's verdict and several boards' share it.
+pub(crate) fn residual_words(loss: f64, members: usize, chaos: Option<String>) -> String {
+    let left =
+        format!("the held-out loss is still {loss:.3}, beyond the recordings' scatter (about 1)");
+    if members > 1 {
+        format!(
+            " After the refit {left}, but with an ensemble that is not shown to be missing \
+             physics: each setting's mean of {members} runs carries its members' chaos, and \
+             the right model's held-out loss scatters with it (docs/diagnosis.md, \
+             \"Ensemble runs\"); a larger ensemble tells."
+        )
+    } else if let Some(chaos) = chaos {
+        format!(" After the refit {left}, and the fitted value is not to be trusted. {chaos}")
+    } else {
+        format!(
+            " It explains only part of the gap: after the refit {left}; more physics is \
+             missing, outside the catalogue."
+        )
+    }
 }
 
 /// The verdict's words for candidates whose runs are not smooth at the fit's step

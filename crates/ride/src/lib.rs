@@ -32,4 +32,4 @@ pub use run::{
     RunResult, Sample, SlopeBounds, StartState,
 };
 pub use slope::{Slope, STANDARD_GRAVITY_M_S2};
-pub use snow::{stable_step_limit, Snow, SnowError, StableStep};
+pub use snow::{stable_step_limit, Hold, Snow, SnowError, StableStep};

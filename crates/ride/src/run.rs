@@ -21,7 +21,7 @@ use crate::effects::BodyEffects;
 use crate::error::RideError;
 use crate::loop_state::LoopState;
 use crate::posture::Posture;
-use crate::snow::Snow;
+use crate::snow::{Hold, Snow};
 
 /// The rectangle of the slope surface, slope frame, m. A run ends when the board centre
 /// leaves it.
@@ -81,7 +81,7 @@ pub struct StartState {
     pub angular_velocity: DVec3,
     /// When true, the snow model's [`Snow::settle`] adjusts the pose to rest on the snow.
     pub settle: bool,
-    /// With `settle`, rest the board held level ([`Snow::settle_level`]: only its height
+    /// With `settle`, rest the board held level ([`Hold::Level`]: only its height
     /// solved) instead of at its full equilibrium.
     pub hold_level: bool,
 }
@@ -293,11 +293,13 @@ pub fn run_controlled(
 
     let pose = if let Some(r) = &resume {
         r.start_pose
-    } else if start.settle && start.hold_level {
-        snow.settle_level(body, cfg.gravity, start.pose)
-            .map_err(snow_err)?
     } else if start.settle {
-        snow.settle(body, cfg.gravity, start.pose)
+        let hold = if start.hold_level {
+            Hold::Level
+        } else {
+            Hold::Free
+        };
+        snow.settle(body, cfg.gravity, start.pose, hold)
             .map_err(snow_err)?
     } else {
         start.pose

@@ -18,6 +18,18 @@ pub struct StableStep {
     pub reason: String,
 }
 
+/// How the board is held while it comes to rest on the snow ([`Snow::settle`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Hold {
+    /// Let go: the board finds its full equilibrium (sinkage, pitch and edge angle).
+    #[default]
+    Free,
+    /// Held at the requested attitude (level) while it sinks, as a hand or a placement
+    /// rig holds a board before letting go: only the height is found, and the moment of
+    /// an off-centre load acts at the release, tipping the board onto its loaded edge.
+    Level,
+}
+
 /// A snow model the board rides on.
 ///
 /// Contract with the run loop, which owns the board's rigid-body integration:
@@ -37,30 +49,18 @@ pub trait Snow: Send {
     fn name(&self) -> &str;
 
     /// Returns the pose in which the board rests on the snow, starting from `requested`
-    /// (whose in-plane position and heading the model keeps). `gravity` is the
-    /// gravitational acceleration in the slope frame, m/s². The default keeps `requested`.
+    /// (whose in-plane position and heading the model keeps), held as `hold` says.
+    /// `gravity` is the gravitational acceleration in the slope frame, m/s². The default
+    /// keeps `requested`.
     fn settle(
         &mut self,
         body: &RigidBody,
         gravity: DVec3,
         requested: Pose,
+        hold: Hold,
     ) -> Result<Pose, SnowError> {
-        let _ = (body, gravity);
+        let _ = (body, gravity, hold);
         Ok(requested)
-    }
-
-    /// Returns the pose in which the board rests on the snow held level at `requested`'s
-    /// attitude (only its height solved), as a hand or a placement rig holds a board
-    /// while it sinks and then lets go; the run then releases it there and it tips onto
-    /// its loaded edge. The default is [`Snow::settle`], for models whose settle already
-    /// holds the attitude (the DEM bed's placement).
-    fn settle_level(
-        &mut self,
-        body: &RigidBody,
-        gravity: DVec3,
-        requested: Pose,
-    ) -> Result<Pose, SnowError> {
-        self.settle(body, gravity, requested)
     }
 
     /// The largest stable explicit time step for this board, s.

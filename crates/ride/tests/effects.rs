@@ -3,7 +3,7 @@
 //! flat "snow" made up for the test; with both off the loop is unchanged bit for bit.
 
 use carve_ride::{
-    run, stable_step_limit, BoardState, BodyEffects, Pose, RideError, RigidBody, RunConfig,
+    run, stable_step_limit, BoardState, BodyEffects, Hold, Pose, RideError, RigidBody, RunConfig,
     RunResult, SlopeBounds, Snow, SnowError, StableStep, StartState, Wrench,
 };
 use glam::{DMat3, DQuat, DVec3};
@@ -20,7 +20,13 @@ impl Snow for Flat {
     fn name(&self) -> &str {
         "flat"
     }
-    fn settle(&mut self, body: &RigidBody, g: DVec3, requested: Pose) -> Result<Pose, SnowError> {
+    fn settle(
+        &mut self,
+        body: &RigidBody,
+        g: DVec3,
+        requested: Pose,
+        _: Hold,
+    ) -> Result<Pose, SnowError> {
         let mut p = requested;
         p.origin.z = body.mass * g.z / self.k;
         Ok(p)

@@ -6,7 +6,9 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use carve_ride::{stable_step_limit, BoardState, Pose, RigidBody, Snow, SnowError, StableStep};
+use carve_ride::{
+    stable_step_limit, BoardState, Hold, Pose, RigidBody, Snow, SnowError, StableStep,
+};
 
 /// Regularisation speed of the law's direction, m/s: the speed-friction term's
 /// ([`carve_ride::SPEED_FRICTION_SLIP_SPEED_M_S`], defined there once): the force is
@@ -121,17 +123,9 @@ impl Snow for FrictionLawSnow {
         body: &RigidBody,
         gravity: DVec3,
         requested: Pose,
+        hold: Hold,
     ) -> Result<Pose, SnowError> {
-        self.inner.settle(body, gravity, requested)
-    }
-
-    fn settle_level(
-        &mut self,
-        body: &RigidBody,
-        gravity: DVec3,
-        requested: Pose,
-    ) -> Result<Pose, SnowError> {
-        self.inner.settle_level(body, gravity, requested)
+        self.inner.settle(body, gravity, requested, hold)
     }
 
     /// The inner model's limit, or the law's if lower: near rest the regularised force

@@ -423,6 +423,15 @@ impl Scenario {
             st.heading_deg.abs() <= 180.0,
             "[−180, 180] degrees",
         )?;
+        if st.hold_level && !st.settle {
+            return Err(Violation::new(
+                "start.hold_level".to_string(),
+                "true".to_string(),
+                "needs start.settle: true (the board is held level while it settles; with \
+                 settle: false it starts level on the surface and drops)"
+                    .into(),
+            ));
+        }
         for (name, v) in [
             ("start.velocity_m_s", st.velocity_m_s),
             ("start.angular_velocity_rad_s", st.angular_velocity_rad_s),

@@ -78,6 +78,24 @@ fn negative_duration_and_step() {
 }
 
 #[test]
+fn holding_level_without_settling_is_refused() {
+    let body = text("b.ron").replace(
+        "    duration_s: 0.5,",
+        "    start: (settle: false, hold_level: true),\n    duration_s: 0.5,",
+    );
+    let (line, field, msg) = invalid(&body);
+    assert_eq!(field, "start.hold_level");
+    assert_eq!(line, Some(6));
+    assert!(msg.contains("needs start.settle: true"), "{msg}");
+    // With settling it loads.
+    parse(
+        &body.replace("settle: false", "settle: true"),
+        Path::new("ok.ron"),
+    )
+    .unwrap();
+}
+
+#[test]
 fn unknown_fields_named_with_line() {
     for (from, to, line, word) in [
         ("duration_s: 0.5", "duration_s: 0.5, speed: 3.0", 6, "speed"),

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use glam::{DMat3, DVec3};
 
 use carve_ride::{
-    orientation_from_angles, stable_step_limit, BoardState, Pose, Posture, RigidBody, Snow,
+    orientation_from_angles, stable_step_limit, BoardState, Hold, Pose, Posture, RigidBody, Snow,
     SnowError, StableStep, Wrench,
 };
 
@@ -565,16 +565,6 @@ impl<S: Surface> LinearSpring<S> {
         )))
     }
 
-    /// Puts the board to rest at `pose`: with a hardness the board was pressed into
-    /// virgin snow, and the cells under it keep the plastic depth of their loading to
-    /// that pose on the virgin curve.
-    fn rest_at(&mut self, pose: Pose, body: &RigidBody) -> Pose {
-        if self.params.hardness_pa.is_some() {
-            self.press(&BoardState::at_rest(pose, body.cog));
-        }
-        pose
-    }
-
     /// The stable step bound of [`Snow::max_stable_step`], s, with its derivation.
     pub fn stable_step(&self, body: &RigidBody, gravity: DVec3) -> StableStep {
         let p = &self.params;
@@ -650,19 +640,18 @@ impl<S: Surface> Snow for LinearSpring<S> {
         body: &RigidBody,
         gravity: DVec3,
         requested: Pose,
+        hold: Hold,
     ) -> Result<Pose, SnowError> {
-        let pose = self.equilibrium(body, gravity, requested)?;
-        Ok(self.rest_at(pose, body))
-    }
-
-    fn settle_level(
-        &mut self,
-        body: &RigidBody,
-        gravity: DVec3,
-        requested: Pose,
-    ) -> Result<Pose, SnowError> {
-        let pose = self.equilibrium_level(body, gravity, requested)?;
-        Ok(self.rest_at(pose, body))
+        let pose = match hold {
+            Hold::Free => self.equilibrium(body, gravity, requested)?,
+            Hold::Level => self.equilibrium_level(body, gravity, requested)?,
+        };
+        if self.params.hardness_pa.is_some() {
+            // The board was pressed into virgin snow: the cells under it keep the
+            // plastic depth of their loading to that pose on the virgin curve.
+            self.press(&BoardState::at_rest(pose, body.cog));
+        }
+        Ok(pose)
     }
 
     fn max_stable_step(&self, body: &RigidBody, gravity: DVec3) -> StableStep {
