@@ -17,35 +17,35 @@ fn one_nominal_run_per_setting_is_said_not_to_be_trusted_on_a_poured_bed() {
     let dir = temp("dem-ensemble-nominal");
     let (base, set) = board_friction_case(&dir);
     let d = diagnose_friction(&base, &set, 0, 1, None);
-    // Whatever the nominal fit makes of it, it must not pass off a value far from the
-    // truth with a residual as physics outside the catalogue.
-    if let Some(best) = d.found() {
-        let got = best.parameters[0].change;
-        if (got - BOARD_MU_TRUTH).abs() > BOARD_MU_TOLERANCE * BOARD_MU_TRUTH {
-            assert!(d.residual_mismatch, "{}", d.verdict_text);
-            let friction = d
-                .smoothness
-                .iter()
-                .find(|m| m.effect == Effect::Friction)
-                .expect("the board friction's smoothness checked");
-            assert!(!friction.smooth, "{friction:?}");
-            assert!(
-                d.verdict_text.contains("not to be trusted")
-                    && d.verdict_text.contains("--ensemble"),
-                "{}",
-                d.verdict_text
-            );
-            assert!(
-                !d.verdict_text.contains("more physics is missing"),
-                "{}",
-                d.verdict_text
-            );
-        }
-    } else {
-        assert!(
-            !d.verdict_text.contains("lies outside the catalogue"),
-            "{}",
-            d.verdict_text
-        );
-    }
+    // The case's premise, measured: the nominal fit names the friction but lands far
+    // from the truth. Should it ever land close, the case no longer shows a fit that
+    // cannot follow a chaotic bed, and must be rebuilt rather than pass unchecked.
+    let best = d
+        .found()
+        .unwrap_or_else(|| panic!("the nominal fit names the friction: {}", d.verdict_text));
+    let got = best.parameters[0].change;
+    assert!(
+        (got - BOARD_MU_TRUTH).abs() > BOARD_MU_TOLERANCE * BOARD_MU_TRUTH,
+        "the nominal fit landed at {got}, within {} of the truth {BOARD_MU_TRUTH}",
+        BOARD_MU_TOLERANCE * BOARD_MU_TRUTH
+    );
+    // It must not pass that value off, with its residual, as physics outside the
+    // catalogue: the chaos is named and the ensemble advised.
+    assert!(d.residual_mismatch, "{}", d.verdict_text);
+    let friction = d
+        .smoothness
+        .iter()
+        .find(|m| m.effect == Effect::Friction)
+        .expect("the board friction's smoothness checked");
+    assert!(!friction.smooth, "{friction:?}");
+    assert!(
+        d.verdict_text.contains("not to be trusted") && d.verdict_text.contains("--ensemble"),
+        "{}",
+        d.verdict_text
+    );
+    assert!(
+        !d.verdict_text.contains("more physics is missing"),
+        "{}",
+        d.verdict_text
+    );
 }
