@@ -222,6 +222,22 @@ impl BoardSpec {
         self.width_m - 2.0 * self.sidecut_depth_m()
     }
 
+    /// The same board with its ballast on the other side of the centre line: the
+    /// ballast's board-Y coordinate negated (the plate, its outline and its kicks are
+    /// symmetric across the line, so nothing else changes). A run beside its mirror on
+    /// one DEM bed tells the turn the loaded side causes apart from the push that the
+    /// packing under the path gives both alike (docs/bed-study.md, "The turn toward the
+    /// loaded side").
+    pub fn with_ballast_mirrored(&self) -> BoardSpec {
+        let mut m = self.clone();
+        if let Some(b) = &mut m.ballast {
+            match &mut b.placement {
+                Placement::Cog(p) | Placement::Position(p) => p[1] = -p[1],
+            }
+        }
+        m
+    }
+
     /// Checks every field and every relation between fields. Returns the first violation.
     pub fn validate(&self) -> Result<(), SpecViolation> {
         check_range("length_m", self.length_m, 0.0, 10.0, false, "m")?;

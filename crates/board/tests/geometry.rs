@@ -621,3 +621,43 @@ fn property_random_valid_boards_give_valid_meshes_and_mass() {
         assert!(board.edges[0].windows(2).all(|w| w[1].x > w[0].x));
     }
 }
+
+/// The paper boards with their ballast mirrored are their mirror images: the same mass and
+/// mesh, the centre of gravity's Y and the inertia's XY and YZ products negated, the rest
+/// unchanged; mirrored twice, the spec is the original.
+#[test]
+fn a_mirrored_ballast_mirrors_the_mass_properties_and_nothing_else() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/boards");
+    for name in ["r600", "r1000", "rst"] {
+        let spec = Board::from_file(&root.join(format!("{name}.ron")))
+            .unwrap()
+            .spec;
+        let mirrored = spec.with_ballast_mirrored();
+        assert_ne!(mirrored, spec, "{name} carries an off-centre ballast");
+        assert_eq!(mirrored.with_ballast_mirrored(), spec);
+        let a = Board::from_spec(spec).unwrap();
+        let b = Board::from_spec(mirrored).unwrap();
+        assert_eq!(a.mesh, b.mesh, "{name}: the plate is not touched");
+        assert_relative_eq!(a.mass.mass, b.mass.mass, max_relative = 1e-12);
+        let (ca, cb) = (a.mass.cog, b.mass.cog);
+        assert!(ca.y.abs() > 5e-3, "{name}: cog y {}", ca.y);
+        assert_relative_eq!(cb.y, -ca.y, max_relative = 1e-9);
+        assert_relative_eq!(cb.x, ca.x, epsilon = 1e-12);
+        assert_relative_eq!(cb.z, ca.z, epsilon = 1e-12);
+        let (ia, ib) = (a.mass.inertia, b.mass.inertia);
+        for (r, c, sign) in [
+            (0, 0, 1.0),
+            (1, 1, 1.0),
+            (2, 2, 1.0),
+            (0, 2, 1.0),
+            (0, 1, -1.0),
+            (1, 2, -1.0),
+        ] {
+            let (x, y) = (ia.col(c)[r], ib.col(c)[r]);
+            assert!(
+                (y - sign * x).abs() <= 1e-9 * ia.col(0)[0].abs(),
+                "{name}: inertia [{r}][{c}] {x:e} -> {y:e}"
+            );
+        }
+    }
+}
