@@ -13,7 +13,7 @@ use carve_scenario::{Scenario, SnowModel};
 use serde::Serialize;
 
 /// Usage of `cargo xtask bed-study`.
-pub const USAGE: &str = "usage: cargo xtask bed-study [--quick] [--readings A,B,..] [--boards r600,r1000,rst] [--seeds 1,2,..] [--out DIR]
+pub const USAGE: &str = "usage: cargo xtask bed-study [--quick] [--readings A,B,..] [--boards r600,r1000,rst] [--seeds 1,2,..] [--mirror] [--out DIR]
 
   bed-study  the three paper boards on each reading of the DEM bed (docs/bed-study.md):
              writes study.md, study.csv, study.json, trajectories.png/.svg and
@@ -29,7 +29,11 @@ pub const USAGE: &str = "usage: cargo xtask bed-study [--quick] [--readings A,B,
           --packing   only settle (or load) each reading's bed and print its first-layer
                       cover, share above the first layer and depth; no board runs
           --seeds     the pour's seeds (default 1): each poured or strip reading is run on a
-                      bed poured from each seed, so the table shows the packing's scatter";
+                      bed poured from each seed, so the table shows the packing's scatter
+          --mirror    also run each board with its ballast mirrored across the centre line,
+                      on the same bed: half the difference of the two lateral offsets is the
+                      turn toward the loaded side, half their sum the packing's push
+                      (study.md's turn table, turns.png/.svg)";
 
 /// How the rolling law is read.
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -138,6 +142,9 @@ fn readings() -> Vec<Reading> {
 struct Row {
     reading: String,
     board: String,
+    /// Whether the board ran with its ballast mirrored across the centre line
+    /// (`--mirror`).
+    mirrored: bool,
     /// The pour's seed (0 for the monolayer, which has none).
     seed: u64,
     /// Why the run did not finish, if it did not.
@@ -174,6 +181,17 @@ struct Row {
     depth_by_offset: Vec<(f64, f64)>,
 }
 
+impl Row {
+    /// The board's name in the tables, "(mirrored)" added for a mirrored ballast.
+    fn label(&self) -> String {
+        if self.mirrored {
+            format!("{} (mirrored)", self.board)
+        } else {
+            self.board.clone()
+        }
+    }
+}
+
 /// Parses the arguments and runs the study.
 pub fn run(args: &[String]) -> Result<(), String> {
     let mut quick = false;
@@ -182,12 +200,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let mut boards = vec!["r600".to_string(), "r1000".into(), "rst".into()];
     let mut seeds = vec![1u64];
     let mut packing_only = false;
+    let mut mirror = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut value = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
         match a.as_str() {
             "--quick" => quick = true,
             "--packing" => packing_only = true,
+            "--mirror" => mirror = true,
             "--out" => out = Some(PathBuf::from(value("--out")?)),
             "--readings" => only = Some(list(&value("--readings")?)),
             "--boards" => boards = list(&value("--boards")?),
@@ -265,17 +285,22 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     for r in &runs {
         let mut bed_failed: Option<String> = None;
-        for b in &boards {
+        let sides: &[bool] = if mirror { &[false, true] } else { &[false] };
+        for (b, &mirrored) in boards
+            .iter()
+            .flat_map(|b| sides.iter().map(move |m| (b, m)))
+        {
             // The three boards share one bed: a bed that cannot settle fails them all.
             let row = match &bed_failed {
                 Some(e) => Row {
                     reading: r.name.into(),
                     board: b.clone(),
+                    mirrored,
                     seed: r.seed(),
                     error: Some(e.clone()),
                     ..Row::default()
                 },
-                None => run_one(r, b, quick, &out),
+                None => run_one(r, b, mirrored, quick, &out),
             };
             if let Some(e) = &row.error {
                 if e.contains("did not settle") {
@@ -284,10 +309,11 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             match &row.error {
                 None => eprintln!(
-                    "bed-study {} (seed {}) {}: at 0.8 s x = {:.4} m, y = {:+.4} m, {:.3} m/s; max edge {:.2} deg, attack {:.2} deg; groove {:.2} mm deep, {:.0} mm wide; {} moved; {:.0} % awake; bed {:.1} s, run {:.1} s",
+                    "bed-study {} (seed {}) {}{}: at 0.8 s x = {:.4} m, y = {:+.4} m, {:.3} m/s; max edge {:.2} deg, attack {:.2} deg; groove {:.2} mm deep, {:.0} mm wide; {} moved; {:.0} % awake; bed {:.1} s, run {:.1} s",
                     r.name,
                     r.seed(),
                     b,
+                    if mirrored { " (ballast mirrored)" } else { "" },
                     row.x_m,
                     row.y_m,
                     row.speed_m_s,
@@ -396,10 +422,11 @@ fn scenario_for(
     Ok((sc, path))
 }
 
-fn run_one(reading: &Reading, board: &str, quick: bool, out: &Path) -> Row {
+fn run_one(reading: &Reading, board: &str, mirrored: bool, quick: bool, out: &Path) -> Row {
     let mut row = Row {
         reading: reading.name.into(),
         board: board.into(),
+        mirrored,
         seed: reading.seed(),
         ..Row::default()
     };
@@ -418,9 +445,16 @@ fn run_into(
 ) -> Result<(), String> {
     let dir = out
         .join(format!("{}-seed{}", reading.name, reading.seed()))
-        .join(board);
+        .join(if row.mirrored {
+            format!("{board}-mirrored")
+        } else {
+            board.to_string()
+        });
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let (sc, path) = scenario_for(reading, board, quick)?;
+    let (mut sc, path) = scenario_for(reading, board, quick)?;
+    if row.mirrored {
+        sc.board = mirrored_board(&path, &sc, &dir)?;
+    }
     if let SnowModel::Dem { bed, .. } = &sc.snow {
         row.particles = bed.particles;
     }
@@ -510,6 +544,26 @@ fn run_into(
     )
     .map_err(|e| e.to_string())?;
     Ok(())
+}
+
+/// Writes the board of `sc` (a scenario read from `path`) with its ballast mirrored
+/// across the centre line into `dir/board.ron`, and returns that file's path.
+fn mirrored_board(path: &Path, sc: &Scenario, dir: &Path) -> Result<PathBuf, String> {
+    let file = path.parent().unwrap_or(Path::new(".")).join(&sc.board);
+    let board = carve_board::Board::from_file(&file).map_err(|e| e.to_string())?;
+    let spec = board.spec.with_ballast_mirrored();
+    let text = ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default())
+        .map_err(|e| e.to_string())?;
+    let out = dir.join("board.ron");
+    carve_io::write_atomic(
+        &out,
+        format!(
+            "// {} with its ballast mirrored across the centre line (cargo xtask bed-study --mirror).\n{text}\n",
+            file.display()
+        ),
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(std::fs::canonicalize(&out).unwrap_or(out))
 }
 
 /// Cover, share above the first layer and depth in diameters of the settled bed of `sc`
@@ -614,7 +668,7 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
         md,
         "\n| reading | seed | board | particles | x (m) | y (mm) | speed (m/s) | max edge (°) | max attack (°) | groove depth (mm) | groove width (mm) | moved | awake | first-layer cover | above it | depth (diameters) | bed (s) | run (s) |\n| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
     );
-    let mut csv = String::from("reading,seed,board,particles,error,x_m,y_m,speed_m_s,max_edge_deg,max_attack_deg,groove_depth_m,groove_width_m,moved,awake_fraction,cover,upper_share,layers,bed_wall_s,run_wall_s\n");
+    let mut csv = String::from("reading,seed,board,mirrored,particles,error,x_m,y_m,speed_m_s,max_edge_deg,max_attack_deg,groove_depth_m,groove_width_m,moved,awake_fraction,cover,upper_share,layers,bed_wall_s,run_wall_s\n");
     for r in rows {
         if let Some(e) = &r.error {
             let _ = writeln!(
@@ -622,7 +676,7 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
                 "| {} | {} | {} | {} | failed: {} |||||||||||",
                 r.reading,
                 r.seed,
-                r.board,
+                r.label(),
                 r.particles,
                 e.replace('|', "/")
             );
@@ -632,7 +686,7 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
                 "| {} | {} | {} | {} | {:.4} | {:+.1} | {:.3} | {:.2} | {:.2} | {:.2} | {:.0} | {} | {:.0} % | {:.0} % | {:.0} % | {:.1} | {:.1} | {:.1} |",
                 r.reading,
                 r.seed,
-                r.board,
+                r.label(),
                 r.particles,
                 r.x_m,
                 r.y_m * 1e3,
@@ -652,10 +706,11 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
         }
         let _ = writeln!(
             csv,
-            "{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.reading,
             r.seed,
             r.board,
+            r.mirrored,
             r.particles,
             r.error.clone().unwrap_or_default().replace('"', "'"),
             r.x_m,
@@ -675,21 +730,28 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
         );
     }
     // Over the seeds: mean and sample standard deviation of each reading and board.
-    let mut groups: Vec<(&str, &str)> = Vec::new();
+    let mut groups: Vec<(&str, &str, bool)> = Vec::new();
     for r in rows.iter().filter(|r| r.error.is_none()) {
-        if !groups.contains(&(r.reading.as_str(), r.board.as_str())) {
-            groups.push((r.reading.as_str(), r.board.as_str()));
+        let key = (r.reading.as_str(), r.board.as_str(), r.mirrored);
+        if !groups.contains(&key) {
+            groups.push(key);
         }
     }
     let _ = writeln!(
         md,
         "\nOver the pour's seeds (mean ± sample standard deviation):\n\n| reading | board | seeds | x (m) | y (mm) | max edge (°) | max attack (°) | groove depth (mm) |\n| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"
     );
-    for (reading, board) in groups {
+    for (reading, board, mirrored) in groups {
         let g: Vec<&Row> = rows
             .iter()
-            .filter(|r| r.error.is_none() && r.reading == reading && r.board == board)
+            .filter(|r| {
+                r.error.is_none()
+                    && r.reading == reading
+                    && r.board == board
+                    && r.mirrored == mirrored
+            })
             .collect();
+        let board = g[0].label();
         let stat = |f: &dyn Fn(&Row) -> f64, scale: f64| -> String {
             let n = g.len() as f64;
             let m = g.iter().map(|r| f(r)).sum::<f64>() / n;
@@ -710,6 +772,8 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
             stat(&|r| r.groove_depth_m, 1e3)
         );
     }
+    let turns = turns(rows);
+    write_turn_tables(&mut md, &turns);
     let write = |name: &str, text: String| {
         carve_io::write_atomic(out.join(name), text).map_err(|e| e.to_string())
     };
@@ -717,12 +781,185 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
     write("study.csv", csv)?;
     write(
         "study.json",
-        serde_json::to_string_pretty(
-            &serde_json::json!({ "quick": quick, "readings": readings, "rows": rows }),
-        )
+        serde_json::to_string_pretty(&serde_json::json!({
+            "quick": quick, "readings": readings, "rows": rows, "turns": turns
+        }))
         .map_err(|e| e.to_string())?
             + "\n",
     )
+}
+
+/// The boards in the order of their sidecut radius, tightest first: the order in which
+/// the paper's DEM boards turn.
+const TURN_ORDER: [&str; 3] = ["r600", "r1000", "rst"];
+
+/// One board on one pour, run as built and with its ballast mirrored (`--mirror`).
+#[derive(Clone, Debug, Serialize)]
+struct Turn {
+    reading: String,
+    seed: u64,
+    board: String,
+    /// Lateral offset at 0.8 s as built (the ballast toward +Y) and mirrored, m.
+    y_m: f64,
+    y_mirrored_m: f64,
+    /// The turn toward the loaded side, (y − y_mirrored) / 2, m: the part of the offset
+    /// that follows the ballast's side.
+    turn_m: f64,
+    /// The packing's push, (y + y_mirrored) / 2, m: the part both runs share.
+    packing_m: f64,
+}
+
+/// Pairs each board's run with its mirrored run on the same reading and pour.
+fn turns(rows: &[Row]) -> Vec<Turn> {
+    let ok = |r: &&Row| r.error.is_none();
+    rows.iter()
+        .filter(ok)
+        .filter(|r| !r.mirrored)
+        .filter_map(|a| {
+            let b = rows.iter().filter(ok).find(|b| {
+                b.mirrored && b.reading == a.reading && b.seed == a.seed && b.board == a.board
+            })?;
+            Some(Turn {
+                reading: a.reading.clone(),
+                seed: a.seed,
+                board: a.board.clone(),
+                y_m: a.y_m,
+                y_mirrored_m: b.y_m,
+                turn_m: 0.5 * (a.y_m - b.y_m),
+                packing_m: 0.5 * (a.y_m + b.y_m),
+            })
+        })
+        .collect()
+}
+
+/// The turn table of study.md: each pair of runs, then per board the mean ± standard
+/// deviation over the pours and on how many pours the turns keep the sidecut's order.
+fn write_turn_tables(md: &mut String, turns: &[Turn]) {
+    if turns.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\n## The turn toward the loaded side\n\nEach board ran twice on the same bed: as built (its ballast toward +Y) and with its ballast mirrored across the centre line. Half the difference of the two lateral offsets at 0.8 s is the turn toward the loaded side; half their sum is the push the packing under the path gives both runs alike (docs/bed-study.md).\n\n| reading | seed | board | y as built (mm) | y mirrored (mm) | turn toward the loaded side (mm) | packing's push (mm) |\n| --- | ---: | --- | ---: | ---: | ---: | ---: |"
+    );
+    for t in turns {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:+.1} | {:+.1} | {:+.1} | {:+.1} |",
+            t.reading,
+            t.seed,
+            t.board,
+            t.y_m * 1e3,
+            t.y_mirrored_m * 1e3,
+            t.turn_m * 1e3,
+            t.packing_m * 1e3
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nOver the pours (mean ± sample standard deviation, smallest and largest):\n\n| reading | board | pours | turn (mm) | smallest, largest (mm) | packing's push (mm) |\n| --- | --- | ---: | ---: | ---: | ---: |"
+    );
+    let mut readings: Vec<&str> = turns.iter().map(|t| t.reading.as_str()).collect();
+    readings.dedup();
+    for reading in &readings {
+        for board in TURN_ORDER {
+            let of: Vec<&Turn> = turns
+                .iter()
+                .filter(|t| t.reading == *reading && t.board == board)
+                .collect();
+            if of.is_empty() {
+                continue;
+            }
+            let turn: Vec<f64> = of.iter().map(|t| t.turn_m * 1e3).collect();
+            let push: Vec<f64> = of.iter().map(|t| t.packing_m * 1e3).collect();
+            let lo = turn.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = turn.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let _ = writeln!(
+                md,
+                "| {reading} | {board} | {} | {} | {lo:+.1}, {hi:+.1} | {} |",
+                of.len(),
+                mean_sd(&turn),
+                mean_sd(&push)
+            );
+        }
+        // On how many pours the turns keep the sidecut's order, for the boards run.
+        let seeds: Vec<u64> = {
+            let mut s: Vec<u64> = turns
+                .iter()
+                .filter(|t| t.reading == *reading)
+                .map(|t| t.seed)
+                .collect();
+            s.sort();
+            s.dedup();
+            s
+        };
+        let mut kept = 0;
+        let mut complete = 0;
+        let mut boards_run: Vec<&str> = Vec::new();
+        for seed in &seeds {
+            let of: Vec<&Turn> = TURN_ORDER
+                .iter()
+                .filter_map(|b| {
+                    turns
+                        .iter()
+                        .find(|t| t.reading == *reading && t.seed == *seed && t.board == *b)
+                })
+                .collect();
+            if of.len() < 2 {
+                continue;
+            }
+            boards_run = of.iter().map(|t| t.board.as_str()).collect();
+            complete += 1;
+            if of.windows(2).all(|w| w[0].turn_m > w[1].turn_m) {
+                kept += 1;
+            }
+        }
+        if complete > 0 {
+            let _ = writeln!(
+                md,
+                "\n{reading}: the turn orders {} on {kept} of {complete} pours.",
+                boards_run.join(" > ")
+            );
+        }
+        // Each pair of boards apart: the tighter sidecut's turn against the wider's.
+        for (k, a) in TURN_ORDER.iter().enumerate() {
+            for b in &TURN_ORDER[k + 1..] {
+                let pairs: Vec<(f64, f64)> = seeds
+                    .iter()
+                    .filter_map(|seed| {
+                        let of = |board: &str| {
+                            turns
+                                .iter()
+                                .find(|t| {
+                                    t.reading == *reading && t.seed == *seed && t.board == board
+                                })
+                                .map(|t| t.turn_m)
+                        };
+                        Some((of(a)?, of(b)?))
+                    })
+                    .collect();
+                if !pairs.is_empty() {
+                    let more = pairs.iter().filter(|(x, y)| x > y).count();
+                    let _ = writeln!(
+                        md,
+                        "{reading}: {a} turns more than {b} on {more} of {} pours.",
+                        pairs.len()
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// "mean ± sd" of `v` to one decimal (the mean alone for one value).
+fn mean_sd(v: &[f64]) -> String {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    if v.len() < 2 {
+        return format!("{m:+.1}");
+    }
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+    format!("{m:+.1} ± {:.1}", var.sqrt())
 }
 
 fn write_figures(out: &Path, readings: &[Reading], rows: &[Row]) -> Result<(), String> {
@@ -749,15 +986,19 @@ fn write_figures(out: &Path, readings: &[Reading], rows: &[Row]) -> Result<(), S
             .filter(|x| x.reading == r.name && x.error.is_none())
         {
             let c = color(&row.board);
-            let label = match row.seed {
+            let mut label = match row.seed {
                 0 => row.board.to_uppercase(),
                 s => format!("{} seed {s}", row.board.to_uppercase()),
             };
-            p = p.line(
-                label.clone(),
-                row.path.iter().map(|&(x, y)| (x, y * 1e3)).collect(),
-                c,
-            );
+            if row.mirrored {
+                label.push_str(" mirrored");
+            }
+            let path = row.path.iter().map(|&(x, y)| (x, y * 1e3)).collect();
+            p = if row.mirrored {
+                p.dashed(label.clone(), path, c)
+            } else {
+                p.line(label.clone(), path, c)
+            };
             g = g.line(
                 label,
                 row.depth_by_offset
@@ -771,6 +1012,10 @@ fn write_figures(out: &Path, readings: &[Reading], rows: &[Row]) -> Result<(), S
         grooves.push(Panel::from(g));
     }
     let cols = readings.len().clamp(1, 4);
+    let turns = turns(rows);
+    if !turns.is_empty() {
+        write_turn_figure(out, readings, &turns, &color)?;
+    }
     for (name, panels, title) in [
         (
             "trajectories",
@@ -791,4 +1036,131 @@ fn write_figures(out: &Path, readings: &[Reading], rows: &[Row]) -> Result<(), S
         }
     }
     Ok(())
+}
+
+/// turns.png/.svg: each board's turn toward the loaded side on every pour (markers) and
+/// their mean ± standard deviation (bars), one panel per reading.
+fn write_turn_figure(
+    out: &Path,
+    readings: &[Reading],
+    turns: &[Turn],
+    color: &dyn Fn(&str) -> Rgb,
+) -> Result<(), String> {
+    let mut panels = Vec::new();
+    for r in readings {
+        let of: Vec<&Turn> = turns.iter().filter(|t| t.reading == r.name).collect();
+        if of.is_empty() {
+            continue;
+        }
+        let boards: Vec<&str> = TURN_ORDER
+            .iter()
+            .copied()
+            .filter(|b| of.iter().any(|t| t.board == *b))
+            .collect();
+        let mut c = Chart::new(r.name)
+            .x_label("board (dots: pours; bars: mean ± sd)")
+            .y_label("turn toward the loaded side at 0.8 s (mm)")
+            .legend(carve_plot::LegendPos::None)
+            .x_range(-0.5, boards.len() as f64 - 0.5)
+            .x_ticks(
+                boards
+                    .iter()
+                    .enumerate()
+                    .map(|(k, b)| (k as f64, b.to_uppercase()))
+                    .collect(),
+            );
+        for (k, b) in boards.iter().enumerate() {
+            let v: Vec<f64> = of
+                .iter()
+                .filter(|t| t.board == *b)
+                .map(|t| t.turn_m * 1e3)
+                .collect();
+            let n = v.len() as f64;
+            let m = v.iter().sum::<f64>() / n;
+            let sd = if v.len() > 1 {
+                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+            } else {
+                0.0
+            };
+            let x = k as f64;
+            c = c
+                .scatter(
+                    format!("{} pours", b.to_uppercase()),
+                    v.iter().map(|&y| (x + 0.15, y)).collect(),
+                    color(b),
+                    carve_plot::Marker::Circle,
+                )
+                .error_bars(
+                    format!("{} mean ± sd", b.to_uppercase()),
+                    vec![carve_plot::ErrorPoint {
+                        x,
+                        y: m,
+                        lo: m - sd,
+                        hi: m + sd,
+                    }],
+                    color(b),
+                );
+        }
+        panels.push(Panel::from(c));
+    }
+    let cols = panels.len().clamp(1, 4);
+    let fig = Figure::grid(panels, cols).title("Turn toward the loaded side");
+    for ext in ["png", "svg"] {
+        let p = out.join(format!("turns.{ext}"));
+        fig.save(&p)
+            .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(board: &str, seed: u64, mirrored: bool, y_mm: f64) -> Row {
+        Row {
+            reading: "poured".into(),
+            board: board.into(),
+            mirrored,
+            seed,
+            y_m: y_mm * 1e-3,
+            ..Row::default()
+        }
+    }
+
+    /// The turn is half the difference of the paired runs and the packing's push half
+    /// their sum; a run without its mirror, or a failed one, pairs with nothing; the
+    /// order counts follow the turns, not the raw offsets.
+    #[test]
+    fn mirrored_runs_split_the_offset_into_turn_and_push() {
+        let mut failed = row("rst", 2, true, 0.0);
+        failed.error = Some("did not settle".into());
+        let rows = vec![
+            row("r600", 1, false, 22.0),
+            row("r600", 1, true, -91.0),
+            row("rst", 1, false, -1.9),
+            row("rst", 1, true, -16.9),
+            row("r600", 2, false, 7.8),
+            row("r600", 2, true, -23.7),
+            row("rst", 2, false, 30.0),
+            failed,
+            row("r1000", 3, false, 5.0),
+        ];
+        let t = turns(&rows);
+        assert_eq!(t.len(), 3, "{t:?}");
+        let r600 = &t[0];
+        assert_eq!((r600.board.as_str(), r600.seed), ("r600", 1));
+        assert!((r600.turn_m - 56.5e-3).abs() < 1e-12);
+        assert!((r600.packing_m + 34.5e-3).abs() < 1e-12);
+        let mut md = String::new();
+        write_turn_tables(&mut md, &t);
+        // Seed 1 has both boards; seed 2 only R600 (Rst's mirror failed).
+        assert!(md.contains("r600 > rst on 1 of 1 pours"), "{md}");
+        assert!(md.contains("r600 turns more than rst on 1 of 1 pours"), "{md}");
+        assert!(md.contains("| poured | r600 | 2 | +36.1 ± 28.8 |"), "{md}");
+        assert!(!md.contains("r1000"), "{md}");
+        let mut none = String::new();
+        write_turn_tables(&mut none, &turns(&rows[..1]));
+        assert!(none.is_empty());
+    }
 }
