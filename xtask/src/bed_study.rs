@@ -772,6 +772,7 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
             stat(&|r| r.groove_depth_m, 1e3)
         );
     }
+    write_pour_orders(&mut md, rows);
     let turns = turns(rows);
     write_turn_tables(&mut md, &turns);
     let write = |name: &str, text: String| {
@@ -948,6 +949,73 @@ fn write_turn_tables(md: &mut String, turns: &[Turn]) {
                 }
             }
         }
+    }
+}
+
+/// On how many pours each trend of the paper's DEM runs holds between boards of
+/// neighbouring sidecut radius (a board's value on a pour: the mean of its runs there,
+/// as built and mirrored): a deeper groove, a slower run (smaller x at 0.8 s), larger
+/// edge and attack angles for the tighter sidecut.
+fn write_pour_orders(md: &mut String, rows: &[Row]) {
+    let ok: Vec<&Row> = rows.iter().filter(|r| r.error.is_none()).collect();
+    let mut readings: Vec<&str> = ok.iter().map(|r| r.reading.as_str()).collect();
+    readings.dedup();
+    let metrics: [(&str, fn(&Row) -> f64); 4] = [
+        ("cuts a deeper groove", |r| r.groove_depth_m),
+        ("runs slower", |r| -r.x_m),
+        ("tilts further (max edge)", |r| r.max_edge_deg),
+        ("yaws further (max attack)", |r| r.max_attack_deg),
+    ];
+    let mut lines = Vec::new();
+    for reading in readings {
+        let mut seeds: Vec<u64> = ok
+            .iter()
+            .filter(|r| r.reading == reading)
+            .map(|r| r.seed)
+            .collect();
+        seeds.sort();
+        seeds.dedup();
+        let mean = |board: &str, seed: u64, f: fn(&Row) -> f64| {
+            let v: Vec<f64> = ok
+                .iter()
+                .filter(|r| r.reading == reading && r.seed == seed && r.board == board)
+                .map(|r| f(r))
+                .collect();
+            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+        };
+        let present: Vec<&str> = TURN_ORDER
+            .iter()
+            .copied()
+            .filter(|b| ok.iter().any(|r| r.reading == reading && r.board == *b))
+            .collect();
+        for (what, f) in metrics {
+            let mut parts = Vec::new();
+            for w in present.windows(2) {
+                let pairs: Vec<bool> = seeds
+                    .iter()
+                    .filter_map(|&s| Some(mean(w[0], s, f)? > mean(w[1], s, f)?))
+                    .collect();
+                if !pairs.is_empty() {
+                    parts.push(format!(
+                        "{} than {} on {} of {}",
+                        w[0],
+                        w[1],
+                        pairs.iter().filter(|&&b| b).count(),
+                        pairs.len()
+                    ));
+                }
+            }
+            if !parts.is_empty() {
+                lines.push(format!("- {reading}: {what}: {}", parts.join("; ")));
+            }
+        }
+    }
+    if !lines.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nThe tighter sidecut, pour by pour (a board's value on a pour: the mean of its runs there):\n\n{}",
+            lines.join("\n")
+        );
     }
 }
 
@@ -1156,9 +1224,32 @@ mod tests {
         write_turn_tables(&mut md, &t);
         // Seed 1 has both boards; seed 2 only R600 (Rst's mirror failed).
         assert!(md.contains("r600 > rst on 1 of 1 pours"), "{md}");
-        assert!(md.contains("r600 turns more than rst on 1 of 1 pours"), "{md}");
+        assert!(
+            md.contains("r600 turns more than rst on 1 of 1 pours"),
+            "{md}"
+        );
         assert!(md.contains("| poured | r600 | 2 | +36.1 ± 28.8 |"), "{md}");
         assert!(!md.contains("r1000"), "{md}");
+        let mut orders = String::new();
+        let mut deep: Vec<Row> = rows
+            .iter()
+            .filter(|r| r.board != "r1000")
+            .cloned()
+            .collect();
+        for r in &mut deep {
+            r.groove_depth_m = if r.board == "r600" { 2e-3 } else { 1e-3 };
+            r.x_m = if r.board == "r600" { 0.8 } else { 0.85 };
+            r.max_edge_deg = if r.seed == 1 { 1.0 } else { 0.0 };
+        }
+        write_pour_orders(&mut orders, &deep);
+        // R600 and Rst share seeds 1 and 2 (seed 2's Rst from its one good run).
+        for line in [
+            "- poured: cuts a deeper groove: r600 than rst on 2 of 2",
+            "- poured: runs slower: r600 than rst on 2 of 2",
+            "- poured: tilts further (max edge): r600 than rst on 0 of 2",
+        ] {
+            assert!(orders.contains(line), "{line}: {orders}");
+        }
         let mut none = String::new();
         write_turn_tables(&mut none, &turns(&rows[..1]));
         assert!(none.is_empty());

@@ -516,12 +516,14 @@ pub fn report(v: &Validation) -> String {
             s,
             "\n**The DEM bed.** The shipped DEM scenarios pour Table 2's particles, with the \
              calibrated friction, onto a rough base of fixed particles (`docs/dem-bed.md`). \
-             Over three pours at paper scale the boards cut a groove 1.1-2.6 mm deep under \
-             the loaded edge, edge and attack angles grow as the sidecut radius shrinks on \
-             every pour, and the DEM boards run slower than on the spring model (Rst not on \
-             one pour); the turn order R600 > R1000 > Rst holds in the mean but on one pour \
-             of three, and the reduced beds do not show it: the study of every reading and \
-             its numbers is `docs/bed-study.md`."
+             Over three pours at paper scale the boards cut a groove 1-3 mm deep under the \
+             loaded edge, edge angles grow as the sidecut radius shrinks on every pour, and \
+             every DEM run is slower than the spring model's. A single run's lateral offset \
+             (as here) also carries the push of the packing under its path, tens of \
+             millimetres either way: read from runs with the ballast as built and mirrored, \
+             R600 turns toward its loaded side more than R1000 and Rst on every pour, while \
+             R1000 and Rst are not told apart. The study of every reading and its numbers \
+             is `docs/bed-study.md`."
         );
     }
     check_section(&mut s, v);
