@@ -952,6 +952,9 @@ fn write_turn_tables(md: &mut String, turns: &[Turn]) {
     }
 }
 
+/// A number read off one run, larger where the paper's trend puts the tighter sidecut.
+type Metric = fn(&Row) -> f64;
+
 /// On how many pours each trend of the paper's DEM runs holds between boards of
 /// neighbouring sidecut radius (a board's value on a pour: the mean of its runs there,
 /// as built and mirrored): a deeper groove, a slower run (smaller x at 0.8 s), larger
@@ -960,7 +963,7 @@ fn write_pour_orders(md: &mut String, rows: &[Row]) {
     let ok: Vec<&Row> = rows.iter().filter(|r| r.error.is_none()).collect();
     let mut readings: Vec<&str> = ok.iter().map(|r| r.reading.as_str()).collect();
     readings.dedup();
-    let metrics: [(&str, fn(&Row) -> f64); 4] = [
+    let metrics: [(&str, Metric); 4] = [
         ("cuts a deeper groove", |r| r.groove_depth_m),
         ("runs slower", |r| -r.x_m),
         ("tilts further (max edge)", |r| r.max_edge_deg),
@@ -975,7 +978,7 @@ fn write_pour_orders(md: &mut String, rows: &[Row]) {
             .collect();
         seeds.sort();
         seeds.dedup();
-        let mean = |board: &str, seed: u64, f: fn(&Row) -> f64| {
+        let mean = |board: &str, seed: u64, f: Metric| {
             let v: Vec<f64> = ok
                 .iter()
                 .filter(|r| r.reading == reading && r.seed == seed && r.board == board)
