@@ -516,14 +516,15 @@ pub fn report(v: &Validation) -> String {
             s,
             "\n**The DEM bed.** The shipped DEM scenarios pour Table 2's particles, with the \
              calibrated friction, onto a rough base of fixed particles (`docs/dem-bed.md`). \
-             Over three pours at paper scale the boards cut a groove 1-3 mm deep under the \
+             Over six pours at paper scale the boards cut a groove 1-3 mm deep under the \
              loaded edge, edge angles grow as the sidecut radius shrinks on every pour, and \
              every DEM run is slower than the spring model's. A single run's lateral offset \
              (as here) also carries the push of the packing under its path, tens of \
              millimetres either way: read from runs with the ballast as built and mirrored, \
-             R600 turns toward its loaded side more than R1000 and Rst on every pour, while \
-             R1000 and Rst are not told apart. The study of every reading and its numbers \
-             is `docs/bed-study.md`."
+             the boards turn toward their loaded side in the sidecut's order in the mean, \
+             and R600 more than Rst on every pour, while R1000, between them, is not told \
+             apart from either. The study of every reading and its numbers is \
+             `docs/bed-study.md`."
         );
     }
     check_section(&mut s, v);
