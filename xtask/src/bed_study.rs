@@ -753,13 +753,11 @@ fn write_tables(out: &Path, readings: &[Reading], rows: &[Row], quick: bool) -> 
             .collect();
         let board = g[0].label();
         let stat = |f: &dyn Fn(&Row) -> f64, scale: f64| -> String {
-            let n = g.len() as f64;
-            let m = g.iter().map(|r| f(r)).sum::<f64>() / n;
-            if g.len() < 2 {
-                return format!("{:.3}", m * scale);
+            let v: Vec<f64> = g.iter().map(|r| f(r) * scale).collect();
+            match mean_and_sd(&v) {
+                (m, Some(sd)) => format!("{m:.3} ± {sd:.3}"),
+                (m, None) => format!("{m:.3}"),
             }
-            let var = g.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (n - 1.0);
-            format!("{:.3} ± {:.3}", m * scale, var.sqrt() * scale)
         };
         let _ = writeln!(
             md,
@@ -860,58 +858,59 @@ fn write_turn_tables(md: &mut String, turns: &[Turn]) {
         md,
         "\nOver the pours (mean ± sample standard deviation, smallest and largest):\n\n| reading | board | pours | turn (mm) | smallest, largest (mm) | packing's push (mm) |\n| --- | --- | ---: | ---: | ---: | ---: |"
     );
-    let mut readings: Vec<&str> = turns.iter().map(|t| t.reading.as_str()).collect();
-    readings.dedup();
-    for reading in &readings {
-        for board in TURN_ORDER {
-            let of: Vec<&Turn> = turns
+    for reading in distinct(turns.iter().map(|t| t.reading.as_str())) {
+        let of = |board: &str, seed: u64| {
+            turns
                 .iter()
-                .filter(|t| t.reading == *reading && t.board == board)
-                .collect();
-            if of.is_empty() {
-                continue;
-            }
-            let turn: Vec<f64> = of.iter().map(|t| t.turn_m * 1e3).collect();
-            let push: Vec<f64> = of.iter().map(|t| t.packing_m * 1e3).collect();
+                .find(|t| t.reading == reading && t.seed == seed && t.board == board)
+                .map(|t| t.turn_m)
+        };
+        let boards = distinct(
+            TURN_ORDER
+                .iter()
+                .copied()
+                .filter(|b| turns.iter().any(|t| t.reading == reading && t.board == *b)),
+        );
+        for &board in &boards {
+            let here = |f: fn(&Turn) -> f64| -> Vec<f64> {
+                turns
+                    .iter()
+                    .filter(|t| t.reading == reading && t.board == board)
+                    .map(f)
+                    .collect()
+            };
+            let turn = here(|t| t.turn_m * 1e3);
+            let push = here(|t| t.packing_m * 1e3);
             let lo = turn.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = turn.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             let _ = writeln!(
                 md,
                 "| {reading} | {board} | {} | {} | {lo:+.1}, {hi:+.1} | {} |",
-                of.len(),
-                mean_sd(&turn),
-                mean_sd(&push)
+                turn.len(),
+                mean_sd_text(&turn),
+                mean_sd_text(&push)
             );
         }
-        // On how many pours the turns keep the sidecut's order, for the boards run.
-        let seeds: Vec<u64> = {
-            let mut s: Vec<u64> = turns
+        // On how many pours the turns keep the sidecut's order, for the boards run there.
+        let seeds = distinct(
+            turns
                 .iter()
-                .filter(|t| t.reading == *reading)
-                .map(|t| t.seed)
-                .collect();
-            s.sort();
-            s.dedup();
-            s
-        };
-        let mut kept = 0;
-        let mut complete = 0;
+                .filter(|t| t.reading == reading)
+                .map(|t| t.seed),
+        );
+        let (mut kept, mut complete) = (0, 0);
         let mut boards_run: Vec<&str> = Vec::new();
-        for seed in &seeds {
-            let of: Vec<&Turn> = TURN_ORDER
+        for &seed in &seeds {
+            let on: Vec<(&str, f64)> = boards
                 .iter()
-                .filter_map(|b| {
-                    turns
-                        .iter()
-                        .find(|t| t.reading == *reading && t.seed == *seed && t.board == *b)
-                })
+                .filter_map(|&b| Some((b, of(b, seed)?)))
                 .collect();
-            if of.len() < 2 {
+            if on.len() < 2 {
                 continue;
             }
-            boards_run = of.iter().map(|t| t.board.as_str()).collect();
+            boards_run = on.iter().map(|(b, _)| *b).collect();
             complete += 1;
-            if of.windows(2).all(|w| w[0].turn_m > w[1].turn_m) {
+            if on.windows(2).all(|w| w[0].1 > w[1].1) {
                 kept += 1;
             }
         }
@@ -922,31 +921,12 @@ fn write_turn_tables(md: &mut String, turns: &[Turn]) {
                 boards_run.join(" > ")
             );
         }
-        // Each pair of boards apart: the tighter sidecut's turn against the wider's.
-        for (k, a) in TURN_ORDER.iter().enumerate() {
-            for b in &TURN_ORDER[k + 1..] {
-                let pairs: Vec<(f64, f64)> = seeds
-                    .iter()
-                    .filter_map(|seed| {
-                        let of = |board: &str| {
-                            turns
-                                .iter()
-                                .find(|t| {
-                                    t.reading == *reading && t.seed == *seed && t.board == board
-                                })
-                                .map(|t| t.turn_m)
-                        };
-                        Some((of(a)?, of(b)?))
-                    })
-                    .collect();
-                if !pairs.is_empty() {
-                    let more = pairs.iter().filter(|(x, y)| x > y).count();
-                    let _ = writeln!(
-                        md,
-                        "{reading}: {a} turns more than {b} on {more} of {} pours.",
-                        pairs.len()
-                    );
-                }
+        for (a, b) in sidecut_pairs(&boards) {
+            if let Some((more, n)) = pours_where_more(&seeds, |s| of(a, s), |s| of(b, s)) {
+                let _ = writeln!(
+                    md,
+                    "{reading}: {a} turns more than {b} on {more} of {n} pours."
+                );
             }
         }
     }
@@ -961,8 +941,6 @@ type Metric = fn(&Row) -> f64;
 /// edge and attack angles for the tighter sidecut.
 fn write_pour_orders(md: &mut String, rows: &[Row]) {
     let ok: Vec<&Row> = rows.iter().filter(|r| r.error.is_none()).collect();
-    let mut readings: Vec<&str> = ok.iter().map(|r| r.reading.as_str()).collect();
-    readings.dedup();
     let metrics: [(&str, Metric); 4] = [
         ("cuts a deeper groove", |r| r.groove_depth_m),
         ("runs slower", |r| -r.x_m),
@@ -970,44 +948,30 @@ fn write_pour_orders(md: &mut String, rows: &[Row]) {
         ("yaws further (max attack)", |r| r.max_attack_deg),
     ];
     let mut lines = Vec::new();
-    for reading in readings {
-        let mut seeds: Vec<u64> = ok
-            .iter()
-            .filter(|r| r.reading == reading)
-            .map(|r| r.seed)
-            .collect();
-        seeds.sort();
-        seeds.dedup();
+    for reading in distinct(ok.iter().map(|r| r.reading.as_str())) {
+        let seeds = distinct(ok.iter().filter(|r| r.reading == reading).map(|r| r.seed));
         let mean = |board: &str, seed: u64, f: Metric| {
             let v: Vec<f64> = ok
                 .iter()
                 .filter(|r| r.reading == reading && r.seed == seed && r.board == board)
                 .map(|r| f(r))
                 .collect();
-            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+            (!v.is_empty()).then(|| mean_and_sd(&v).0)
         };
-        let present: Vec<&str> = TURN_ORDER
-            .iter()
-            .copied()
-            .filter(|b| ok.iter().any(|r| r.reading == reading && r.board == *b))
-            .collect();
+        let present = distinct(
+            TURN_ORDER
+                .iter()
+                .copied()
+                .filter(|b| ok.iter().any(|r| r.reading == reading && r.board == *b)),
+        );
         for (what, f) in metrics {
-            let mut parts = Vec::new();
-            for w in present.windows(2) {
-                let pairs: Vec<bool> = seeds
-                    .iter()
-                    .filter_map(|&s| Some(mean(w[0], s, f)? > mean(w[1], s, f)?))
-                    .collect();
-                if !pairs.is_empty() {
-                    parts.push(format!(
-                        "{} than {} on {} of {}",
-                        w[0],
-                        w[1],
-                        pairs.iter().filter(|&&b| b).count(),
-                        pairs.len()
-                    ));
-                }
-            }
+            let parts: Vec<String> = sidecut_pairs(&present)
+                .into_iter()
+                .filter_map(|(a, b)| {
+                    let (more, n) = pours_where_more(&seeds, |s| mean(a, s, f), |s| mean(b, s, f))?;
+                    Some(format!("{a} than {b} on {more} of {n}"))
+                })
+                .collect();
             if !parts.is_empty() {
                 lines.push(format!("- {reading}: {what}: {}", parts.join("; ")));
             }
@@ -1022,15 +986,52 @@ fn write_pour_orders(md: &mut String, rows: &[Row]) {
     }
 }
 
-/// "mean ± sd" of `v` to one decimal (the mean alone for one value).
-fn mean_sd(v: &[f64]) -> String {
+/// The distinct items of `items`, in the order they first come.
+fn distinct<T: PartialEq>(items: impl IntoIterator<Item = T>) -> Vec<T> {
+    let mut out = Vec::new();
+    for x in items {
+        if !out.contains(&x) {
+            out.push(x);
+        }
+    }
+    out
+}
+
+/// Every pair of `boards` (given tightest sidecut first), the tighter first.
+fn sidecut_pairs<'a>(boards: &[&'a str]) -> Vec<(&'a str, &'a str)> {
+    let mut out = Vec::new();
+    for (k, a) in boards.iter().enumerate() {
+        out.extend(boards[k + 1..].iter().map(|b| (*a, *b)));
+    }
+    out
+}
+
+/// On how many of `seeds` `a`'s value exceeds `b`'s, of the pours that have both:
+/// (more, pours), or `None` when no pour has both.
+fn pours_where_more(
+    seeds: &[u64],
+    a: impl Fn(u64) -> Option<f64>,
+    b: impl Fn(u64) -> Option<f64>,
+) -> Option<(usize, usize)> {
+    let both: Vec<bool> = seeds.iter().filter_map(|&s| Some(a(s)? > b(s)?)).collect();
+    (!both.is_empty()).then(|| (both.iter().filter(|&&m| m).count(), both.len()))
+}
+
+/// Mean and sample standard deviation of `v` (no deviation for a single value).
+fn mean_and_sd(v: &[f64]) -> (f64, Option<f64>) {
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
-    if v.len() < 2 {
-        return format!("{m:+.1}");
+    let sd =
+        (v.len() > 1).then(|| (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
+    (m, sd)
+}
+
+/// "mean ± sd" of `v`, signed, to one decimal (the mean alone for one value).
+fn mean_sd_text(v: &[f64]) -> String {
+    match mean_and_sd(v) {
+        (m, Some(sd)) => format!("{m:+.1} ± {sd:.1}"),
+        (m, None) => format!("{m:+.1}"),
     }
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-    format!("{m:+.1} ± {:.1}", var.sqrt())
 }
 
 fn write_figures(out: &Path, readings: &[Reading], rows: &[Row]) -> Result<(), String> {
@@ -1146,13 +1147,8 @@ fn write_turn_figure(
                 .filter(|t| t.board == *b)
                 .map(|t| t.turn_m * 1e3)
                 .collect();
-            let n = v.len() as f64;
-            let m = v.iter().sum::<f64>() / n;
-            let sd = if v.len() > 1 {
-                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-            } else {
-                0.0
-            };
+            let (m, sd) = mean_and_sd(&v);
+            let sd = sd.unwrap_or(0.0);
             let x = k as f64;
             c = c
                 .scatter(
@@ -1252,6 +1248,25 @@ mod tests {
             "- poured: tilts further (max edge): r600 than rst on 0 of 2",
         ] {
             assert!(orders.contains(line), "{line}: {orders}");
+        }
+        // Three boards on one pour: the full order and every pair, tighter first.
+        let three = vec![
+            row("r600", 1, false, 22.0),
+            row("r600", 1, true, -91.0),
+            row("r1000", 1, false, 1.2),
+            row("r1000", 1, true, -54.9),
+            row("rst", 1, false, -1.9),
+            row("rst", 1, true, -16.9),
+        ];
+        let mut md3 = String::new();
+        write_turn_tables(&mut md3, &turns(&three));
+        for line in [
+            "r600 > r1000 > rst on 1 of 1 pours",
+            "r600 turns more than r1000 on 1 of 1",
+            "r600 turns more than rst on 1 of 1",
+            "r1000 turns more than rst on 1 of 1",
+        ] {
+            assert!(md3.contains(line), "{line}: {md3}");
         }
         let mut none = String::new();
         write_turn_tables(&mut none, &turns(&rows[..1]));

@@ -305,7 +305,7 @@ fn ride(sleep: bool, name: &str) -> (DemSnow, carve_ride::RunResult, Pose) {
         velocity: DVec3::ZERO,
         angular_velocity: DVec3::ZERO,
         settle: false,
-        hold_level: false,
+        hold: carve_ride::Hold::Free,
     };
     let cfg = run_config(&geom, 0.15, 0.1);
     let result = run(&body, &mut snow, &start, &cfg, &mut |_| {}).unwrap();

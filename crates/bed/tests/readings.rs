@@ -247,7 +247,7 @@ fn slide(layout: Layout, base: Base, duration: f64, name: &str) -> (f64, f64, us
         velocity: DVec3::ZERO,
         angular_velocity: DVec3::ZERO,
         settle: true,
-        hold_level: false,
+        hold: carve_ride::Hold::Free,
     };
     let cfg = run_config(&geom, duration, duration);
     let r = carve_ride::run(&body, &mut snow, &start, &cfg, &mut |_| {}).unwrap();

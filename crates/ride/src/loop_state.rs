@@ -392,7 +392,7 @@ mod tests {
             velocity: DVec3::new(1.0, 0.2, 0.0),
             angular_velocity: DVec3::ZERO,
             settle: false,
-            hold_level: false,
+            hold: crate::snow::Hold::Free,
         };
         let cfg = RunConfig {
             dt: 1e-3,

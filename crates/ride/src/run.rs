@@ -81,9 +81,9 @@ pub struct StartState {
     pub angular_velocity: DVec3,
     /// When true, the snow model's [`Snow::settle`] adjusts the pose to rest on the snow.
     pub settle: bool,
-    /// With `settle`, rest the board held level ([`Hold::Level`]: only its height
-    /// solved) instead of at its full equilibrium.
-    pub hold_level: bool,
+    /// How [`Snow::settle`] holds the board while it comes to rest (with `settle`): free
+    /// to find its full equilibrium, or held level with only its height solved.
+    pub hold: Hold,
 }
 
 /// Why a run ended.
@@ -294,12 +294,7 @@ pub fn run_controlled(
     let pose = if let Some(r) = &resume {
         r.start_pose
     } else if start.settle {
-        let hold = if start.hold_level {
-            Hold::Level
-        } else {
-            Hold::Free
-        };
-        snow.settle(body, cfg.gravity, start.pose, hold)
+        snow.settle(body, cfg.gravity, start.pose, start.hold)
             .map_err(snow_err)?
     } else {
         start.pose

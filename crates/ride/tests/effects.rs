@@ -87,7 +87,7 @@ fn start() -> StartState {
         velocity: DVec3::ZERO,
         angular_velocity: DVec3::ZERO,
         settle: true,
-        hold_level: false,
+        hold: carve_ride::Hold::Free,
     }
 }
 
@@ -276,7 +276,7 @@ fn corners_run(effects: BodyEffects) -> RunResult {
         velocity: DVec3::new(0.2, 0.05, 0.0),
         angular_velocity: DVec3::new(0.3, -0.2, 0.5),
         settle: false,
-        hold_level: false,
+        hold: carve_ride::Hold::Free,
     };
     run(&body, &mut Corners, &start, &cfg, &mut |_| {}).unwrap()
 }

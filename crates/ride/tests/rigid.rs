@@ -84,7 +84,7 @@ fn start(w: DVec3) -> StartState {
         velocity: DVec3::ZERO,
         angular_velocity: w,
         settle: true,
-        hold_level: false,
+        hold: carve_ride::Hold::Free,
     }
 }
 

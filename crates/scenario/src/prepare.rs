@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use glam::{DQuat, DVec3};
 
 use carve_board::Board;
-use carve_ride::{orientation_from_angles, Pose, RigidBody, RunConfig, Snow, StartState};
+use carve_ride::{orientation_from_angles, Hold, Pose, RigidBody, RunConfig, Snow, StartState};
 use carve_terrain::{LinearSpring, SpringElement};
 
 use crate::error::ScenarioError;
@@ -259,7 +259,11 @@ impl Scenario {
             velocity: DVec3::from_array(st.velocity_m_s),
             angular_velocity: DVec3::from_array(st.angular_velocity_rad_s),
             settle: st.settle,
-            hold_level: st.hold_level,
+            hold: if st.hold_level {
+                Hold::Level
+            } else {
+                Hold::Free
+            },
         };
         Ok(Prepared {
             scenario: self.clone(),

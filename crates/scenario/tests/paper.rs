@@ -101,9 +101,9 @@ fn held_level_the_paper_r600_starts_untilted_and_tips() {
     let s = carve_scenario::parse(&held, &path).unwrap();
     assert!(s.start.hold_level);
     let mut level = s.prepare(&path).unwrap();
-    assert!(level.start.hold_level);
+    assert_eq!(level.start.hold, carve_ride::Hold::Level);
     let mut full = prepare_file(&path).unwrap();
-    assert!(!full.start.hold_level);
+    assert_eq!(full.start.hold, carve_ride::Hold::Free);
     let edge = |q| carve_ride::Posture::new(q, glam::DVec3::ZERO, 1.0).edge;
     let dt = full.scenario.time_step_s;
     let a = ride(&mut level, 0.3, dt);

@@ -28,7 +28,7 @@ fn start() -> StartState {
         velocity: DVec3::ZERO,
         angular_velocity: DVec3::ZERO,
         settle: true,
-        hold_level: false,
+        hold: carve_ride::Hold::Free,
     }
 }
 

@@ -21,7 +21,7 @@ fn start() -> StartState {
         velocity: DVec3::ZERO,
         angular_velocity: DVec3::ZERO,
         settle: true,
-        hold_level: false,
+        hold: carve_ride::Hold::Free,
     }
 }
 
@@ -93,7 +93,7 @@ fn level_slope_offset_cog_tilts_toward_it() {
     assert!(yb.z < 0.0, "the +Y edge (cog side) must be lower: {yb}");
 }
 
-/// Held level (`StartState::hold_level`), a board whose centre of mass sits 11 mm off
+/// Held level (`StartState::hold`, `Hold::Level`), a board whose centre of mass sits 11 mm off
 /// its centre line rests at the level plate's sinkage m g / (K A), untilted; released
 /// there, it tips onto the side of its centre of mass and, eq. (5) having no damping,
 /// swings through its full equilibrium's tilt to about twice it (an undamped
@@ -128,7 +128,7 @@ fn held_level_the_board_rests_untilted_and_tips_after_release() {
     );
 
     let held = StartState {
-        hold_level: true,
+        hold: carve_ride::Hold::Level,
         ..start()
     };
     let res = run(&b, &mut snow, &held, &config(1e-4, 0.1, g), &mut |_| {}).unwrap();

@@ -19,7 +19,7 @@ fn start(settle: bool) -> StartState {
         velocity: DVec3::ZERO,
         angular_velocity: DVec3::ZERO,
         settle,
-        hold_level: false,
+        hold: carve_ride::Hold::Free,
     }
 }
 
