@@ -935,10 +935,10 @@ fn write_turn_tables(md: &mut String, turns: &[Turn]) {
 /// A number read off one run, larger where the paper's trend puts the tighter sidecut.
 type Metric = fn(&Row) -> f64;
 
-/// On how many pours each trend of the paper's DEM runs holds between boards of
-/// neighbouring sidecut radius (a board's value on a pour: the mean of its runs there,
-/// as built and mirrored): a deeper groove, a slower run (smaller x at 0.8 s), larger
-/// edge and attack angles for the tighter sidecut.
+/// On how many pours each trend of the paper's DEM runs holds for every pair of boards
+/// (a board's value on a pour: the mean of its runs there, as built and mirrored): a
+/// deeper groove, a slower run (smaller x at 0.8 s), larger edge and attack angles for
+/// the tighter sidecut.
 fn write_pour_orders(md: &mut String, rows: &[Row]) {
     let ok: Vec<&Row> = rows.iter().filter(|r| r.error.is_none()).collect();
     let metrics: [(&str, Metric); 4] = [
