@@ -402,7 +402,10 @@ impl Simulator {
         setting: &[(Effect, f64)],
         draw: Option<&Draw>,
     ) -> Result<Series, DiagnoseError> {
-        let scenario = self.scenario(setting);
+        let mut scenario = self.scenario(setting);
+        if let Some(d) = draw {
+            d.pour_into(&mut scenario);
+        }
         let mut prepared = scenario.prepare(&self.path)?;
         if let Some(d) = draw {
             carve_harness::synth::apply_draw(&mut prepared, d)?;

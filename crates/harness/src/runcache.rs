@@ -25,7 +25,7 @@ use carve_io::runcache::{CountedRuns, Reader, Writer};
 use carve_ride::RunResult;
 
 use crate::error::HarnessError;
-use crate::synth::{apply_draw, run_prepared, Draw};
+use crate::synth::{prepare_for_draw, run_prepared, Draw};
 
 /// Version of the validation's cache entries: bump it when what is stored, or how a
 /// run is made from its scenario and draw, changes.
@@ -95,10 +95,7 @@ impl Runs {
             return Ok(f);
         }
         let started = Instant::now();
-        let mut prepared = carve_scenario::prepare_file(scenario)?;
-        if let Some(d) = draw {
-            apply_draw(&mut prepared, d)?;
-        }
+        let mut prepared = prepare_for_draw(scenario, draw)?;
         let result = run_prepared(&mut prepared)?;
         let f = Finished {
             result,
@@ -128,6 +125,11 @@ pub fn run_key(path: &Path, draw: Option<&Draw>) -> String {
         |p: &Path| std::fs::read_to_string(p).unwrap_or_else(|e| format!("<unreadable: {e}>"));
     let (scenario, board, material) = match carve_scenario::load(path) {
         Ok(mut s) => {
+            // The bed the run rides is part of the scenario it runs (a pour seed per
+            // trial); on a snow without a pour the draw's bed seed changes nothing.
+            if let Some(d) = draw {
+                d.pour_into(&mut s);
+            }
             let board = text(&resolve(&s.board));
             s.board = PathBuf::new();
             let mut material = String::new();

@@ -7,7 +7,7 @@ use glam::{DQuat, DVec3};
 use serde_json::json;
 
 use carve_ride::{orientation_from_angles, RigidBody, RunResult};
-use carve_scenario::{Prepared, Scatter, Sensor};
+use carve_scenario::{Prepared, Scatter, Scenario, Sensor};
 
 use crate::error::HarnessError;
 use crate::recording::{
@@ -40,6 +40,10 @@ pub struct Draw {
     pub gyro_bias: DVec3,
     /// Accelerometer bias, m/s².
     pub accel_bias: DVec3,
+    /// The seed of the bed this trial rode, when the truth poured one per trial
+    /// (`scatter.bed_per_trial`); `None`: the scenario's own bed. Not drawn: trial k takes
+    /// the scenario's pour seed + k − 1.
+    pub bed_seed: Option<u64>,
 }
 
 fn gauss3(rng: &mut Rng, sd: f64) -> DVec3 {
@@ -57,6 +61,16 @@ impl Draw {
             angle_bias_rad: gauss3(rng, sensor.imu_angle_bias_deg.to_radians()),
             gyro_bias: gauss3(rng, sensor.gyro_bias_rad_s),
             accel_bias: gauss3(rng, sensor.accel_bias_m_s2),
+            bed_seed: None,
+        }
+    }
+
+    /// Puts the trial's bed into `scenario`: its pour seed becomes the draw's
+    /// `bed_seed`. A draw without one, or a scenario without a poured bed (the spring
+    /// model, a DEM monolayer), is left as it is: such a snow has no pour to change.
+    pub fn pour_into(&self, scenario: &mut Scenario) {
+        if let Some(seed) = self.bed_seed {
+            scenario.set_bed_seed(seed);
         }
     }
 
@@ -93,12 +107,18 @@ impl Draw {
             angle_bias_rad: vec3("imu_angle_bias_deg", std::f64::consts::PI / 180.0)?,
             gyro_bias: vec3("gyro_bias_rad_s", 1.0)?,
             accel_bias: vec3("accel_bias_m_s2", 1.0)?,
+            bed_seed: match v.get("bed_seed") {
+                None => None,
+                Some(s) => Some(s.as_u64().ok_or_else(|| {
+                    format!("key `bed_seed`: `{s}` is not a whole number from 0 to 2^64 − 1")
+                })?),
+            },
         })
     }
 
     /// The draw as written into a set's metadata (`synthetic.draws[i]`).
     pub fn to_json(self) -> serde_json::Value {
-        json!({
+        let mut v = json!({
             "start_dx_m": self.dx_m,
             "start_dy_m": self.dy_m,
             "heading_offset_deg": self.dheading_deg,
@@ -106,7 +126,12 @@ impl Draw {
             "imu_angle_bias_deg": (self.angle_bias_rad * 180.0 / std::f64::consts::PI).to_array(),
             "gyro_bias_rad_s": self.gyro_bias.to_array(),
             "accel_bias_m_s2": self.accel_bias.to_array(),
-        })
+        });
+        // Only sets made with a bed per trial carry the key: earlier sets keep their bytes.
+        if let (Some(seed), Some(map)) = (self.bed_seed, v.as_object_mut()) {
+            map.insert("bed_seed".into(), seed.into());
+        }
+        v
     }
 }
 
@@ -231,17 +256,20 @@ pub fn observe(
 pub type Seen = (Vec<CameraFrame>, Vec<ImuSample>);
 
 /// One trial as `carve synth` makes it: draws the trial's scatter and biases from
-/// `rng`, runs `scenario` from the drawn start with the drawn ballast, and observes the
-/// run through `sensor` (noise from the same stream, after the draws; the
-/// accelerometer with the scenario's own gravity). Returns the
-/// draw, the run and what the rig saw (camera frames, sensor samples).
+/// `rng`, runs `scenario` from the drawn start with the drawn ballast (on the bed of
+/// seed `bed_seed` when given, else the scenario's), and observes the run through
+/// `sensor` (noise from the same stream, after the draws; the accelerometer with the
+/// scenario's own gravity). Returns the draw, the run and what the rig saw (camera
+/// frames, sensor samples).
 pub fn simulate_trial(
     scenario: &Path,
     scatter: &Scatter,
     sensor: &Sensor,
+    bed_seed: Option<u64>,
     rng: &mut Rng,
 ) -> Result<(Draw, RunResult, Seen), HarnessError> {
-    let d = Draw::new(rng, scatter, sensor);
+    let mut d = Draw::new(rng, scatter, sensor);
+    d.bed_seed = bed_seed;
     let (result, seen) = simulate_draw(scenario, &d, sensor, rng)?;
     Ok((d, result, seen))
 }
@@ -254,11 +282,28 @@ pub fn simulate_draw(
     sensor: &Sensor,
     rng: &mut Rng,
 ) -> Result<(RunResult, Seen), HarnessError> {
-    let mut prepared = carve_scenario::prepare_file(scenario)?;
-    apply_draw(&mut prepared, d)?;
+    let mut prepared = prepare_for_draw(scenario, Some(d))?;
     let result = run_prepared(&mut prepared)?;
     let seen = observe(&result, sensor, d, prepared.config.gravity, rng);
     Ok((result, seen))
+}
+
+/// Prepares the scenario file `path` for a run with draw `d`: on the draw's bed
+/// ([`Draw::pour_into`]), from its start and with its ballast ([`apply_draw`]); without
+/// a draw, the scenario as it is.
+pub fn prepare_for_draw(path: &Path, d: Option<&Draw>) -> Result<Prepared, HarnessError> {
+    let mut prepared = match d {
+        Some(d) if d.bed_seed.is_some() => {
+            let mut scenario = carve_scenario::load(path)?;
+            d.pour_into(&mut scenario);
+            scenario.prepare(path)?
+        }
+        _ => carve_scenario::prepare_file(path)?,
+    };
+    if let Some(d) = d {
+        apply_draw(&mut prepared, d)?;
+    }
+    Ok(prepared)
 }
 
 /// A synthesised set, as written.
@@ -289,6 +334,8 @@ pub fn synthesise(
         .clone()
         .ok_or_else(|| HarnessError::NotTruth(truth.to_path_buf()))?;
     let scatter = first.scenario.scatter.clone().unwrap_or_default();
+    // Validation refuses `bed_per_trial` on a scenario without a pour seed.
+    let first_bed = first.scenario.bed_seed().filter(|_| scatter.bed_per_trial);
     let slope_angle = first.scenario.slope.angle_deg;
     let board = first.board.name.clone();
     let model = first.snow.name().to_string();
@@ -299,7 +346,8 @@ pub fn synthesise(
     let mut entries = Vec::with_capacity(trials);
     let mut end_positions = Vec::with_capacity(trials);
     for k in 0..trials {
-        let (d, result, seen) = simulate_trial(truth, &scatter, &sensor, &mut rng)?;
+        let bed = first_bed.map(|s| s.wrapping_add(k as u64));
+        let (d, result, seen) = simulate_trial(truth, &scatter, &sensor, bed, &mut rng)?;
         end_positions.push(
             result
                 .samples
@@ -345,4 +393,72 @@ pub fn synthesise(
         meta,
         end_positions,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn a_draw() -> Draw {
+        Draw::new(&mut Rng::new(5), &Scatter::default(), &Sensor::default())
+    }
+
+    /// The draw read back from its JSON: equal to `d`, the angle bias to the round-off
+    /// of its conversion to degrees and back.
+    fn assert_reads_back(v: &serde_json::Value, d: Draw) {
+        let back = Draw::from_json(v).unwrap();
+        assert!(
+            back.angle_bias_rad.abs_diff_eq(d.angle_bias_rad, 1e-18),
+            "{back:?}"
+        );
+        assert_eq!(
+            Draw {
+                angle_bias_rad: d.angle_bias_rad,
+                ..back
+            },
+            d
+        );
+    }
+
+    #[test]
+    fn a_draw_without_a_bed_of_its_own_writes_no_bed_key() {
+        // Sets made before beds were poured per trial must keep their bytes and read back.
+        let d = a_draw();
+        assert_eq!(d.bed_seed, None);
+        let v = d.to_json();
+        assert!(v.get("bed_seed").is_none(), "{v}");
+        assert_reads_back(&v, d);
+    }
+
+    #[test]
+    fn a_trials_bed_seed_reads_back_and_a_bad_one_is_named() {
+        let mut d = a_draw();
+        d.bed_seed = Some(7);
+        let mut v = d.to_json();
+        assert_eq!(v["bed_seed"], 7);
+        assert_reads_back(&v, d);
+        v["bed_seed"] = serde_json::json!(-1.5);
+        let e = Draw::from_json(&v).unwrap_err();
+        assert!(e.contains("bed_seed") && e.contains("-1.5"), "{e}");
+    }
+
+    #[test]
+    fn a_bed_seed_changes_a_poured_bed_and_nothing_else() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let dem = carve_scenario::load(&root.join("scenarios/paper/r600-dem-quick.ron")).unwrap();
+        let seed = dem.bed_seed().expect("the shipped quick bed is poured");
+        let mut d = a_draw();
+        d.bed_seed = Some(seed + 3);
+        let mut moved = dem.clone();
+        d.pour_into(&mut moved);
+        assert_eq!(moved.bed_seed(), Some(seed + 3));
+        moved.set_bed_seed(seed);
+        assert_eq!(moved, dem, "only the pour seed changed");
+        // The spring snow has no pour: the draw leaves it as it is.
+        let spring = carve_scenario::load(&root.join("scenarios/paper/r600-spring.ron")).unwrap();
+        let mut same = spring.clone();
+        d.pour_into(&mut same);
+        assert_eq!(same, spring);
+        assert_eq!(spring.bed_seed(), None);
+    }
 }

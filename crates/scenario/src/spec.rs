@@ -516,7 +516,45 @@ impl Scenario {
         }
         if let Some(scatter) = &self.scatter {
             scatter.validate()?;
+            if scatter.bed_per_trial && self.bed_seed().is_none() {
+                return Err(Violation::new(
+                    "scatter.bed_per_trial".to_string(),
+                    "true".to_string(),
+                    "true only for a DEM snow whose bed is poured (snow.bed.layout \
+                     Poured or Strip, whose seed each trial changes); this scenario's \
+                     bed has no pour seed"
+                        .into(),
+                ));
+            }
         }
         Ok(())
+    }
+
+    /// The seed of the DEM bed's pour (layout `Poured` or `Strip`); `None` for any other
+    /// snow or layout.
+    pub fn bed_seed(&self) -> Option<u64> {
+        match &self.snow {
+            SnowModel::Dem { bed, .. } => match bed.layout {
+                carve_bed::Layout::Poured { seed } | carve_bed::Layout::Strip { seed, .. } => {
+                    Some(seed)
+                }
+                carve_bed::Layout::HexMonolayer => None,
+            },
+            SnowModel::LinearSpring { .. } => None,
+        }
+    }
+
+    /// Replaces the seed of the DEM bed's pour, so that the scenario rides another pour
+    /// of the same bed; returns whether it had one (see [`Scenario::bed_seed`]).
+    pub fn set_bed_seed(&mut self, new: u64) -> bool {
+        if let SnowModel::Dem { bed, .. } = &mut self.snow {
+            if let carve_bed::Layout::Poured { seed } | carve_bed::Layout::Strip { seed, .. } =
+                &mut bed.layout
+            {
+                *seed = new;
+                return true;
+            }
+        }
+        false
     }
 }

@@ -97,6 +97,20 @@ pub struct Scatter {
     /// h sin δ for a centre of gravity h above the base). Default 1. Range [0, 45].
     #[serde(default = "default_ballast_scatter")]
     pub ballast_angle_deg: f64,
+    /// Whether each trial pours a bed of its own (a DEM snow with a poured bed only:
+    /// layout `Poured` or `Strip`). Trial k (1, 2, …) then rides the bed poured from the
+    /// layout's seed + k − 1, so trial 1 rides the scenario's own bed; each bed is
+    /// settled once and cached. A real test slides every trial on snow prepared afresh,
+    /// and a DEM board's lateral offset holds the push of the packing under its path,
+    /// which differs from pour to pour (`docs/bed-study.md`): on one bed that push is
+    /// the same in every trial and reads as the snow's physics. Default false: every
+    /// trial rides the scenario's bed, as sets made before this field did.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub bed_per_trial: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl Default for Scatter {
@@ -105,6 +119,7 @@ impl Default for Scatter {
             position_m: default_position_scatter(),
             heading_deg: default_heading_scatter(),
             ballast_angle_deg: default_ballast_scatter(),
+            bed_per_trial: false,
         }
     }
 }

@@ -56,6 +56,21 @@ fn bad_truth_fields_name_their_line() {
     let bad = text.replace("heading_deg: 0.2", "heading_deg: 99.0");
     let e = carve_scenario::parse(&bad, &p).unwrap_err().to_string();
     assert!(e.contains("scatter.heading_deg"), "{e}");
+    // A bed per trial needs a poured DEM bed: refused on the spring snow, naming the
+    // field, its line and what would be valid.
+    let bad = text.replace(
+        "ballast_angle_deg: 1.0)",
+        "ballast_angle_deg: 1.0,\n    bed_per_trial: true)",
+    );
+    assert_ne!(bad, text);
+    let e = carve_scenario::parse(&bad, &p).unwrap_err().to_string();
+    assert!(
+        e.contains(&format!(
+            ":{}: field `scatter.bed_per_trial`",
+            line_of("ballast_angle_deg") + 1
+        )) && e.contains("Poured or Strip"),
+        "{e}"
+    );
     let bad = text.replace("camera_noise_m: 3e-4,", "camera_noise_m: 3e-4, lens: 2,");
     let e = carve_scenario::parse(&bad, &p).unwrap_err().to_string();
     assert!(e.contains("lens"), "{e}");
@@ -76,7 +91,13 @@ fn dem_truth_scenarios_are_the_paper_dem_scenarios() {
             carve_scenario::load(&root().join(format!("scenarios/truth/{b}-spring-truth.ron")))
                 .unwrap();
         assert_eq!(truth.sensor, spring.sensor, "{b}");
-        assert_eq!(truth.scatter, spring.scatter, "{b}");
+        // Every trial pours its own bed, as every real trial rides snow made afresh; the
+        // rest of the scatter is the spring truths'.
+        let mut scatter = truth.scatter.clone().unwrap();
+        assert!(scatter.bed_per_trial, "{b}");
+        assert!(!spring.scatter.as_ref().unwrap().bed_per_trial, "{b}");
+        scatter.bed_per_trial = false;
+        assert_eq!(Some(scatter), spring.scatter, "{b}");
         let mut bare = truth.clone();
         bare.sensor = None;
         bare.scatter = None;
