@@ -26,8 +26,8 @@ fn every_diagnose_case_reads_its_files() {
         "synthetic-paper: files read",
         "concealed-drag: files read",
         "dem-made: files read: R600",
-        "R1000: scenarios/paper/r1000-spring.ron (linear-spring snow), 5 trials of scenarios/recordings/dem-made/r1000",
-        "Rst: scenarios/paper/rst-spring.ron",
+        "R1000: scenarios/across-models/r1000-spring-level.ron (linear-spring snow), 5 trials of scenarios/recordings/dem-made/r1000",
+        "Rst: scenarios/across-models/rst-spring-level.ron",
     ] {
         assert!(out.contains(needle), "missing {needle:?} in:\n{out}");
     }

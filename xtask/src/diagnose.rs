@@ -20,8 +20,9 @@ pub const USAGE: &str =
             scenarios/recordings/synthetic-paper/r600 (no effect concealed) and against
             scenarios/recordings/concealed-drag/r600 (drag concealed, C_d A 0.008 m^2),
             about 2 minutes a case; dem-made: the three boards' linear spring scenarios
-            at once against scenarios/recordings/dem-made/{r600,r1000,rst} (made by
-            carve synth on the carving DEM bed), about 4 minutes. Writes report.json,
+            held level at the start (scenarios/across-models) at once against
+            scenarios/recordings/dem-made/{r600,r1000,rst} (made by carve synth on the
+            carving DEM bed, each trial on its own pour), about 4 minutes. Writes report.json,
             report.md (and, one board, before_after.png/.svg and refitted.ron; several,
             refitted-<board>.ron) per case into --out (default out/diagnose). Finished
             forward runs are kept in the run cache .carve/runs (at the repository root)
@@ -56,21 +57,22 @@ const CASES: [Case; 3] = [
         )],
         align_z: false,
     },
-    // The paper's comparison across its two snow models: the linear spring scenarios
-    // against recordings the carving DEM bed made (docs/diagnosis.md, "Across models").
+    // The paper's comparison across its two snow models: the linear spring scenarios,
+    // their board held level at the start as the DEM placement holds it, against
+    // recordings the carving DEM bed made (docs/diagnosis.md, "Across models").
     Case {
         name: "dem-made",
         boards: &[
             (
-                "scenarios/paper/r600-spring.ron",
+                "scenarios/across-models/r600-spring-level.ron",
                 "scenarios/recordings/dem-made/r600",
             ),
             (
-                "scenarios/paper/r1000-spring.ron",
+                "scenarios/across-models/r1000-spring-level.ron",
                 "scenarios/recordings/dem-made/r1000",
             ),
             (
-                "scenarios/paper/rst-spring.ron",
+                "scenarios/across-models/rst-spring-level.ron",
                 "scenarios/recordings/dem-made/rst",
             ),
         ],

@@ -1,13 +1,15 @@
 //! The shipped across-models case (`cargo xtask diagnose --case dem-made`,
-//! `docs/diagnosis.md`, "Across models"): the three boards' linear spring scenarios
-//! against the sets `carve synth` made on the carving DEM bed
-//! (`scenarios/recordings/dem-made`). The whole diagnosis takes 168 runs (about 3
-//! minutes in release); this test checks its cheap parts against the documented
-//! numbers: the sets are what the docs say they are, where each base scenario leaves
+//! `docs/diagnosis.md`, "Across models"): the three boards' linear spring scenarios,
+//! held level at the start (`scenarios/across-models/`), against the sets `carve synth` made on the carving DEM bed
+//! (`scenarios/recordings/dem-made`, each trial on its own pour). The whole diagnosis
+//! takes 219 runs (about 4 minutes in release); this test checks its cheap parts
+//! against the documented numbers: the sets are what the docs say they are (each
+//! trial's bed recorded), where each base scenario leaves
 //! its set (one run per board, sinkage aligned and not), and that the plastic term,
-//! judged alone, is refitted to zero softness (the evidence does not pick it). The
-//! verdict over the whole catalogue (drag best, not significant held out by board) is
-//! what `cargo xtask diagnose --case dem-made` prints; it is not re-run here.
+//! judged alone, is not significant (the evidence does not pick it). The
+//! verdict over the whole catalogue (a speed-dependent friction shared by the boards,
+//! significant held out by trial and by board) is what `cargo xtask diagnose --case
+//! dem-made` prints; it is not re-run here.
 
 mod common;
 
@@ -20,7 +22,7 @@ fn cases() -> Vec<BoardCase> {
     BOARDS
         .iter()
         .map(|(key, _)| BoardCase {
-            scenario: root().join(format!("scenarios/paper/{key}-spring.ron")),
+            scenario: root().join(format!("scenarios/across-models/{key}-spring-level.ron")),
             recordings: root().join(format!("scenarios/recordings/dem-made/{key}")),
         })
         .collect()
@@ -56,6 +58,13 @@ fn the_sets_are_dem_made_synthetic_five_trial_sets() {
             format!("scenarios/truth/{key}-dem-truth.ron")
         );
         assert_eq!(prov.draws.len(), 5);
+        // Trial k rode the pour of seed k: the five pours of the bed study, for every board.
+        let beds: Vec<Option<u64>> = prov
+            .draws
+            .iter()
+            .map(|d| carve_harness::synth::Draw::from_json(d).unwrap().bed_seed)
+            .collect();
+        assert_eq!(beds, (1..=5).map(Some).collect::<Vec<_>>(), "{key}");
     }
 }
 
@@ -64,12 +73,21 @@ fn where_the_spring_model_leaves_the_dem_made_sets() {
     let t0 = std::time::Instant::now();
     let cases = cases();
 
-    // The datum: the spring board sits some 25 mm deeper than the DEM board from
+    // The datum: the spring board sits some 28 mm deeper than the DEM board from
     // release on, the height of the bed's settled top above the spring model's z = 0.
     let raw = carve_diagnose::locate_boards(&cases, &options(&cases, false)).expect("locate");
+    for b in &raw {
+        let z = b.located.iter().find(|l| l.channel == Channel::Z).unwrap();
+        eprintln!(
+            "{}: Z gap at the end {:.3} mm, base held-out loss {:.3}",
+            b.name,
+            z.gap_end * 1e3,
+            b.baseline_loss
+        );
+    }
     for (b, (gap_mm, loss)) in
         raw.iter()
-            .zip([(-25.286, 157.510), (-26.807, 131.166), (-27.517, 275.467)])
+            .zip([(-27.813, 86.994), (-28.723, 93.835), (-27.511, 153.863)])
     {
         let z = b.located.iter().find(|l| l.channel == Channel::Z).unwrap();
         near(
@@ -86,13 +104,16 @@ fn where_the_spring_model_leaves_the_dem_made_sets() {
     }
 
     // Sinkage aligned at rest (the shipped case): every board's spring run is ahead and
-    // faster, and drifts to -Y of the DEM trials (the DEM boards turn further to +Y).
+    // faster; its Y stays inside the DEM trials' band (band RMS under 1), a few
+    // centimetres to -Y for R600 and R1000 and millimetres to +Y for Rst at the end:
+    // each trial rides its own pour, so the packing's push is trial scatter, not a mean
+    // gap. Held level at the start as the DEM board is, its edge angle is inside too.
     let aligned = carve_diagnose::locate_boards(&cases, &options(&cases, true)).expect("locate");
     let documented = [
         // (base held-out loss, Y, X and Z gap at the end mm, band RMS of y and edge)
-        (16.963, -133.379, 247.488, 1.033, 4.30, 4.43),
-        (4.244, -112.890, 184.657, -2.106, 1.39, 2.08),
-        (6.064, -17.604, 74.715, -0.567, 0.62, 1.57),
+        (2.272, -35.738, 169.700, -2.036, 0.399, 0.560),
+        (2.279, -17.181, 141.912, -3.292, 0.248, 0.450),
+        (1.722, 7.203, 85.751, -1.271, 0.162, 0.383),
     ];
     for (b, (loss, y_mm, x_mm, z_mm, y_rms, edge_rms)) in aligned.iter().zip(documented) {
         near(
@@ -136,12 +157,12 @@ fn where_the_spring_model_leaves_the_dem_made_sets() {
 }
 
 #[test]
-fn the_plastic_term_alone_is_refitted_to_zero_softness() {
+fn the_plastic_term_alone_explains_nothing_significant() {
     // A groove in the spring snow (plastic sinkage) would turn the spring boards further
     // to +Y, as the DEM boards turn, but it also tilts them steadily onto the loaded
-    // edge, which the DEM boards do not do: over the three boards the fit wants a
-    // negative softness and stops at the elastic bound (docs/diagnosis.md, "Across
-    // models", with the scan over hardness).
+    // edge, which the DEM boards do not do: over the three boards the fit finds a small
+    // softness that lowers the held-out loss by about 1 % and is not significant
+    // (docs/diagnosis.md, "Across models").
     let t0 = std::time::Instant::now();
     let cases = cases();
     let mut opts = options(&cases, true);
@@ -149,15 +170,15 @@ fn the_plastic_term_alone_is_refitted_to_zero_softness() {
     let d = carve_diagnose::diagnose_boards(&cases, &opts, &mut |l| eprintln!("{l}"))
         .expect("diagnose");
     assert_eq!(d.verdict, Verdict::Unexplained, "{}", d.verdict_text);
-    near(d.baseline_loss, 9.090, "pooled base held-out loss");
+    near(d.baseline_loss, 2.091, "pooled base held-out loss");
     let c = d
         .candidates
         .iter()
         .find(|c| c.name == "plastic")
         .expect("plastic judged");
-    assert_eq!(c.parameters[0].change, 0.0, "softness");
-    assert!(!c.significant && !c.flags.is_empty());
-    near(c.heldout_loss, 9.090, "plastic held-out loss");
+    near(c.parameters[0].change * 1e3, 1.136, "softness, 1/kPa");
+    assert!(!c.significant);
+    near(c.heldout_loss, 2.064, "plastic held-out loss");
     eprintln!(
         "plastic alone: {} simulations in {:.1} s",
         d.simulations,

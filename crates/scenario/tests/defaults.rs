@@ -123,7 +123,11 @@ fn one_slope_type_serialised_as_before() {
 #[test]
 fn every_shipped_scenario_loads() {
     let mut found = 0;
-    for dir in ["scenarios/paper", "scenarios/truth"] {
+    for dir in [
+        "scenarios/paper",
+        "scenarios/truth",
+        "scenarios/across-models",
+    ] {
         for entry in std::fs::read_dir(root().join(dir)).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "ron") {
@@ -135,7 +139,7 @@ fn every_shipped_scenario_loads() {
             }
         }
     }
-    assert!(found >= 13, "{found} shipped scenarios");
+    assert!(found >= 16, "{found} shipped scenarios");
     // The calibrated material file DEM scenarios name loads as the bed's type.
     let m = SnowMaterial::load(&root().join("scenarios/calibrated/snow.ron")).unwrap();
     assert!(m.validate().is_ok());

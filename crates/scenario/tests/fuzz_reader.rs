@@ -15,7 +15,11 @@ fn root() -> PathBuf {
 /// Every shipped scenario (paper runs and truth scenarios).
 fn seeds() -> Vec<String> {
     let mut v = Vec::new();
-    for d in ["scenarios/paper", "scenarios/truth"] {
+    for d in [
+        "scenarios/paper",
+        "scenarios/truth",
+        "scenarios/across-models",
+    ] {
         let mut files: Vec<_> = std::fs::read_dir(root().join(d))
             .unwrap()
             .map(|e| e.unwrap().path())
