@@ -439,7 +439,10 @@ impl Simulator {
 /// assumptions `carve validate`'s ensemble makes for a measured set,
 /// `carve_harness::ensemble::rig_for`). The stream is seeded with `seed`, or the next
 /// seed when a synthetic set was made with it, so that the model never repeats the
-/// trials' own releases. Empty for `runs` = 0.
+/// trials' own releases. When the set's trials each rode a bed of their own (their
+/// draws record a `bed_seed`), member k rides the bed of trial k modulo the trials, so
+/// that the ensemble samples the same pours as the trials do (on a snow without a pour
+/// the seed changes nothing). Empty for `runs` = 0.
 pub fn ensemble_draws(
     set: &carve_harness::RecordingSet,
     runs: usize,
@@ -455,8 +458,21 @@ pub fn ensemble_draws(
     };
     let mut rng =
         carve_harness::stats::Rng::new(carve_harness::ensemble::ensemble_seed(set, &opts));
+    let beds: Vec<Option<u64>> = rig
+        .recorded
+        .as_deref()
+        .unwrap_or_default()
+        .iter()
+        .map(|d| d.bed_seed)
+        .collect();
     Ok((0..runs)
-        .map(|_| Draw::new(&mut rng, &rig.scatter, &rig.sensor))
+        .map(|k| {
+            let mut d = Draw::new(&mut rng, &rig.scatter, &rig.sensor);
+            if !beds.is_empty() {
+                d.bed_seed = beds[k % beds.len()];
+            }
+            d
+        })
         .collect())
 }
 

@@ -185,3 +185,24 @@ fn the_plastic_term_alone_explains_nothing_significant() {
         t0.elapsed().as_secs_f64()
     );
 }
+
+#[test]
+fn an_ensemble_against_the_dem_made_sets_samples_their_pours() {
+    // A DEM model fitted to these sets must average over the pours the trials rode, not
+    // ride one bed: member k takes trial k's bed, the trials' pours in turn.
+    let set = carve_harness::read_set(&root().join("scenarios/recordings/dem-made/r600"))
+        .expect("shipped set");
+    let draws = carve_diagnose::sim::ensemble_draws(&set, 7, 11).unwrap();
+    let beds: Vec<Option<u64>> = draws.iter().map(|d| d.bed_seed).collect();
+    assert_eq!(beds, [1, 2, 3, 4, 5, 1, 2].map(Some));
+    // Their releases are the ensemble's own, not the trials'.
+    let recorded =
+        carve_harness::synth::Draw::from_json(&set.meta.synthetic.as_ref().unwrap().draws[0])
+            .unwrap();
+    assert_ne!(draws[0].dx_m, recorded.dx_m);
+    // A set whose trials rode no pour of their own gives no bed seed.
+    let spring = carve_harness::read_set(&root().join("scenarios/recordings/synthetic-paper/r600"))
+        .expect("shipped set");
+    let draws = carve_diagnose::sim::ensemble_draws(&spring, 3, 11).unwrap();
+    assert!(draws.iter().all(|d| d.bed_seed.is_none()));
+}
