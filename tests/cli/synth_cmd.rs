@@ -46,7 +46,12 @@ fn writes_a_synthetic_set() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("SYNTHETIC"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("SYNTHETIC"), "{err}");
+    // A line per trial as it ends: a DEM trial takes minutes.
+    for k in 1..=3 {
+        assert!(err.contains(&format!("synth: trial {k}/3: ")), "{err}");
+    }
     let set = carve_harness::read_set(&out).unwrap();
     assert_eq!(set.trials.len(), 3);
     assert_eq!(set.meta.kind, carve_harness::Kind::Synthetic);

@@ -54,7 +54,13 @@ pub fn run(args: &SynthArgs) -> Result<(), SynthCmdError> {
     }
     check_out(args)?;
     let started = Instant::now();
-    let summary = carve_harness::synthesise(&args.truth, args.trials, args.seed, &args.out)?;
+    let summary = carve_harness::synth::synthesise_with(
+        &args.truth,
+        args.trials,
+        args.seed,
+        &args.out,
+        &mut |line| eprintln!("synth: {line}"),
+    )?;
     let ends: Vec<String> = summary
         .end_positions
         .iter()

@@ -324,6 +324,18 @@ pub fn synthesise(
     seed: u64,
     out: &Path,
 ) -> Result<SynthSummary, HarnessError> {
+    synthesise_with(truth, trials, seed, out, &mut |_| {})
+}
+
+/// [`synthesise`], telling `progress` a line as each trial ends (its number, wall time,
+/// bed and end position): a DEM trial takes a minute or more.
+pub fn synthesise_with(
+    truth: &Path,
+    trials: usize,
+    seed: u64,
+    out: &Path,
+    progress: &mut dyn FnMut(&str),
+) -> Result<SynthSummary, HarnessError> {
     if trials == 0 {
         return Err(HarnessError::Invalid("--trials must be at least 1".into()));
     }
@@ -347,13 +359,21 @@ pub fn synthesise(
     let mut end_positions = Vec::with_capacity(trials);
     for k in 0..trials {
         let bed = first_bed.map(|s| s.wrapping_add(k as u64));
+        let started = std::time::Instant::now();
         let (d, result, seen) = simulate_trial(truth, &scatter, &sensor, bed, &mut rng)?;
-        end_positions.push(
-            result
-                .samples
-                .last()
-                .map_or(DVec3::ZERO, |s| s.state.origin),
-        );
+        let end = result
+            .samples
+            .last()
+            .map_or(DVec3::ZERO, |s| s.state.origin);
+        let on_bed = bed.map_or(String::new(), |s| format!(" on the bed of seed {s}"));
+        progress(&format!(
+            "trial {}/{trials}{on_bed}: {:.1} s, ends at ({:.3} m, {:.1} mm)",
+            k + 1,
+            started.elapsed().as_secs_f64(),
+            end.x,
+            end.y * 1e3
+        ));
+        end_positions.push(end);
         data.push(seen);
         draws.push(d.to_json());
         entries.push(TrialEntry {
