@@ -516,9 +516,9 @@ pub fn report(v: &Validation) -> String {
             s,
             "\n**The DEM bed.** The shipped DEM scenarios pour Table 2's particles, with the \
              calibrated friction, onto a rough base of fixed particles (`docs/dem-bed.md`). \
-             Over six pours at paper scale the boards cut a groove 1-3 mm deep under the \
-             loaded edge, edge angles grow as the sidecut radius shrinks on every pour, and \
-             every DEM run is slower than the spring model's. A single run's lateral offset \
+             Over nine pours at paper scale the boards cut a groove 1-3 mm deep under the \
+             loaded edge, edge angles grow as the sidecut radius shrinks, and 53 of the 54 \
+             DEM runs are slower than the spring model's. A single run's lateral offset \
              (as here) also carries the push of the packing under its path, tens of \
              millimetres either way: read from runs with the ballast as built and mirrored, \
              the boards turn toward their loaded side in the sidecut's order in the mean, \
