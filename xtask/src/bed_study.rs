@@ -865,12 +865,11 @@ fn write_turn_tables(md: &mut String, turns: &[Turn]) {
                 .find(|t| t.reading == reading && t.seed == seed && t.board == board)
                 .map(|t| t.turn_m)
         };
-        let boards = distinct(
-            TURN_ORDER
-                .iter()
-                .copied()
-                .filter(|b| turns.iter().any(|t| t.reading == reading && t.board == *b)),
-        );
+        let boards: Vec<&str> = TURN_ORDER
+            .iter()
+            .copied()
+            .filter(|b| turns.iter().any(|t| t.reading == reading && t.board == *b))
+            .collect();
         for &board in &boards {
             let here = |f: fn(&Turn) -> f64| -> Vec<f64> {
                 turns
@@ -958,12 +957,11 @@ fn write_pour_orders(md: &mut String, rows: &[Row]) {
                 .collect();
             (!v.is_empty()).then(|| mean_and_sd(&v).0)
         };
-        let present = distinct(
-            TURN_ORDER
-                .iter()
-                .copied()
-                .filter(|b| ok.iter().any(|r| r.reading == reading && r.board == *b)),
-        );
+        let present: Vec<&str> = TURN_ORDER
+            .iter()
+            .copied()
+            .filter(|b| ok.iter().any(|r| r.reading == reading && r.board == *b))
+            .collect();
         for (what, f) in metrics {
             let parts: Vec<String> = sidecut_pairs(&present)
                 .into_iter()

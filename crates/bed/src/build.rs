@@ -290,10 +290,7 @@ fn x_range(geom: &SlopeGeometry) -> (f64, f64) {
 
 /// The starting cloud of a poured bed and its top (m).
 fn pour_cloud_of(spec: &BedSpec, geom: &SlopeGeometry) -> Result<(Vec<DVec3>, f64), BedError> {
-    let seed = match spec.layout {
-        Layout::Poured { seed } | Layout::Strip { seed, .. } => seed,
-        Layout::HexMonolayer => 0,
-    };
+    let seed = spec.layout.pour_seed().unwrap_or(0);
     let hw = spec.layout.half_width(geom.width_m);
     pour_cloud(
         spec.particles,

@@ -68,6 +68,22 @@ pub enum Layout {
 }
 
 impl Layout {
+    /// The seed of the pour (`Poured`, `Strip`); `None` for the monolayer, which has none.
+    pub fn pour_seed(&self) -> Option<u64> {
+        match *self {
+            Layout::Poured { seed } | Layout::Strip { seed, .. } => Some(seed),
+            Layout::HexMonolayer => None,
+        }
+    }
+
+    /// The pour's seed to change, as [`Layout::pour_seed`].
+    pub fn pour_seed_mut(&mut self) -> Option<&mut u64> {
+        match self {
+            Layout::Poured { seed } | Layout::Strip { seed, .. } => Some(seed),
+            Layout::HexMonolayer => None,
+        }
+    }
+
     /// The strip's half-width (m), or the slope's when the bed covers the whole slope.
     pub fn half_width(&self, slope_width_m: f64) -> f64 {
         match *self {

@@ -402,14 +402,8 @@ impl Simulator {
         setting: &[(Effect, f64)],
         draw: Option<&Draw>,
     ) -> Result<Series, DiagnoseError> {
-        let mut scenario = self.scenario(setting);
-        if let Some(d) = draw {
-            d.pour_into(&mut scenario);
-        }
-        let mut prepared = scenario.prepare(&self.path)?;
-        if let Some(d) = draw {
-            carve_harness::synth::apply_draw(&mut prepared, d)?;
-        }
+        let mut prepared =
+            carve_harness::synth::prepare_with_draw(self.scenario(setting), &self.path, draw)?;
         let result = carve_harness::synth::run_prepared(&mut prepared)?;
         self.runs.fetch_add(1, Ordering::Relaxed);
         Ok(observe_run(
@@ -533,8 +527,15 @@ enum RunFailure {
 /// below the scenario's `time_step_s` is the fitter's step, not a flaw of the user's
 /// scenario file: it is said so, without the file's line.
 pub fn fitter_words(e: &DiagnoseError) -> String {
-    match e {
-        DiagnoseError::Scenario(carve_scenario::ScenarioError::Invalid {
+    // A run is prepared through the harness (`prepare_with_draw`), so the scenario's
+    // refusal may come wrapped in its error.
+    let scenario = match e {
+        DiagnoseError::Scenario(s)
+        | DiagnoseError::Harness(carve_harness::HarnessError::Scenario(s)) => Some(s),
+        _ => None,
+    };
+    match scenario {
+        Some(carve_scenario::ScenarioError::Invalid {
             field,
             value,
             reason,
@@ -544,7 +545,7 @@ pub fn fitter_words(e: &DiagnoseError) -> String {
              scenario's time_step_s = {value} s is {reason}; the setting is treated as \
              infeasible (the scenario file itself is fine)"
         ),
-        other => other.to_string(),
+        _ => e.to_string(),
     }
 }
 

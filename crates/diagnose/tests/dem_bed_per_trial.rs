@@ -80,13 +80,20 @@ fn each_trial_rides_its_own_pour_and_trial_one_the_scenarios() {
     let path = &paths[0].0;
     let mut rng = Rng::new(9);
     let still = carve_scenario::load(path).unwrap().scatter.unwrap();
-    let mut d = Draw::new(&mut rng, &still, &Default::default());
-    let plain = d;
-    d.bed_seed = Some(1);
-    let mut own = d;
-    own.bed_seed = Some(2);
-    assert_eq!(run_key(path, Some(&plain)), run_key(path, Some(&d)));
-    assert_ne!(run_key(path, Some(&d)), run_key(path, Some(&own)));
+    let plain = Draw::new(&mut rng, &still, &Default::default());
+    let own_bed = Draw {
+        bed_seed: Some(1),
+        ..plain
+    };
+    let other_bed = Draw {
+        bed_seed: Some(2),
+        ..plain
+    };
+    assert_eq!(run_key(path, Some(&plain)), run_key(path, Some(&own_bed)));
+    assert_ne!(
+        run_key(path, Some(&own_bed)),
+        run_key(path, Some(&other_bed))
+    );
     let end = |d: &Draw| {
         let mut p = prepare_for_draw(path, Some(d)).unwrap();
         run_prepared(&mut p)
@@ -97,9 +104,12 @@ fn each_trial_rides_its_own_pour_and_trial_one_the_scenarios() {
             .state
             .origin
     };
-    assert_eq!(end(&plain), end(&d));
-    assert_ne!(end(&d), end(&own));
+    assert_eq!(end(&plain), end(&own_bed));
+    assert_ne!(end(&own_bed), end(&other_bed));
     // On the spring snow a bed seed has nothing to change: the same key.
     let spring = root().join("scenarios/paper/r600-spring.ron");
-    assert_eq!(run_key(&spring, Some(&plain)), run_key(&spring, Some(&own)));
+    assert_eq!(
+        run_key(&spring, Some(&plain)),
+        run_key(&spring, Some(&other_bed))
+    );
 }

@@ -292,14 +292,20 @@ pub fn simulate_draw(
 /// ([`Draw::pour_into`]), from its start and with its ballast ([`apply_draw`]); without
 /// a draw, the scenario as it is.
 pub fn prepare_for_draw(path: &Path, d: Option<&Draw>) -> Result<Prepared, HarnessError> {
-    let mut prepared = match d {
-        Some(d) if d.bed_seed.is_some() => {
-            let mut scenario = carve_scenario::load(path)?;
-            d.pour_into(&mut scenario);
-            scenario.prepare(path)?
-        }
-        _ => carve_scenario::prepare_file(path)?,
-    };
+    prepare_with_draw(carve_scenario::load(path)?, path, d)
+}
+
+/// [`prepare_for_draw`] of a scenario already loaded (and perhaps changed) from the file
+/// `path`, which board paths and error lines are taken from.
+pub fn prepare_with_draw(
+    mut scenario: Scenario,
+    path: &Path,
+    d: Option<&Draw>,
+) -> Result<Prepared, HarnessError> {
+    if let Some(d) = d {
+        d.pour_into(&mut scenario);
+    }
+    let mut prepared = scenario.prepare(path)?;
     if let Some(d) = d {
         apply_draw(&mut prepared, d)?;
     }

@@ -534,27 +534,18 @@ impl Scenario {
     /// snow or layout.
     pub fn bed_seed(&self) -> Option<u64> {
         match &self.snow {
-            SnowModel::Dem { bed, .. } => match bed.layout {
-                carve_bed::Layout::Poured { seed } | carve_bed::Layout::Strip { seed, .. } => {
-                    Some(seed)
-                }
-                carve_bed::Layout::HexMonolayer => None,
-            },
+            SnowModel::Dem { bed, .. } => bed.layout.pour_seed(),
             SnowModel::LinearSpring { .. } => None,
         }
     }
 
     /// Replaces the seed of the DEM bed's pour, so that the scenario rides another pour
-    /// of the same bed; returns whether it had one (see [`Scenario::bed_seed`]).
-    pub fn set_bed_seed(&mut self, new: u64) -> bool {
+    /// of the same bed; a scenario without one ([`Scenario::bed_seed`]) is left as it is.
+    pub fn set_bed_seed(&mut self, new: u64) {
         if let SnowModel::Dem { bed, .. } = &mut self.snow {
-            if let carve_bed::Layout::Poured { seed } | carve_bed::Layout::Strip { seed, .. } =
-                &mut bed.layout
-            {
+            if let Some(seed) = bed.layout.pour_seed_mut() {
                 *seed = new;
-                return true;
             }
         }
-        false
     }
 }
