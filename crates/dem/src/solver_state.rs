@@ -322,6 +322,7 @@ impl World {
         self.time = s.time;
         self.steps = s.steps;
         let ps = &s.particles;
+        self.work.kin.fresh = false;
         {
             let p = &mut self.particles;
             p.position.clone_from(&ps.position);

@@ -115,6 +115,7 @@ impl World {
         }
         self.time = s.time;
         self.steps = s.steps;
+        self.work.kin.fresh = false;
         self.particles.position.clone_from(&s.position);
         self.particles.velocity.clone_from(&s.velocity);
         self.particles

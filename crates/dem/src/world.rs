@@ -167,6 +167,8 @@ pub(crate) struct Workspace {
     /// Per list entry: the force and torques of the pair at this step (valid where the
     /// entry is touching), written by the pair pass and summed by the particle pass.
     pub pair_out: crate::stage::pairs::PairOut,
+    /// The particles as the pair pass reads them, packed (kept by the particle pass).
+    pub kin: crate::stage::kinematics::KinCopy,
     /// Set during the pair pass on both particles of every touching pair.
     pub pair_flag: Vec<std::sync::atomic::AtomicBool>,
     /// Per particle, with sleeping on, set at the start of the pair pass: whether it can
@@ -505,6 +507,7 @@ impl World {
             work: Workspace {
                 list: NeighborList::new(config.skin),
                 pair_out: Default::default(),
+                kin: Default::default(),
                 pair_flag: (0..n)
                     .map(|_| std::sync::atomic::AtomicBool::new(false))
                     .collect(),
@@ -560,6 +563,7 @@ impl World {
     /// [`World::remove_particles`] and [`World::reorder_particles`].
     pub fn particles_mut(&mut self) -> ParticlesMut<'_> {
         self.work.list.stale = true;
+        self.work.kin.fresh = false;
         // Positions may jump anywhere: every particle is searched again.
         self.work.list.full_next = true;
         self.wake_all();
@@ -815,6 +819,7 @@ impl Clone for World {
             work: Workspace {
                 list: self.work.list.clone(),
                 pair_out: self.work.pair_out.clone(),
+                kin: self.work.kin.clone(),
                 pair_flag: copy(&self.work.pair_flag),
                 pair_active: self.work.pair_active.clone(),
                 pair_scan: self.work.pair_scan.clone(),

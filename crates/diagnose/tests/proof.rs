@@ -134,18 +134,35 @@ fn snow_damping_is_found_on_a_dropped_board() {
     assert_found(&d, Effect::Damping, 600.0, 0.15, 1.0);
 }
 
-#[test]
-#[ignore = "over a minute on 2 cores beside the other proofs: in the long suite, cargo test -p carve-diagnose --test proof -- --ignored (tests/README.md)"]
-fn no_concealed_effect_gives_no_verdict_over_seeds() {
-    let dir = temp("none");
+/// Nothing concealed: the recordings of seed `seed` get no verdict and no refit.
+fn no_verdict_on_seed(seed: u64) {
+    let dir = temp(&format!("none-{seed}"));
     let base = truth_template(&dir, DURATION);
-    for seed in [1, 2, 3] {
-        let (b, set) = case(&format!("none-{seed}"), &dir, &base, &base, 5, seed);
-        let d = diagnose(&b, &set, None);
-        show(&d);
-        assert_eq!(d.verdict, Verdict::None, "seed {seed}: {}", d.verdict_text);
-        assert!(d.refitted.is_none());
-    }
+    let (b, set) = case(&format!("none-{seed}"), &dir, &base, &base, 5, seed);
+    let d = diagnose(&b, &set, None);
+    show(&d);
+    assert_eq!(d.verdict, Verdict::None, "seed {seed}: {}", d.verdict_text);
+    assert!(d.refitted.is_none());
+}
+
+// One test per seed, so that none runs over a minute; the three together are the proof
+// that a set with nothing concealed is not given a verdict by chance.
+#[test]
+#[ignore = "three seeds, 20-30 s each beside the other proofs: in the long suite, cargo test -p carve-diagnose --test proof -- --ignored (tests/README.md)"]
+fn no_concealed_effect_gives_no_verdict_seed_1() {
+    no_verdict_on_seed(1);
+}
+
+#[test]
+#[ignore = "three seeds, 20-30 s each beside the other proofs: in the long suite (tests/README.md)"]
+fn no_concealed_effect_gives_no_verdict_seed_2() {
+    no_verdict_on_seed(2);
+}
+
+#[test]
+#[ignore = "three seeds, 20-30 s each beside the other proofs: in the long suite (tests/README.md)"]
+fn no_concealed_effect_gives_no_verdict_seed_3() {
+    no_verdict_on_seed(3);
 }
 
 #[test]

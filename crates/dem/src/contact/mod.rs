@@ -139,6 +139,25 @@ impl ContactLaw {
         self.rolling.torque(from_tangential, lever, f_n, mu_roll)
     }
 
+    /// Whether [`ContactLaw::torque`] is zero for every contact of the pair parameters
+    /// `p`, whatever its state, so that it need not be called. Two cases: no tangential
+    /// force at all; and the paper's rolling threshold over a cap on spring + dashpot,
+    /// with μ_r at least twice the friction coefficients. There the tangential force is
+    /// at most μ F_n (to round-off), so the torque's bound |l| |F_t| stays under
+    /// M_t = μ_r l F_n by a factor of two, far beyond round-off, and the threshold
+    /// gives zero (Table 2's μ_r = 28.6 against the calibrated μ = 0.285). With the cap
+    /// on the spring alone the dashpot may exceed μ F_n, so nothing is assumed.
+    #[inline(always)]
+    pub fn never_torques(&self, p: &ContactParams) -> bool {
+        match (self.tangential, self.rolling) {
+            (TangentialModel::None, _) => true,
+            (TangentialModel::HistoryTotalCap, RollingModel::PaperThreshold) => {
+                p.mu_roll >= 2.0 * p.mu_static.max(p.mu_dynamic)
+            }
+            _ => false,
+        }
+    }
+
     /// Elastic energy of the normal spring at overlap `delta` (J).
     pub fn normal_energy(&self, p: &ContactParams, delta: f64) -> f64 {
         self.normal.energy(p.k_n, delta)

@@ -57,6 +57,7 @@ impl World {
             material: &p.material,
             mobility: &p.mobility,
             locked: &self.model.locked,
+            keep_kin: self.work.kin.fresh,
             n,
         };
         p.position
@@ -73,7 +74,8 @@ impl World {
             .zip(
                 self.sleep
                     .par_chunks_mut(CHUNK)
-                    .zip(self.chunk_dormant.par_iter_mut()),
+                    .zip(self.chunk_dormant.par_iter_mut())
+                    .zip(self.work.kin.items.par_chunks_mut(CHUNK)),
             )
             .zip(pairs.into_par_iter())
             .with_max_len(1)
@@ -84,7 +86,7 @@ impl World {
                     (
                         (
                             (((((((((xs, vs), ws), fs), ts), whs), wts), bfs), bts), has_body),
-                            (sls, dormant),
+                            ((sls, dormant), ks),
                         ),
                         ps,
                     ),
@@ -102,6 +104,7 @@ impl World {
                         has_body,
                         sls,
                         dormant,
+                        ks,
                     };
                     ctx.chunk(lw, c, chunk, ps)
                 },
@@ -137,6 +140,8 @@ struct ParticleCtx<'a> {
     /// Per material: rotation locked.
     locked: &'a [bool],
     mobility: &'a [Mobility],
+    /// Whether the pair pass packed the copy this step, which the pass then keeps.
+    keep_kin: bool,
     n: usize,
 }
 
@@ -154,6 +159,8 @@ struct ChunkMut<'a> {
     has_body: &'a mut bool,
     sls: &'a mut [crate::world::SleepState],
     dormant: &'a mut bool,
+    /// The packed copy the pair pass reads ([`super::kinematics`]).
+    ks: &'a mut [super::kinematics::Kin],
 }
 
 impl ParticleCtx<'_> {
@@ -235,6 +242,15 @@ impl ParticleCtx<'_> {
                 (DVec3::ZERO, DVec3::ZERO)
             };
             let own = || offsets[l] as usize..offsets[l + 1] as usize;
+            // The lower pairs' forces of the particle after next are scattered over the
+            // owners' entries: asked for now, they arrive by the time they are summed.
+            if l + 2 < len && pair_flag[l + 2].load(Relaxed) {
+                for q in list.rev_range(i + 2) {
+                    if let Some(f) = self.pair_out.force.get(list.rev_entry[q] as usize) {
+                        super::kinematics::prefetch(f);
+                    }
+                }
+            }
             if pair_flag[l].load(Relaxed) {
                 pair_flag[l].store(false, Relaxed);
                 // Ascending partner order: lower partners (the transposed items, owners
@@ -351,6 +367,9 @@ impl ParticleCtx<'_> {
             vs[l] = v_new;
             xs[l] = x_new;
             ws[l] = w_new;
+            if self.keep_kin {
+                m.ks[l] = super::kinematics::Kin::of(x_new, radius[l], v_new, w_new, material[l]);
+            }
             let v2 = v_new.length_squared();
             let kinetic = 0.5 * mass[l] * v2 + 0.5 * inertia[l] * w_new.length_squared();
             let disp2 = (x_new - reference[l]).length_squared();

@@ -6,7 +6,8 @@
 //! 2. [`bodies`]: particle–mesh contacts of the particles near each body (parallel over
 //!    candidates, summed onto each body in particle-index order);
 //! 3. [`pairs`]: every touching pair once, from its owner's side, with its history
-//!    (parallel over chunks of owners), results kept per list entry;
+//!    (parallel over chunks of owners), results kept per list entry; it reads the
+//!    partners from a packed copy of the particles ([`kinematics`]);
 //! 4. [`integrate`]: each particle sums its pair forces, adds its walls, the body forces
 //!    and gravity, and integrates (semi-implicit Euler) in place (parallel over
 //!    fixed-size chunks; statistics reduced in chunk order);
@@ -23,6 +24,7 @@ pub(crate) mod advance;
 pub(crate) mod bodies;
 pub(crate) mod check;
 pub(crate) mod integrate;
+pub(crate) mod kinematics;
 pub(crate) mod neighbours;
 pub(crate) mod pairs;
 

@@ -7,6 +7,7 @@ use std::sync::atomic::Ordering::Relaxed;
 use crate::par::*;
 use glam::DVec3;
 
+use super::kinematics::prefetch;
 use super::{baseline_and_avx2, AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK};
 use crate::contact::TangentialState;
 use crate::particles::Mobility;
@@ -90,15 +91,23 @@ impl World {
         let n = self.particles.len();
         let n_chunks = n.div_ceil(CHUNK);
         let sleep_on = self.model.config.sleep.enabled;
+        // Sized always: the particle pass zips its chunks with the particles'.
+        self.work.kin.items.resize(n, Default::default());
         // Two particles have closed their gap by at most twice the largest displacement
         // since the build: an owner whose smallest gap is wider has nothing touching.
         let closing = 2.0 * self.work.disp_bound2.sqrt() * (1.0 + 1e-9) + self.work.list.gap_margin;
         self.mark_pair_scan(closing);
         let skip = &self.work.pair_skip[..];
         if skip.iter().all(|&s| s) {
-            // Nothing to compute (a bed at rest): no parallel pass at all.
+            // Nothing to compute (a bed at rest): no parallel pass at all, and the packed
+            // copy is left to go stale rather than kept for nothing (every particle
+            // written, every step of a bed whose gaps stay open).
+            self.work.kin.fresh = false;
             return vec![PairStats::default(); n_chunks];
         }
+        // From here the particle pass keeps the copy.
+        self.refresh_kinematics();
+        let skip = &self.work.pair_skip[..];
         let dt = self.model.config.dt;
         let nm = self.model.n_materials;
         let params = &self.model.params;
@@ -138,14 +147,8 @@ impl World {
                 torqued = rest_qd;
             }
         }
-        let p = &self.particles;
-        let (pos, vel, omega, radius, mat) = (
-            &p.position[..],
-            &p.velocity[..],
-            &p.angular_velocity[..],
-            &p.radius[..],
-            &p.material[..],
-        );
+        let omega = &self.particles.angular_velocity[..];
+        let kin = &self.work.kin.items[..];
         let pair_flag = &self.work.pair_flag;
         let (active, scan) = (&self.work.pair_active[..], &self.work.pair_scan[..]);
         parts
@@ -166,6 +169,7 @@ impl World {
                 let entry0 = offsets[c * CHUNK] as usize;
                 let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                 let offs = &offsets[first..=last];
+                let entry_end = offs[last - first] as usize;
                 for ((i, o), &gap) in (first..last)
                     .zip(offs.windows(2))
                     .zip(&min_gap[first..last])
@@ -177,17 +181,21 @@ impl World {
                     if sleep_on && !scan[i] {
                         continue; // neither it nor a partner moves
                     }
-                    let x = pos[i];
-                    let r = radius[i];
+                    let ki = &kin[i];
+                    let (x, r) = (ki.x, ki.r);
                     let awake_i = !sleep_on || active[i];
                     for (k, &j) in (k0..k1).zip(&partner[k0..k1]) {
                         let kl = k - entry0;
+                        if k + PREFETCH_AHEAD < entry_end {
+                            prefetch(&kin[partner[k + PREFETCH_AHEAD] as usize]);
+                        }
                         let j = j as usize;
                         if !awake_i && !active[j] {
                             continue; // neither moves: the pair is frozen
                         }
-                        let d = x - pos[j];
-                        let rsum = r + radius[j];
+                        let kj = &kin[j];
+                        let d = x - kj.x;
+                        let rsum = r + kj.r;
                         let d2 = d.length_squared();
                         if d2 >= rsum * rsum {
                             if tch[kl] {
@@ -206,23 +214,33 @@ impl World {
                         // vector would come out exactly negated, so the partner's force is the
                         // negation of the owner's and its torque uses the same n × F_t.
                         let li = r - 0.5 * delta;
-                        let lj = radius[j] - 0.5 * delta;
-                        let v_rel = (vel[i] - vel[j]) - (li * omega[i] + lj * omega[j]).cross(nrm);
-                        let cp = &params[mat[i] as usize * nm + mat[j] as usize];
+                        let lj = kj.r - 0.5 * delta;
+                        // Two particles that do not turn (angular velocities +0): the
+                        // spin term from zeros, without reading them.
+                        let spin = if ki.still & kj.still != 0 {
+                            DVec3::ZERO.cross(nrm)
+                        } else {
+                            (li * omega[i] + lj * omega[j]).cross(nrm)
+                        };
+                        let v_rel = (ki.v - kj.v) - spin;
+                        let cp = &params[ki.mat as usize * nm + kj.mat as usize];
                         let cf = law.force(cp, &mut hs[kl], nrm, delta, v_rel, dt);
                         out_f[kl] = cf.force;
-                        let t_owner = law.torque(&cf, nrm, li, cp.mu_roll);
-                        let t_partner = law.torque(&cf, nrm, lj, cp.mu_roll);
                         // Under the paper's rolling law every torque is zero: the particle
                         // pass then reads only the force.
-                        out_q[kl] = t_owner != DVec3::ZERO || t_partner != DVec3::ZERO;
-                        if out_q[kl] {
-                            out_t[kl] = [t_owner, t_partner];
+                        out_q[kl] = false;
+                        if !law.never_torques(cp) {
+                            let t_owner = law.torque(&cf, nrm, li, cp.mu_roll);
+                            let t_partner = law.torque(&cf, nrm, lj, cp.mu_roll);
+                            out_q[kl] = t_owner != DVec3::ZERO || t_partner != DVec3::ZERO;
+                            if out_q[kl] {
+                                out_t[kl] = [t_owner, t_partner];
+                            }
                         }
                         pair_flag[i].store(true, Relaxed);
                         pair_flag[j].store(true, Relaxed);
                         st.pair_contacts += 1;
-                        st.overlap.take(delta / r.min(radius[j]), i);
+                        st.overlap.take(delta / r.min(kj.r), i);
                     }
                 }
                 st
@@ -231,6 +249,10 @@ impl World {
     }
     }
 }
+
+/// How many list entries ahead the pair pass asks for a partner's line: enough to cover
+/// the time to the third-level cache with the work of the entries between.
+const PREFETCH_AHEAD: usize = 8;
 
 /// The results of the touching pairs at this step, from their owners' side, per list
 /// entry (valid where the entry is touching). Kept apart so that the particle pass, which
