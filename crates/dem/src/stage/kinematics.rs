@@ -133,7 +133,9 @@ mod tests {
     use proptest::prelude::*;
 
     use super::Kin;
-    use crate::contact::{ContactLaw, RollingModel, TangentialModel, TangentialState};
+    use crate::contact::{
+        ContactLaw, FrictionCapNormal, RollingModel, TangentialModel, TangentialState,
+    };
     use crate::{
         ContactParams, MaterialTable, ParticleSpec, Particles, PlaneWall, World, WorldConfig,
     };
@@ -272,14 +274,19 @@ mod tests {
             prop_assume!(n.length() > 0.1);
             let n = n.normalize();
             let p = ContactParams { mu_roll: roll_factor * mu, ..ContactParams::paper_particle().with_friction(mu) };
-            let law = ContactLaw::default().with_tangential(TangentialModel::HistoryTotalCap);
-            prop_assert!(law.never_torques(&p));
-            let mut state = TangentialState { xi: DVec3::from_array(xi), sliding: false };
             let v = DVec3::from_array(v);
-            for _ in 0..steps {
-                let cf = law.force(&p, &mut state, n, delta, v, 1e-5);
-                prop_assert_eq!(law.torque(&cf, n, lever, p.mu_roll), DVec3::ZERO);
+            for cap in [FrictionCapNormal::Compressive, FrictionCapNormal::Absolute] {
+                let law = ContactLaw::default()
+                    .with_tangential(TangentialModel::HistoryTotalCap)
+                    .with_cap_normal(cap);
+                prop_assert!(law.never_torques(&p));
+                let mut state = TangentialState { xi: DVec3::from_array(xi), sliding: false };
+                for _ in 0..steps {
+                    let cf = law.force(&p, &mut state, n, delta, v, 1e-5);
+                    prop_assert_eq!(law.torque(&cf, n, lever, p.mu_roll), DVec3::ZERO);
+                }
             }
+            let law = ContactLaw::default().with_tangential(TangentialModel::HistoryTotalCap);
             let spring_cap = ContactLaw::default();
             prop_assert!(!spring_cap.never_torques(&p));
             let thin = ContactParams { mu_roll: 1.5 * mu, ..p };
