@@ -11,6 +11,7 @@
 
 use glam::DVec3;
 
+use crate::material::MaterialId;
 use crate::par::*;
 use crate::world::World;
 
@@ -38,7 +39,7 @@ impl Kin {
     /// The entry of a particle at `x` (m) with radius `r` (m), velocity `v` (m/s),
     /// angular velocity `w` (rad/s) and material `mat`.
     #[inline(always)]
-    pub(crate) fn of(x: DVec3, r: f64, v: DVec3, w: DVec3, mat: u16) -> Kin {
+    pub(crate) fn of(x: DVec3, r: f64, v: DVec3, w: DVec3, mat: MaterialId) -> Kin {
         let still = (w.x.to_bits() | w.y.to_bits() | w.z.to_bits()) == 0;
         Kin {
             x,
@@ -74,9 +75,13 @@ impl World {
         let n = p.len();
         let copy = &mut self.work.kin;
         if copy.fresh && copy.items.len() == n {
-            // The particle pass kept it: in the crate's own tests, check that it did.
+            // The particle pass kept it: in the crate's own tests, check that it did (every
+            // particle of a small world at every step; a large one's in turn, about 4,096
+            // a step, so that the check does not set the tests' time).
             #[cfg(debug_assertions)]
-            for i in 0..n {
+            let stride = (n / 4096).max(1);
+            #[cfg(debug_assertions)]
+            for i in (self.steps as usize % stride..n).step_by(stride) {
                 let k = Kin::of(
                     p.position[i],
                     p.radius[i],
