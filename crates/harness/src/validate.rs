@@ -516,14 +516,14 @@ pub fn report(v: &Validation) -> String {
             s,
             "\n**The DEM bed.** The shipped DEM scenarios pour Table 2's particles, with the \
              calibrated friction, onto a rough base of fixed particles (`docs/dem-bed.md`). \
-             Over nine pours at paper scale the boards cut a groove 1-3 mm deep under the \
-             loaded edge, edge angles grow as the sidecut radius shrinks, and 53 of the 54 \
+             Over twelve pours at paper scale the boards cut a groove 1-4 mm deep under the \
+             loaded edge, edge angles grow as the sidecut radius shrinks, and 71 of the 72 \
              DEM runs are slower than the spring model's. A single run's lateral offset \
              (as here) also carries the push of the packing under its path, tens of \
              millimetres either way: read from runs with the ballast as built and mirrored, \
              the boards turn toward their loaded side in the sidecut's order in the mean, \
-             and R600 more than Rst on every pour, while R1000, between them, is not told \
-             apart from either. The study of every reading and its numbers is \
+             R600 more than Rst on every pour and more than R1000 on ten of twelve, while \
+             R1000 is not told apart from Rst. The study of every reading and its numbers is \
              `docs/bed-study.md`."
         );
     }
