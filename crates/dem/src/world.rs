@@ -507,7 +507,7 @@ impl World {
             work: Workspace {
                 list: NeighborList::new(config.skin),
                 pair_out: Default::default(),
-                kin: Default::default(),
+                kin: crate::stage::kinematics::KinCopy::stale(n),
                 pair_flag: (0..n)
                     .map(|_| std::sync::atomic::AtomicBool::new(false))
                     .collect(),

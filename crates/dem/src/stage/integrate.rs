@@ -246,9 +246,7 @@ impl ParticleCtx<'_> {
             // owners' entries: asked for now, they arrive by the time they are summed.
             if l + 2 < len && pair_flag[l + 2].load(Relaxed) {
                 for q in list.rev_range(i + 2) {
-                    if let Some(f) = self.pair_out.force.get(list.rev_entry[q] as usize) {
-                        super::kinematics::prefetch(f);
-                    }
+                    super::kinematics::prefetch(&self.pair_out.force[list.rev_entry[q] as usize]);
                 }
             }
             if pair_flag[l].load(Relaxed) {

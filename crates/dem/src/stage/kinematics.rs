@@ -28,11 +28,11 @@ pub(crate) struct Kin {
     /// Velocity (m/s).
     pub v: DVec3,
     /// Material index.
-    pub mat: u32,
-    /// 1 when every component of the angular velocity is +0 exactly (its bits are
+    pub mat: MaterialId,
+    /// Whether every component of the angular velocity is +0 exactly (its bits are
     /// zero), so that the spin term of the relative velocity is `DVec3::ZERO.cross(n)`,
-    /// the same bits as from the angular velocity itself; 0 otherwise.
-    pub still: u32,
+    /// the same bits as from the angular velocity itself.
+    pub still: bool,
 }
 
 impl Kin {
@@ -40,13 +40,12 @@ impl Kin {
     /// angular velocity `w` (rad/s) and material `mat`.
     #[inline(always)]
     pub(crate) fn of(x: DVec3, r: f64, v: DVec3, w: DVec3, mat: MaterialId) -> Kin {
-        let still = (w.x.to_bits() | w.y.to_bits() | w.z.to_bits()) == 0;
         Kin {
             x,
             r,
             v,
-            mat: u32::from(mat),
-            still: u32::from(still),
+            mat,
+            still: (w.x.to_bits() | w.y.to_bits() | w.z.to_bits()) == 0,
         }
     }
 
@@ -59,27 +58,36 @@ impl Kin {
 }
 
 /// The packed copy of the particles, and whether it matches them.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub(crate) struct KinCopy {
-    /// One entry per particle.
+    /// One entry per particle (a world's particle count never changes).
     pub items: Vec<Kin>,
     /// False after any change of the particles outside a step (and before the first):
     /// the next pair pass packs the copy afresh.
     pub fresh: bool,
 }
 
+impl KinCopy {
+    /// A stale copy for `n` particles.
+    pub(crate) fn stale(n: usize) -> KinCopy {
+        KinCopy {
+            items: vec![Kin::default(); n],
+            fresh: false,
+        }
+    }
+}
+
 impl World {
     /// Makes the packed copy match the particles, packing it afresh when it is stale.
     pub(crate) fn refresh_kinematics(&mut self) {
         let p = &self.particles;
-        let n = p.len();
         let copy = &mut self.work.kin;
-        if copy.fresh && copy.items.len() == n {
+        if copy.fresh {
             // The particle pass kept it: in the crate's own tests, check that it did (every
             // particle of a small world at every step; a large one's in turn, about 4,096
             // a step, so that the check does not set the tests' time).
             #[cfg(debug_assertions)]
-            let stride = (n / 4096).max(1);
+            let (n, stride) = (p.len(), (p.len() / 4096).max(1));
             #[cfg(debug_assertions)]
             for i in (self.steps as usize % stride..n).step_by(stride) {
                 let k = Kin::of(
@@ -93,7 +101,6 @@ impl World {
             }
             return;
         }
-        copy.items.resize(n, Kin::default());
         let (pos, rad, vel, omega, mat) = (
             &p.position[..],
             &p.radius[..],
@@ -242,9 +249,9 @@ mod tests {
     #[test]
     fn still_means_plus_zero_and_its_spin_term_is_exact() {
         let k = Kin::of(DVec3::ONE, 1.0, DVec3::ONE, DVec3::ZERO, 3);
-        assert_eq!((k.still, k.mat), (1, 3));
+        assert_eq!((k.still, k.mat), (true, 3));
         let k = Kin::of(DVec3::ONE, 1.0, DVec3::ONE, DVec3::new(0.0, -0.0, 0.0), 3);
-        assert_eq!(k.still, 0);
+        assert!(!k.still);
         for n in [
             DVec3::new(0.6, -0.8, 0.0),
             DVec3::new(-0.48, 0.6, -0.64),

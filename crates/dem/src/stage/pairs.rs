@@ -91,8 +91,6 @@ impl World {
         let n = self.particles.len();
         let n_chunks = n.div_ceil(CHUNK);
         let sleep_on = self.model.config.sleep.enabled;
-        // Sized always: the particle pass zips its chunks with the particles'.
-        self.work.kin.items.resize(n, Default::default());
         // Two particles have closed their gap by at most twice the largest displacement
         // since the build: an owner whose smallest gap is wider has nothing touching.
         let closing = 2.0 * self.work.disp_bound2.sqrt() * (1.0 + 1e-9) + self.work.list.gap_margin;
@@ -217,7 +215,7 @@ impl World {
                         let lj = kj.r - 0.5 * delta;
                         // Two particles that do not turn (angular velocities +0): the
                         // spin term from zeros, without reading them.
-                        let spin = if ki.still & kj.still != 0 {
+                        let spin = if ki.still && kj.still {
                             DVec3::ZERO.cross(nrm)
                         } else {
                             (li * omega[i] + lj * omega[j]).cross(nrm)
