@@ -16,7 +16,9 @@ use crate::spec::{BedSpec, Layout, SlopeGeometry};
 /// How the board is put down on the bed before the run (`docs/dem-bed.md`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
-    /// Height above the bed's highest particle under the board where lowering starts, m.
+    /// Height above the bed's highest particle under the board where lowering starts, m:
+    /// above the tops of the particles centred under the board's horizontal bounds, or,
+    /// where a particle centred beside them reaches in as high as that, above its cap.
     pub clearance_m: f64,
     /// Lowering speed until the first contact, m/s.
     pub approach_m_s: f64,
@@ -44,6 +46,36 @@ impl Default for Placement {
             rest_steps: 200,
             max_s: 0.5,
         }
+    }
+}
+
+/// Over the horizontal bounds `lo`..`hi` (their x and y; m): the highest top of the
+/// particles centred within them, and the highest point at which a particle centred
+/// outside them, closer than its radius, reaches in (its sphere's height at the bounds);
+/// −∞ where there is none.
+fn heights_under(lo: DVec3, hi: DVec3, position: &[DVec3], radius: &[f64]) -> (f64, f64) {
+    let (mut top, mut cap) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for (&x, &r) in position.iter().zip(radius) {
+        let dx = (lo.x - x.x).max(x.x - hi.x).max(0.0);
+        let dy = (lo.y - x.y).max(x.y - hi.y).max(0.0);
+        if dx == 0.0 && dy == 0.0 {
+            top = top.max(x.z + r);
+        } else if dx * dx + dy * dy < r * r {
+            cap = cap.max(x.z + (r * r - dx * dx - dy * dy).sqrt());
+        }
+    }
+    (top, cap)
+}
+
+/// Where lowering starts (m): `clearance` above `top`, the highest top of the particles
+/// centred under the board, unless `cap`, the highest point of a particle reaching in
+/// from beside it, stands at that height or above; then `clearance` above `cap`.
+fn start_height(top: f64, cap: f64, clearance: f64) -> f64 {
+    let start = top + clearance;
+    if cap >= start {
+        cap + clearance
+    } else {
+        start
     }
 }
 
@@ -233,20 +265,18 @@ impl DemSnow {
         Ok(())
     }
 
-    /// Height (m) of the highest particle top within the board's horizontal bounds at `pose`.
-    fn top_under(&mut self, pose: Pose) -> Result<f64, SnowError> {
+    /// Heights (m) under the board's horizontal bounds at `pose`: the highest top of the
+    /// particles centred within them, and the highest point at which a particle centred
+    /// just outside (closer than its radius) reaches in, its sphere's height at the bounds
+    /// (−∞ without one). A board edge that runs along the bounds, as the straight Rst's
+    /// does over its whole length, lies over such caps.
+    fn top_under(&mut self, pose: Pose) -> Result<(f64, f64), SnowError> {
         self.set_board(&BoardState::at_rest(pose, DVec3::ZERO))?;
         let (lo, hi) = self.world.bodies()[0].world_aabb();
         let p = self.world.particles();
-        let mut top = f64::NEG_INFINITY;
-        for i in 0..p.len() {
-            let x = p.position[i];
-            if x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y {
-                top = top.max(x.z + p.radius[i]);
-            }
-        }
+        let (top, cap) = heights_under(lo, hi, &p.position, &p.radius);
         if top.is_finite() {
-            Ok(top)
+            Ok((top, cap))
         } else {
             Err(SnowError(
                 "no particles under the board's start position".into(),
@@ -275,8 +305,12 @@ impl Snow for DemSnow {
         let pl = self.placement;
         let dt = self.world.config().dt;
         let mut pose = requested;
-        // The base's lowest point in the board frame (the board frame's z = 0 is the base).
-        pose.origin.z = self.top_under(requested)? + pl.clearance_m;
+        // The base's lowest point in the board frame (the board frame's z = 0 is the base):
+        // the clearance above the particles under the board, or above a particle reaching
+        // in from beside it that would stand as high (the board must start apart from the
+        // bed, or its first step presses a particle in by millimetres).
+        let (top, cap) = self.top_under(requested)?;
+        pose.origin.z = start_height(top, cap, pl.clearance_m);
         let weight_n = body.mass * (-gravity.z);
         let mut touched = false;
         let mut v = -pl.approach_m_s;
@@ -384,5 +418,55 @@ impl Snow for DemSnow {
             force: b.contact_force,
             moment: b.contact_torque,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const R: f64 = 0.007;
+
+    fn heights(particles: &[(f64, f64, f64)]) -> (f64, f64) {
+        let pos: Vec<DVec3> = particles.iter().map(|&(x, y, z)| DVec3::new(x, y, z)).collect();
+        let lo = DVec3::new(-0.2, -0.1, 0.05);
+        let hi = DVec3::new(0.2, 0.1, 0.08);
+        heights_under(lo, hi, &pos, &vec![R; pos.len()])
+    }
+
+    #[test]
+    fn particles_beside_the_board_reach_in_with_their_caps() {
+        // Centred inside (on the bounds counts as inside): the top.
+        let (top, cap) = heights(&[(0.0, 0.0, 0.010), (0.2, 0.1, 0.012)]);
+        assert_eq!(top, 0.012 + R);
+        assert_eq!(cap, f64::NEG_INFINITY);
+        // Centred 3 mm beside the long side: the sphere's height 3 mm from its centre.
+        let (top, cap) = heights(&[(0.0, 0.0, 0.010), (0.0, 0.103, 0.020)]);
+        assert_eq!(top, 0.010 + R);
+        let expected = 0.020 + (R * R - 0.003f64.powi(2)).sqrt();
+        assert!((cap - expected).abs() < 1e-15, "{cap} against {expected}");
+        // Beside a corner, 3 mm and 4 mm off: 5 mm from the corner.
+        let (_, cap) = heights(&[(0.0, 0.0, 0.010), (0.203, -0.104, 0.020)]);
+        let expected = 0.020 + (R * R - 0.005f64.powi(2)).sqrt();
+        assert!((cap - expected).abs() < 1e-15, "{cap} against {expected}");
+        // A radius or more away: not under the board at all.
+        let (_, cap) = heights(&[(0.0, 0.0, 0.010), (0.0, 0.1071, 0.030), (0.0, -0.108, 0.03)]);
+        assert_eq!(cap, f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn lowering_starts_clear_of_every_particle_under_the_board() {
+        let c = 2e-3;
+        // A cap below the start changes nothing (the clearance is from the tops).
+        assert_eq!(start_height(0.017, 0.0185, c), 0.017 + c);
+        assert_eq!(start_height(0.017, f64::NEG_INFINITY, c), 0.017 + c);
+        // A cap at or above it: the clearance above the cap.
+        assert_eq!(start_height(0.017, 0.0191, c), 0.0191 + c);
+        assert_eq!(start_height(0.017, 0.0235, c), 0.0235 + c);
+        // Whatever the particles, the start is above every one of them.
+        for (top, cap) in [(0.01, 0.005), (0.01, 0.0119), (0.01, 0.012), (0.01, 0.02)] {
+            let z = start_height(top, cap, c);
+            assert!(z >= top + c && z > cap, "{z} for {top}, {cap}");
+        }
     }
 }
