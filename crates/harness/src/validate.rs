@@ -516,14 +516,15 @@ pub fn report(v: &Validation) -> String {
             s,
             "\n**The DEM bed.** The shipped DEM scenarios pour Table 2's particles, with the \
              calibrated friction, onto a rough base of fixed particles (`docs/dem-bed.md`). \
-             Over twelve pours at paper scale the boards cut a groove 1-4 mm deep under the \
-             loaded edge, edge angles grow as the sidecut radius shrinks, and 71 of the 72 \
+             Over eighteen pours at paper scale the boards cut a groove 1-4 mm deep under the \
+             loaded edge, edge angles grow as the sidecut radius shrinks, and 107 of the 108 \
              DEM runs are slower than the spring model's. A single run's lateral offset \
              (as here) also carries the push of the packing under its path, tens of \
              millimetres either way: read from runs with the ballast as built and mirrored, \
              the boards turn toward their loaded side in the sidecut's order in the mean, \
-             R600 more than Rst on every pour and more than R1000 on ten of twelve, while \
-             R1000 is not told apart from Rst. The study of every reading and its numbers is \
+             R600 more than Rst on seventeen pours of eighteen and more than R1000 on \
+             fourteen, and R1000 more than Rst in the mean but on only eleven of them. The \
+             study of every reading and its numbers is \
              `docs/bed-study.md`."
         );
     }
