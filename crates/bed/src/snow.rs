@@ -265,11 +265,9 @@ impl DemSnow {
         Ok(())
     }
 
-    /// Heights (m) under the board's horizontal bounds at `pose`: the highest top of the
-    /// particles centred within them, and the highest point at which a particle centred
-    /// just outside (closer than its radius) reaches in, its sphere's height at the bounds
-    /// (−∞ without one). A board edge that runs along the bounds, as the straight Rst's
-    /// does over its whole length, lies over such caps.
+    /// [`heights_under`] the board's horizontal bounds at `pose` (its world bounding box):
+    /// a board edge that runs along the bounds, as the straight Rst's does over its whole
+    /// length, lies over the caps of particles centred beside them.
     fn top_under(&mut self, pose: Pose) -> Result<(f64, f64), SnowError> {
         self.set_board(&BoardState::at_rest(pose, DVec3::ZERO))?;
         let (lo, hi) = self.world.bodies()[0].world_aabb();
@@ -428,7 +426,10 @@ mod tests {
     const R: f64 = 0.007;
 
     fn heights(particles: &[(f64, f64, f64)]) -> (f64, f64) {
-        let pos: Vec<DVec3> = particles.iter().map(|&(x, y, z)| DVec3::new(x, y, z)).collect();
+        let pos: Vec<DVec3> = particles
+            .iter()
+            .map(|&(x, y, z)| DVec3::new(x, y, z))
+            .collect();
         let lo = DVec3::new(-0.2, -0.1, 0.05);
         let hi = DVec3::new(0.2, 0.1, 0.08);
         heights_under(lo, hi, &pos, &vec![R; pos.len()])

@@ -95,8 +95,7 @@ impl World {
         // since the build: an owner whose smallest gap is wider has nothing touching.
         let closing = 2.0 * self.work.disp_bound2.sqrt() * (1.0 + 1e-9) + self.work.list.gap_margin;
         self.mark_pair_scan(closing);
-        let skip = &self.work.pair_skip[..];
-        if skip.iter().all(|&s| s) {
+        if self.work.pair_skip.iter().all(|&s| s) {
             // Nothing to compute (a bed at rest): no parallel pass at all, and the packed
             // copy is left to go stale rather than kept for nothing (every particle
             // written, every step of a bed whose gaps stay open).
