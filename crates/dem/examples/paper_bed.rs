@@ -14,24 +14,6 @@ use std::time::Instant;
 
 use carve_dem::{scenes, World};
 
-fn checksum(w: &World) -> u64 {
-    // FNV-1a over the bits of every position, velocity and angular velocity.
-    let mut h: u64 = 0xcbf29ce484222325;
-    let p = w.particles();
-    for v in p
-        .position
-        .iter()
-        .chain(&p.velocity)
-        .chain(&p.angular_velocity)
-    {
-        for c in v.to_array() {
-            h ^= c.to_bits();
-            h = h.wrapping_mul(0x100000001b3);
-        }
-    }
-    h
-}
-
 /// User + system CPU time of this process (s), from /proc (Linux); NaN elsewhere. On a
 /// loaded machine it moves far less than the wall time.
 fn cpu_s() -> f64 {
@@ -82,7 +64,7 @@ fn main() {
                 n as f64 * steps as f64 / wall_s,
                 last.pair_contacts + last.wall_contacts,
                 last.max_speed,
-                checksum(&w)
+                w.motion_checksum()
             );
         });
     }

@@ -303,6 +303,7 @@ impl World {
         world.work.list.builds = self.work.list.builds + 1;
         world.work.list.partial_builds = self.work.list.partial_builds;
         world.work.scan_all = self.work.scan_all;
+        world.work.branchy_gather = self.work.branchy_gather;
         world.pool = self.pool.clone();
         world.set_vector_units(self.vector_units);
         world.checkpoint = None;

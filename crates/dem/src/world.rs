@@ -181,6 +181,10 @@ pub(crate) struct Workspace {
     /// Scan every owner's entries, checking each pair (tests compare it with the scan
     /// set). Always false outside the crate's tests.
     pub scan_all: bool,
+    /// Gather the pair forces by branching on each entry's touching flag even where the
+    /// masked gather applies (tests compare the two). Always false outside the crate's
+    /// tests.
+    pub branchy_gather: bool,
     /// Per chunk of owners, the smallest gap of the list (`NeighborList::min_gap`).
     pub chunk_gap: Vec<f64>,
     /// Bit w set when wall w was within reach of the particle at the last list build.
@@ -515,6 +519,7 @@ impl World {
                 pair_scan: Vec::new(),
                 pair_skip: Vec::new(),
                 scan_all: false,
+                branchy_gather: false,
                 chunk_gap: Vec::new(),
                 wall_near: vec![0; n],
                 wall_axis: Vec::new(),
@@ -553,6 +558,27 @@ impl World {
     /// The particles.
     pub fn particles(&self) -> &Particles {
         &self.particles
+    }
+
+    /// A 64-bit hash (FNV-1a over 64-bit words) of the bits of every particle's position,
+    /// velocity and angular velocity, in that order: two builds, thread counts or
+    /// versions of the solver whose runs give the same hash ran the same arithmetic.
+    /// Benchmarks print it so that a faster variant can be shown to change no result.
+    pub fn motion_checksum(&self) -> u64 {
+        let mut h: u64 = 0xcbf29ce484222325;
+        let p = &self.particles;
+        for v in p
+            .position
+            .iter()
+            .chain(&p.velocity)
+            .chain(&p.angular_velocity)
+        {
+            for c in v.to_array() {
+                h ^= c.to_bits();
+                h = h.wrapping_mul(0x100000001b3);
+            }
+        }
+        h
     }
 
     /// Mutable access to the particles' positions, velocities and angular velocities
@@ -825,6 +851,7 @@ impl Clone for World {
                 pair_scan: self.work.pair_scan.clone(),
                 pair_skip: self.work.pair_skip.clone(),
                 scan_all: self.work.scan_all,
+                branchy_gather: self.work.branchy_gather,
                 chunk_gap: self.work.chunk_gap.clone(),
                 wall_near: self.work.wall_near.clone(),
                 wall_axis: self.work.wall_axis.clone(),

@@ -60,6 +60,22 @@ fn one_and_two_threads_are_bit_identical() {
     assert_eq!(a.0, c.0, "positions differ between 1 and 3 threads");
 }
 
+/// The motion checksum the benchmarks print: equal for a world and its copy, changed by
+/// one step and by the last bit of one velocity component.
+#[test]
+fn motion_checksum_tells_one_bit_apart() {
+    let w = pour(1e-3);
+    let h = w.motion_checksum();
+    assert_eq!(w.clone().motion_checksum(), h);
+    let mut stepped = w.clone();
+    stepped.step().unwrap();
+    assert_ne!(stepped.motion_checksum(), h);
+    let mut flipped = w.clone();
+    let v = &mut flipped.particles_mut().velocity[7];
+    v.y = f64::from_bits(v.y.to_bits() ^ 1);
+    assert_ne!(flipped.motion_checksum(), h);
+}
+
 /// History is carried across list rebuilds: a small skin (many rebuilds) and a large one
 /// (few) give the same motion.
 #[test]

@@ -121,6 +121,9 @@ pub struct Record {
     pub max_speed_m_s: f64,
     /// Whether the AVX2 copies of the solver's passes ran (`--vector-units`).
     pub avx2: bool,
+    /// The bits of the final motion ([`World::motion_checksum`], hexadecimal): equal
+    /// between builds, thread counts and vector units that compute the same results.
+    pub checksum: String,
 }
 
 /// The `paper-bed` case: Table 2's spheres as a hexagonal monolayer on the 23° slope
@@ -162,6 +165,7 @@ pub fn time(case: &str, world: &World, steps: u64, threads: usize) -> Result<Rec
             contacts_last_step: last.pair_contacts + last.wall_contacts + last.body_contacts,
             max_speed_m_s: last.max_speed,
             avx2: w.vector_units().1,
+            checksum: format!("{:016x}", w.motion_checksum()),
         })
     })
 }

@@ -58,6 +58,8 @@ impl World {
             mobility: &p.mobility,
             locked: &self.model.locked,
             keep_kin: self.work.kin.fresh,
+            masked_gather: !self.work.branchy_gather
+                && self.model.params.iter().all(|cp| lw.law().never_torques(cp)),
             n,
         };
         p.position
@@ -142,6 +144,11 @@ struct ParticleCtx<'a> {
     mobility: &'a [Mobility],
     /// Whether the pair pass packed the copy this step, which the pass then keeps.
     keep_kin: bool,
+    /// Whether the gather reads forces only, each masked by its touching flag instead of
+    /// branched over: the law exerts no pair torque for any pair of materials
+    /// ([`crate::contact::ContactLaw::never_torques`]), and tests have not asked for the
+    /// branching gather (`Workspace::branchy_gather`).
+    masked_gather: bool,
     n: usize,
 }
 
@@ -164,6 +171,31 @@ struct ChunkMut<'a> {
 }
 
 impl ParticleCtx<'_> {
+    /// Adds particle `i`'s pair forces and torques to `f` and `t`, in ascending partner
+    /// order: lower partners (the transposed items, owners ascending), then its own
+    /// entries `own`, each only where the entry touches.
+    #[inline(always)]
+    fn gather_pairs(&self, i: usize, own: std::ops::Range<usize>, f: &mut DVec3, t: &mut DVec3) {
+        let (list, out) = (self.list, self.pair_out);
+        for q in list.rev_range(i) {
+            let k = list.rev_entry[q] as usize;
+            if list.touching[k] {
+                *f -= out.force[k];
+                if out.torqued[k] {
+                    *t += out.torque[k][1];
+                }
+            }
+        }
+        for k in own {
+            if list.touching[k] {
+                *f += out.force[k];
+                if out.torqued[k] {
+                    *t += out.torque[k][0];
+                }
+            }
+        }
+    }
+
     /// Chunk `c` of the particle pass.
     #[inline(always)]
     fn chunk<L: LawOf>(&self, lw: L, c: usize, m: ChunkMut<'_>, ps: PairStats) -> ChunkStats {
@@ -213,6 +245,14 @@ impl ParticleCtx<'_> {
         // Which particles the second loop integrates (awake and free).
         let mut moving = [false; CHUNK];
         let fixed_forces = self.fixed_forces;
+        if !fixed_forces && mobility.iter().all(|&mob| mob == Mobility::Fixed) {
+            // A chunk of the fixed base: nothing in it is summed or integrated (the loops
+            // below would pass over every particle), and it counts as dormant.
+            if sleep_cfg.enabled {
+                *m.dormant = true;
+            }
+            return st;
+        }
         for l in 0..len {
             let i = first + l;
             if !fixed_forces && mobility[l] == Mobility::Fixed {
@@ -256,22 +296,29 @@ impl ParticleCtx<'_> {
                 // (Adding a zero torque changes no bit of a sum that is not −0, and no
                 // sum here starts at −0.)
                 let out = self.pair_out;
-                for q in list.rev_range(i) {
-                    let k = list.rev_entry[q] as usize;
-                    if list.touching[k] {
-                        f -= out.force[k];
-                        if out.torqued[k] {
-                            t += out.torque[k][1];
-                        }
+                if self.masked_gather && !with_body {
+                    // No torques, and the sums start at +0: a sum of +0 and other terms
+                    // is never −0 (x + y is −0 only when both are), so adding +0 for an
+                    // entry that does not touch leaves every bit as skipping it would.
+                    // The entry's force is masked to +0 rather than branched over: the
+                    // touching pattern is too irregular for the branch predictor.
+                    let masked = |fk: DVec3, touching: bool| {
+                        let keep = (touching as u64).wrapping_neg();
+                        DVec3::new(
+                            f64::from_bits(fk.x.to_bits() & keep),
+                            f64::from_bits(fk.y.to_bits() & keep),
+                            f64::from_bits(fk.z.to_bits() & keep),
+                        )
+                    };
+                    for &k in &list.rev_entry[list.rev_range(i)] {
+                        let k = k as usize;
+                        f -= masked(out.force[k], list.touching[k]);
                     }
-                }
-                for k in own() {
-                    if list.touching[k] {
-                        f += out.force[k];
-                        if out.torqued[k] {
-                            t += out.torque[k][0];
-                        }
+                    for (&fk, &touching) in out.force[own()].iter().zip(&list.touching[own()]) {
+                        f += masked(fk, touching);
                     }
+                } else {
+                    self.gather_pairs(i, own(), &mut f, &mut t);
                 }
             }
             let touch = &mut wts[l];
@@ -392,5 +439,46 @@ impl ParticleCtx<'_> {
         }
         debug_assert!(self.n >= first + len);
         st
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::kinematics::tests::{bits, pile_under};
+    use crate::contact::{ContactLaw, RollingModel, TangentialModel};
+
+    /// Under a law without pair torques (the shipped carving bed's: the cap on spring and
+    /// dashpot, the paper's rolling threshold with μ_r far above μ), the masked gather
+    /// gives the same run, bit for bit, as the one that branches on every entry's
+    /// touching flag, through a slump in which contacts are made and broken (so entries
+    /// that stopped touching still hold their last force when they are masked).
+    #[test]
+    fn masked_gather_runs_as_the_branching_one() {
+        let law = ContactLaw::default()
+            .with_tangential(TangentialModel::HistoryTotalCap)
+            .with_rolling(RollingModel::PaperThreshold);
+        let (mut masked, mut branchy) = (pile_under(law, 0.285), pile_under(law, 0.285));
+        branchy.work.branchy_gather = true;
+        assert!(masked.model.params.iter().all(|cp| law.never_torques(cp)));
+        // Entries that stopped touching between two steps of one list.
+        let mut broke = 0;
+        let mut last = 0;
+        for _ in 0..1500 {
+            let builds = |w: &crate::World| (w.work.list.builds, w.work.list.partial_builds);
+            let (before, b0) = (masked.work.list.touching.clone(), builds(&masked));
+            last = masked.step().unwrap().pair_contacts;
+            branchy.step().unwrap();
+            if builds(&masked) == b0 {
+                let after = &masked.work.list.touching;
+                broke += before
+                    .iter()
+                    .zip(after)
+                    .filter(|(b, a)| **b && !**a)
+                    .count();
+            }
+        }
+        assert!(broke > 20, "entries that stopped touching: {broke}");
+        assert!(last > 50, "pairs touching at the end: {last}");
+        assert_eq!(bits(&masked), bits(&branchy));
     }
 }

@@ -140,7 +140,7 @@ pub(crate) fn prefetch<T>(item: &T) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use glam::DVec3;
     use proptest::prelude::*;
 
@@ -155,13 +155,20 @@ mod tests {
     /// 80 spheres stacked in a box, each layer pressing a little into the one below,
     /// under a law that lets them turn: pairs touch, some particles spin.
     fn pile() -> World {
+        pile_under(ContactLaw::default().with_rolling(RollingModel::None), 0.4)
+    }
+
+    /// The pile of [`pile`] under `law`, with particle friction `mu`: the odd layers sit
+    /// a fifth of a radius off the even ones, so the pile slumps, and contacts are made
+    /// and broken as it does.
+    pub(in crate::stage) fn pile_under(law: ContactLaw, mu: f64) -> World {
         let r = 7e-3;
         let mut m = MaterialTable::new();
         let snow = m.add("snow");
         m.set_pair(
             snow,
             snow,
-            ContactParams::paper_particle().with_friction(0.4),
+            ContactParams::paper_particle().with_friction(mu),
         )
         .unwrap();
         let mut ps = Particles::new();
@@ -186,13 +193,13 @@ mod tests {
             PlaneWall::new(DVec3::new(0.0, l, 0.0), -DVec3::Y, snow).unwrap(),
         ];
         let cfg = WorldConfig {
-            law: ContactLaw::default().with_rolling(RollingModel::None),
+            law,
             ..WorldConfig::default()
         };
         World::new(cfg, m, ps, walls, vec![]).unwrap()
     }
 
-    fn bits(w: &World) -> Vec<u64> {
+    pub(in crate::stage) fn bits(w: &World) -> Vec<u64> {
         let p = w.particles();
         p.position
             .iter()

@@ -148,6 +148,8 @@ impl World {
         let kin = &self.work.kin.items[..];
         let pair_flag = &self.work.pair_flag;
         let (active, scan) = (&self.work.pair_active[..], &self.work.pair_scan[..]);
+        // No pair torque for any pair of materials: the law's test need not run per pair.
+        let torque_free = params.iter().all(|cp| lw.law().never_torques(cp));
         parts
             .into_par_iter()
             .with_max_len(1)
@@ -181,6 +183,9 @@ impl World {
                     let ki = &kin[i];
                     let (x, r) = (ki.x, ki.r);
                     let awake_i = !sleep_on || active[i];
+                    // The owner's largest overlap ratio: every pair of the owner names the
+                    // same particle, so one `take` per owner keeps the statistic exact.
+                    let mut worst = f64::NEG_INFINITY;
                     for (k, &j) in (k0..k1).zip(&partner[k0..k1]) {
                         let kl = k - entry0;
                         if k + PREFETCH_AHEAD < entry_end {
@@ -226,7 +231,7 @@ impl World {
                         // Under the paper's rolling law every torque is zero: the particle
                         // pass then reads only the force.
                         out_q[kl] = false;
-                        if !law.never_torques(cp) {
+                        if !torque_free && !law.never_torques(cp) {
                             let t_owner = law.torque(&cf, nrm, li, cp.mu_roll);
                             let t_partner = law.torque(&cf, nrm, lj, cp.mu_roll);
                             out_q[kl] = t_owner != DVec3::ZERO || t_partner != DVec3::ZERO;
@@ -237,7 +242,10 @@ impl World {
                         pair_flag[i].store(true, Relaxed);
                         pair_flag[j].store(true, Relaxed);
                         st.pair_contacts += 1;
-                        st.overlap.take(delta / r.min(kj.r), i);
+                        worst = worst.max(delta / r.min(kj.r));
+                    }
+                    if worst > f64::NEG_INFINITY {
+                        st.overlap.take(worst, i);
                     }
                 }
                 st
