@@ -12,7 +12,7 @@
 
 use std::time::Instant;
 
-use carve_dem::{scenes, World};
+use carve_dem::scenes;
 
 /// User + system CPU time of this process (s), from /proc (Linux); NaN elsewhere. On a
 /// loaded machine it moves far less than the wall time.
