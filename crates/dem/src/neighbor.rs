@@ -209,6 +209,11 @@ pub struct NeighborList {
     pub rev_entry: Vec<u32>,
     /// The owner of each transposed item.
     pub rev_owner: Vec<u32>,
+    /// The particle of each transposed item (its entry's partner), so that a chunk's
+    /// transposed items can be read in one pass.
+    pub rev_particle: Vec<u32>,
+    /// The owner of each entry, so that a chunk's entries can be read in one pass.
+    pub entry_owner: Vec<u32>,
     /// Positions at the last build (m).
     pub reference: Vec<DVec3>,
     /// Per owner, the smallest gap |x_i − x_j| − r_i − r_j over its entries at the last
@@ -553,6 +558,8 @@ impl NeighborList {
         let mut fill = rev_offsets.clone();
         let mut rev_entry = vec![0u32; total];
         let mut rev_owner = vec![0u32; total];
+        let mut rev_particle = vec![0u32; total];
+        let mut entry_owner = vec![0u32; total];
         for i in 0..n {
             let (k0, k1) = (offsets[i] as usize, offsets[i + 1] as usize);
             for (k, &j) in (k0..k1).zip(&partner[k0..k1]) {
@@ -560,6 +567,8 @@ impl NeighborList {
                 let slot = fill[j] as usize;
                 rev_entry[slot] = k as u32;
                 rev_owner[slot] = i as u32;
+                rev_particle[slot] = j as u32;
+                entry_owner[k] = i as u32;
                 fill[j] += 1;
             }
         }
@@ -570,6 +579,8 @@ impl NeighborList {
         self.rev_offsets = rev_offsets;
         self.rev_entry = rev_entry;
         self.rev_owner = rev_owner;
+        self.rev_particle = rev_particle;
+        self.entry_owner = entry_owner;
         self.reference.clear();
         self.reference.extend_from_slice(pos);
         self.min_gap = min_gap;
@@ -604,7 +615,25 @@ mod tests {
         (*state >> 11) as f64 / (1u64 << 53) as f64
     }
 
+    /// The one-pass indices agree with the nested ones: an entry's owner, a transposed
+    /// item's particle, entry and owner.
+    fn indices_agree(l: &NeighborList) {
+        let n = l.offsets.len() - 1;
+        for i in 0..n {
+            assert!(l.range(i).all(|k| l.entry_owner[k] as usize == i));
+            for q in l.rev_range(i) {
+                let k = l.rev_entry[q] as usize;
+                assert_eq!(l.rev_particle[q] as usize, i);
+                assert_eq!(l.partner[k] as usize, i);
+                assert_eq!(l.rev_owner[q], l.entry_owner[k]);
+            }
+        }
+        assert_eq!(l.entry_owner.len(), l.partner.len());
+        assert_eq!(l.rev_particle.len(), l.rev_entry.len());
+    }
+
     fn same_list(a: &NeighborList, b: &NeighborList) {
+        indices_agree(a);
         assert_eq!(a.offsets, b.offsets);
         assert_eq!(a.partner, b.partner);
         assert_eq!(a.history, b.history);
@@ -612,6 +641,8 @@ mod tests {
         assert_eq!(a.rev_offsets, b.rev_offsets);
         assert_eq!(a.rev_entry, b.rev_entry);
         assert_eq!(a.rev_owner, b.rev_owner);
+        assert_eq!(a.rev_particle, b.rev_particle);
+        assert_eq!(a.entry_owner, b.entry_owner);
         assert_eq!(a.reference, b.reference);
         // The gaps may differ only where the update keeps the −∞ of an entry that
         // touched just before an earlier search (it then never skips that owner, as a

@@ -58,6 +58,7 @@ impl World {
             mobility: &p.mobility,
             locked: &self.model.locked,
             keep_kin: self.work.kin.fresh,
+            pairs_touch: pairs.iter().any(|ps| ps.pair_contacts > 0),
             masked_gather: !self.work.branchy_gather
                 && self.model.params.iter().all(|cp| lw.law().never_torques(cp)),
             n,
@@ -116,6 +117,21 @@ impl World {
     }
 }
 
+/// An entry's force where it touches, else +0 (every bit cleared): the masked gathers'
+/// term, chosen without a branch.
+#[inline(always)]
+fn masked(force: DVec3, touching: bool) -> DVec3 {
+    let keep = (touching as u64).wrapping_neg();
+    DVec3::new(
+        f64::from_bits(force.x.to_bits() & keep),
+        f64::from_bits(force.y.to_bits() & keep),
+        f64::from_bits(force.z.to_bits() & keep),
+    )
+}
+
+/// How many transposed items ahead the one-pass gather asks for an entry's force.
+const PREFETCH_AHEAD: usize = 8;
+
 /// What every chunk of the particle pass reads.
 struct ParticleCtx<'a> {
     dt: f64,
@@ -149,6 +165,9 @@ struct ParticleCtx<'a> {
     /// ([`crate::contact::ContactLaw::never_torques`]), and tests have not asked for the
     /// branching gather (`Workspace::branchy_gather`).
     masked_gather: bool,
+    /// Whether any pair touched at this step (the pair pass then wrote a result for every
+    /// entry of the current list).
+    pairs_touch: bool,
     n: usize,
 }
 
@@ -253,6 +272,36 @@ impl ParticleCtx<'_> {
             }
             return st;
         }
+        // With every particle awake, the masked gather runs over the chunk's transposed
+        // items and then its entries, each in one pass, into per-particle sums: each sum
+        // still takes its lower partners (owners ascending) and then its own entries, so
+        // its bits are those of the gather particle by particle, without a short loop of
+        // a particle's own length to leave at every particle.
+        let flat = self.masked_gather && self.pairs_touch && !with_body && !sleep_cfg.enabled;
+        let mut sums = [DVec3::ZERO; CHUNK];
+        if flat {
+            let out = self.pair_out;
+            let (q0, q1) = (
+                list.rev_offsets[first] as usize,
+                list.rev_offsets[first + len] as usize,
+            );
+            let items = &list.rev_entry[q0..q1];
+            for (q, (&k, &j)) in items.iter().zip(&list.rev_particle[q0..q1]).enumerate() {
+                if let Some(&ahead) = items.get(q + PREFETCH_AHEAD) {
+                    super::kinematics::prefetch(&out.force[ahead as usize]);
+                }
+                let k = k as usize;
+                sums[j as usize - first] -= masked(out.force[k], list.touching[k]);
+            }
+            let (k0, k1) = (offsets[0] as usize, offsets[len] as usize);
+            for ((&fk, &touching), &o) in out.force[k0..k1]
+                .iter()
+                .zip(&list.touching[k0..k1])
+                .zip(&list.entry_owner[k0..k1])
+            {
+                sums[o as usize - first] += masked(fk, touching);
+            }
+        }
         for l in 0..len {
             let i = first + l;
             if !fixed_forces && mobility[l] == Mobility::Fixed {
@@ -284,7 +333,7 @@ impl ParticleCtx<'_> {
             let own = || offsets[l] as usize..offsets[l + 1] as usize;
             // The lower pairs' forces of the particle after next are scattered over the
             // owners' entries: asked for now, they arrive by the time they are summed.
-            if l + 2 < len && pair_flag[l + 2].load(Relaxed) {
+            if !flat && l + 2 < len && pair_flag[l + 2].load(Relaxed) {
                 for q in list.rev_range(i + 2) {
                     super::kinematics::prefetch(&self.pair_out.force[list.rev_entry[q] as usize]);
                 }
@@ -296,20 +345,14 @@ impl ParticleCtx<'_> {
                 // (Adding a zero torque changes no bit of a sum that is not −0, and no
                 // sum here starts at −0.)
                 let out = self.pair_out;
-                if self.masked_gather && !with_body {
+                if flat {
+                    f = sums[l];
+                } else if self.masked_gather && !with_body {
                     // No torques, and the sums start at +0: a sum of +0 and other terms
                     // is never −0 (x + y is −0 only when both are), so adding +0 for an
                     // entry that does not touch leaves every bit as skipping it would.
                     // The entry's force is masked to +0 rather than branched over: the
                     // touching pattern is too irregular for the branch predictor.
-                    let masked = |fk: DVec3, touching: bool| {
-                        let keep = (touching as u64).wrapping_neg();
-                        DVec3::new(
-                            f64::from_bits(fk.x.to_bits() & keep),
-                            f64::from_bits(fk.y.to_bits() & keep),
-                            f64::from_bits(fk.z.to_bits() & keep),
-                        )
-                    };
                     for &k in &list.rev_entry[list.rev_range(i)] {
                         let k = k as usize;
                         f -= masked(out.force[k], list.touching[k]);
@@ -446,39 +489,51 @@ impl ParticleCtx<'_> {
 mod tests {
     use super::super::kinematics::tests::{bits, pile_under};
     use crate::contact::{ContactLaw, RollingModel, TangentialModel};
+    use crate::{SleepConfig, World};
 
     /// Under a law without pair torques (the shipped carving bed's: the cap on spring and
-    /// dashpot, the paper's rolling threshold with μ_r far above μ), the masked gather
-    /// gives the same run, bit for bit, as the one that branches on every entry's
+    /// dashpot, the paper's rolling threshold with μ_r far above μ), the masked gathers
+    /// give the same run, bit for bit, as the one that branches on every entry's
     /// touching flag, through a slump in which contacts are made and broken (so entries
-    /// that stopped touching still hold their last force when they are masked).
+    /// that stopped touching still hold their last force when they are masked): the
+    /// one-pass gather with sleeping off, the particle-by-particle one with it on.
     #[test]
-    fn masked_gather_runs_as_the_branching_one() {
+    fn masked_gathers_run_as_the_branching_one() {
         let law = ContactLaw::default()
             .with_tangential(TangentialModel::HistoryTotalCap)
             .with_rolling(RollingModel::PaperThreshold);
-        let (mut masked, mut branchy) = (pile_under(law, 0.285), pile_under(law, 0.285));
-        branchy.work.branchy_gather = true;
-        assert!(masked.model.params.iter().all(|cp| law.never_torques(cp)));
-        // Entries that stopped touching between two steps of one list.
-        let mut broke = 0;
-        let mut last = 0;
-        for _ in 0..1500 {
-            let builds = |w: &crate::World| (w.work.list.builds, w.work.list.partial_builds);
-            let (before, b0) = (masked.work.list.touching.clone(), builds(&masked));
-            last = masked.step().unwrap().pair_contacts;
-            branchy.step().unwrap();
-            if builds(&masked) == b0 {
-                let after = &masked.work.list.touching;
-                broke += before
-                    .iter()
-                    .zip(after)
-                    .filter(|(b, a)| **b && !**a)
-                    .count();
+        for enabled in [false, true] {
+            let sleep = SleepConfig {
+                enabled,
+                ..SleepConfig::default()
+            };
+            let (mut masked, mut branchy) =
+                (pile_under(law, 0.285, sleep), pile_under(law, 0.285, sleep));
+            branchy.work.branchy_gather = true;
+            assert!(masked.model.params.iter().all(|cp| law.never_torques(cp)));
+            // Entries that stopped touching between two steps of one list.
+            let mut broke = 0;
+            let mut most = 0;
+            for _ in 0..1500 {
+                let builds = |w: &World| (w.work.list.builds, w.work.list.partial_builds);
+                let (before, b0) = (masked.work.list.touching.clone(), builds(&masked));
+                most = most.max(masked.step().unwrap().pair_contacts);
+                branchy.step().unwrap();
+                if builds(&masked) == b0 {
+                    let after = &masked.work.list.touching;
+                    broke += before
+                        .iter()
+                        .zip(after)
+                        .filter(|(b, a)| **b && !**a)
+                        .count();
+                }
             }
+            assert!(
+                broke > 20,
+                "sleeping {enabled}: entries that stopped touching: {broke}"
+            );
+            assert!(most > 50, "sleeping {enabled}: most pairs touching: {most}");
+            assert_eq!(bits(&masked), bits(&branchy), "sleeping {enabled}");
         }
-        assert!(broke > 20, "entries that stopped touching: {broke}");
-        assert!(last > 50, "pairs touching at the end: {last}");
-        assert_eq!(bits(&masked), bits(&branchy));
     }
 }

@@ -149,19 +149,24 @@ pub(super) mod tests {
         ContactLaw, FrictionCapNormal, RollingModel, TangentialModel, TangentialState,
     };
     use crate::{
-        ContactParams, MaterialTable, ParticleSpec, Particles, PlaneWall, World, WorldConfig,
+        ContactParams, MaterialTable, ParticleSpec, Particles, PlaneWall, SleepConfig, World,
+        WorldConfig,
     };
 
     /// 80 spheres stacked in a box, each layer pressing a little into the one below,
     /// under a law that lets them turn: pairs touch, some particles spin.
     fn pile() -> World {
-        pile_under(ContactLaw::default().with_rolling(RollingModel::None), 0.4)
+        pile_under(
+            ContactLaw::default().with_rolling(RollingModel::None),
+            0.4,
+            SleepConfig::default(),
+        )
     }
 
-    /// The pile of [`pile`] under `law`, with particle friction `mu`: the odd layers sit
-    /// a fifth of a radius off the even ones, so the pile slumps, and contacts are made
-    /// and broken as it does.
-    pub(in crate::stage) fn pile_under(law: ContactLaw, mu: f64) -> World {
+    /// The pile of [`pile`] under `law`, with particle friction `mu` and sleeping
+    /// `sleep`: the odd layers sit a fifth of a radius off the even ones, so the pile
+    /// slumps, and contacts are made and broken as it does.
+    pub(in crate::stage) fn pile_under(law: ContactLaw, mu: f64, sleep: SleepConfig) -> World {
         let r = 7e-3;
         let mut m = MaterialTable::new();
         let snow = m.add("snow");
@@ -194,6 +199,7 @@ pub(super) mod tests {
         ];
         let cfg = WorldConfig {
             law,
+            sleep,
             ..WorldConfig::default()
         };
         World::new(cfg, m, ps, walls, vec![]).unwrap()
