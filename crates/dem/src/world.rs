@@ -561,9 +561,10 @@ impl World {
     }
 
     /// A 64-bit hash (FNV-1a over 64-bit words) of the bits of every particle's position,
-    /// velocity and angular velocity, in that order: two builds, thread counts or
-    /// versions of the solver whose runs give the same hash ran the same arithmetic.
-    /// Benchmarks print it so that a faster variant can be shown to change no result.
+    /// velocity and angular velocity, in that order: two runs (builds, thread counts,
+    /// versions of the solver) with the same hash ended, but for a collision of odds
+    /// 2⁻⁶⁴, in the same bits. Benchmarks print it so that a faster variant can be shown
+    /// to change no result.
     pub fn motion_checksum(&self) -> u64 {
         let mut h: u64 = 0xcbf29ce484222325;
         let p = &self.particles;

@@ -165,8 +165,9 @@ struct ParticleCtx<'a> {
     /// ([`crate::contact::ContactLaw::never_torques`]), and tests have not asked for the
     /// branching gather (`Workspace::branchy_gather`).
     masked_gather: bool,
-    /// Whether any pair touched at this step (the pair pass then wrote a result for every
-    /// entry of the current list).
+    /// Whether any pair touched at this step: the pair pass then ran, and its results
+    /// cover every entry of the current list (stale where the entry does not touch, and
+    /// masked there).
     pairs_touch: bool,
     n: usize,
 }
