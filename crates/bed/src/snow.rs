@@ -268,7 +268,7 @@ impl DemSnow {
     /// [`heights_under`] the board's horizontal bounds at `pose` (its world bounding box):
     /// a board edge that runs along the bounds, as the straight Rst's does over its whole
     /// length, lies over the caps of particles centred beside them.
-    fn top_under(&mut self, pose: Pose) -> Result<(f64, f64), SnowError> {
+    fn heights_under_board(&mut self, pose: Pose) -> Result<(f64, f64), SnowError> {
         self.set_board(&BoardState::at_rest(pose, DVec3::ZERO))?;
         let (lo, hi) = self.world.bodies()[0].world_aabb();
         let p = self.world.particles();
@@ -307,7 +307,7 @@ impl Snow for DemSnow {
         // the clearance above the particles under the board, or above a particle reaching
         // in from beside it that would stand as high (the board must start apart from the
         // bed, or its first step presses a particle in by millimetres).
-        let (top, cap) = self.top_under(requested)?;
+        let (top, cap) = self.heights_under_board(requested)?;
         pose.origin.z = start_height(top, cap, pl.clearance_m);
         let weight_n = body.mass * (-gravity.z);
         let mut touched = false;

@@ -209,10 +209,12 @@ pub struct NeighborList {
     pub rev_entry: Vec<u32>,
     /// The owner of each transposed item.
     pub rev_owner: Vec<u32>,
-    /// The particle of each transposed item (its entry's partner), so that a chunk's
-    /// transposed items can be read in one pass.
+    /// The particle of each transposed item, so that a chunk's transposed items can be
+    /// read in one pass (it is `partner[rev_entry[q]]`, kept to spare the pass that read
+    /// at a scattered entry).
     pub rev_particle: Vec<u32>,
-    /// The owner of each entry, so that a chunk's entries can be read in one pass.
+    /// The owner of each entry, so that a chunk's entries can be read in one pass (it
+    /// follows from `offsets`, but only by walking them owner by owner).
     pub entry_owner: Vec<u32>,
     /// Positions at the last build (m).
     pub reference: Vec<DVec3>,

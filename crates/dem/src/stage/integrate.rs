@@ -9,7 +9,10 @@ use crate::par::*;
 use glam::DVec3;
 
 use super::pairs::{PairOut, PairStats};
-use super::{baseline_and_avx2, AnyLaw, ChunkStats, DefaultLaw, LawOf, LawSel, TotalCapLaw, CHUNK};
+use super::{
+    baseline_and_avx2, torque_free, AnyLaw, ChunkStats, DefaultLaw, LawOf, LawSel, TotalCapLaw,
+    CHUNK,
+};
 use crate::contact::TangentialState;
 use crate::particles::Mobility;
 use crate::world::World;
@@ -59,8 +62,7 @@ impl World {
             locked: &self.model.locked,
             keep_kin: self.work.kin.fresh,
             pairs_touch: pairs.iter().any(|ps| ps.pair_contacts > 0),
-            masked_gather: !self.work.branchy_gather
-                && self.model.params.iter().all(|cp| lw.law().never_torques(cp)),
+            masked_gather: !self.work.branchy_gather && torque_free(lw.law(), &self.model.params),
             n,
         };
         p.position
@@ -118,7 +120,9 @@ impl World {
 }
 
 /// An entry's force where it touches, else +0 (every bit cleared): the masked gathers'
-/// term, chosen without a branch.
+/// term, chosen without a branch, since which entries touch follows no pattern a branch
+/// predictor learns. Their sums start at +0, and x + y is −0 only when both are, so a
+/// sum is never −0 and adding +0 leaves every bit as skipping the entry would.
 #[inline(always)]
 fn masked(force: DVec3, touching: bool) -> DVec3 {
     let keep = (touching as u64).wrapping_neg();
@@ -216,6 +220,57 @@ impl ParticleCtx<'_> {
         }
     }
 
+    /// Particle `i`'s pair forces in the order of [`Self::gather_pairs`], every entry's
+    /// force [`masked`] by its touching flag; for a law without pair torques and a
+    /// particle no body touches (the sum starts at +0).
+    #[inline(always)]
+    fn gather_masked(&self, i: usize, own: std::ops::Range<usize>) -> DVec3 {
+        let (list, out) = (self.list, self.pair_out);
+        let mut f = DVec3::ZERO;
+        for &k in &list.rev_entry[list.rev_range(i)] {
+            let k = k as usize;
+            f -= masked(out.force[k], list.touching[k]);
+        }
+        for (&fk, &touching) in out.force[own.clone()].iter().zip(&list.touching[own]) {
+            f += masked(fk, touching);
+        }
+        f
+    }
+
+    /// [`Self::gather_masked`] for the `len` particles of the chunk from `first` at once,
+    /// added to `sums` (zeros): the chunk's transposed items and then its entries, each
+    /// in one pass, into a sum per particle. Each sum still takes its lower partners (owners ascending) and then its
+    /// own entries, so it has the same bits, without a short loop of each particle's own
+    /// length to leave at every particle. For a chunk whose particles are all awake (the
+    /// sums of particles that are not integrated are made for nothing).
+    #[inline(always)]
+    fn chunk_sums(&self, first: usize, len: usize, sums: &mut [DVec3; CHUNK]) {
+        let (list, out) = (self.list, self.pair_out);
+        let (q0, q1) = (
+            list.rev_offsets[first] as usize,
+            list.rev_offsets[first + len] as usize,
+        );
+        let items = &list.rev_entry[q0..q1];
+        for (q, (&k, &j)) in items.iter().zip(&list.rev_particle[q0..q1]).enumerate() {
+            if let Some(&ahead) = items.get(q + PREFETCH_AHEAD) {
+                super::kinematics::prefetch(&out.force[ahead as usize]);
+            }
+            let k = k as usize;
+            sums[j as usize - first] -= masked(out.force[k], list.touching[k]);
+        }
+        let (k0, k1) = (
+            list.offsets[first] as usize,
+            list.offsets[first + len] as usize,
+        );
+        for ((&fk, &touching), &o) in out.force[k0..k1]
+            .iter()
+            .zip(&list.touching[k0..k1])
+            .zip(&list.entry_owner[k0..k1])
+        {
+            sums[o as usize - first] += masked(fk, touching);
+        }
+    }
+
     /// Chunk `c` of the particle pass.
     #[inline(always)]
     fn chunk<L: LawOf>(&self, lw: L, c: usize, m: ChunkMut<'_>, ps: PairStats) -> ChunkStats {
@@ -273,36 +328,16 @@ impl ParticleCtx<'_> {
             }
             return st;
         }
-        // With every particle awake, the masked gather runs over the chunk's transposed
-        // items and then its entries, each in one pass, into per-particle sums: each sum
-        // still takes its lower partners (owners ascending) and then its own entries, so
-        // its bits are those of the gather particle by particle, without a short loop of
-        // a particle's own length to leave at every particle.
-        let flat = self.masked_gather && self.pairs_touch && !with_body && !sleep_cfg.enabled;
-        let mut sums = [DVec3::ZERO; CHUNK];
-        if flat {
-            let out = self.pair_out;
-            let (q0, q1) = (
-                list.rev_offsets[first] as usize,
-                list.rev_offsets[first + len] as usize,
-            );
-            let items = &list.rev_entry[q0..q1];
-            for (q, (&k, &j)) in items.iter().zip(&list.rev_particle[q0..q1]).enumerate() {
-                if let Some(&ahead) = items.get(q + PREFETCH_AHEAD) {
-                    super::kinematics::prefetch(&out.force[ahead as usize]);
-                }
-                let k = k as usize;
-                sums[j as usize - first] -= masked(out.force[k], list.touching[k]);
-            }
-            let (k0, k1) = (offsets[0] as usize, offsets[len] as usize);
-            for ((&fk, &touching), &o) in out.force[k0..k1]
-                .iter()
-                .zip(&list.touching[k0..k1])
-                .zip(&list.entry_owner[k0..k1])
-            {
-                sums[o as usize - first] += masked(fk, touching);
-            }
-        }
+        // With every particle awake, the masked gather of the whole chunk in one pass (the
+        // sums are made in place, and only then: 12 KiB a chunk).
+        let mut chunk_sums;
+        let sums = if self.masked_gather && self.pairs_touch && !with_body && !sleep_cfg.enabled {
+            chunk_sums = [DVec3::ZERO; CHUNK];
+            self.chunk_sums(first, len, &mut chunk_sums);
+            Some(&chunk_sums)
+        } else {
+            None
+        };
         for l in 0..len {
             let i = first + l;
             if !fixed_forces && mobility[l] == Mobility::Fixed {
@@ -334,33 +369,17 @@ impl ParticleCtx<'_> {
             let own = || offsets[l] as usize..offsets[l + 1] as usize;
             // The lower pairs' forces of the particle after next are scattered over the
             // owners' entries: asked for now, they arrive by the time they are summed.
-            if !flat && l + 2 < len && pair_flag[l + 2].load(Relaxed) {
+            if sums.is_none() && l + 2 < len && pair_flag[l + 2].load(Relaxed) {
                 for q in list.rev_range(i + 2) {
                     super::kinematics::prefetch(&self.pair_out.force[list.rev_entry[q] as usize]);
                 }
             }
             if pair_flag[l].load(Relaxed) {
                 pair_flag[l].store(false, Relaxed);
-                // Ascending partner order: lower partners (the transposed items, owners
-                // ascending), then the own entries.
-                // (Adding a zero torque changes no bit of a sum that is not −0, and no
-                // sum here starts at −0.)
-                let out = self.pair_out;
-                if flat {
+                if let Some(sums) = sums {
                     f = sums[l];
                 } else if self.masked_gather && !with_body {
-                    // No torques, and the sums start at +0: a sum of +0 and other terms
-                    // is never −0 (x + y is −0 only when both are), so adding +0 for an
-                    // entry that does not touch leaves every bit as skipping it would.
-                    // The entry's force is masked to +0 rather than branched over: the
-                    // touching pattern is too irregular for the branch predictor.
-                    for &k in &list.rev_entry[list.rev_range(i)] {
-                        let k = k as usize;
-                        f -= masked(out.force[k], list.touching[k]);
-                    }
-                    for (&fk, &touching) in out.force[own()].iter().zip(&list.touching[own()]) {
-                        f += masked(fk, touching);
-                    }
+                    f = self.gather_masked(i, own());
                 } else {
                     self.gather_pairs(i, own(), &mut f, &mut t);
                 }

@@ -222,6 +222,13 @@ impl LawSel {
 }
 
 /// A contact law known at compile time (or not).
+/// Whether `law` exerts no pair torque for any pair of materials (`params`, every pair's
+/// [`ContactLaw::never_torques`]): the pair pass then skips the law's test per pair, and
+/// the particle pass gathers forces only.
+pub(crate) fn torque_free(law: ContactLaw, params: &[crate::material::ContactParams]) -> bool {
+    params.iter().all(|cp| law.never_torques(cp))
+}
+
 pub(crate) trait LawOf: Copy + Send + Sync {
     fn law(self) -> ContactLaw;
 }

@@ -8,7 +8,9 @@ use crate::par::*;
 use glam::DVec3;
 
 use super::kinematics::prefetch;
-use super::{baseline_and_avx2, AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK};
+use super::{
+    baseline_and_avx2, torque_free, AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK,
+};
 use crate::contact::TangentialState;
 use crate::particles::Mobility;
 use crate::world::World;
@@ -149,7 +151,7 @@ impl World {
         let pair_flag = &self.work.pair_flag;
         let (active, scan) = (&self.work.pair_active[..], &self.work.pair_scan[..]);
         // No pair torque for any pair of materials: the law's test need not run per pair.
-        let torque_free = params.iter().all(|cp| lw.law().never_torques(cp));
+        let torque_free = torque_free(lw.law(), params);
         parts
             .into_par_iter()
             .with_max_len(1)
