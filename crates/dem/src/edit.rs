@@ -304,6 +304,7 @@ impl World {
         world.work.list.partial_builds = self.work.list.partial_builds;
         world.work.scan_all = self.work.scan_all;
         world.work.branchy_gather = self.work.branchy_gather;
+        world.work.scalar_pairs = self.work.scalar_pairs;
         world.pool = self.pool.clone();
         world.set_vector_units(self.vector_units);
         world.checkpoint = None;

@@ -169,7 +169,10 @@ pub(crate) struct Workspace {
     pub pair_out: crate::stage::pairs::PairOut,
     /// The particles as the pair pass reads them, packed (kept by the particle pass).
     pub kin: crate::stage::kinematics::KinCopy,
-    /// Set during the pair pass on both particles of every touching pair.
+    /// Set during the pair pass on both particles of every touching pair, for the
+    /// particle pass to know whom to gather for; the batched pair pass
+    /// (`stage::pair_batch`) sets it only in the chunks that gather particle by particle
+    /// (a body touches them), since the others take the one-pass sums, which need none.
     pub pair_flag: Vec<std::sync::atomic::AtomicBool>,
     /// Per particle, with sleeping on, set at the start of the pair pass: whether it can
     /// move this step (free, and awake or woken) ...
@@ -185,6 +188,10 @@ pub(crate) struct Workspace {
     /// masked gather applies (tests compare the two). Always false outside the crate's
     /// tests.
     pub branchy_gather: bool,
+    /// Run the pair pass entry by entry even where it runs in batches
+    /// (`stage::pair_batch`; tests compare the two). Always false outside the crate's
+    /// tests.
+    pub scalar_pairs: bool,
     /// Per chunk of owners, the smallest gap of the list (`NeighborList::min_gap`).
     pub chunk_gap: Vec<f64>,
     /// Bit w set when wall w was within reach of the particle at the last list build.
@@ -520,6 +527,7 @@ impl World {
                 pair_skip: Vec::new(),
                 scan_all: false,
                 branchy_gather: false,
+                scalar_pairs: false,
                 chunk_gap: Vec::new(),
                 wall_near: vec![0; n],
                 wall_axis: Vec::new(),
@@ -853,6 +861,7 @@ impl Clone for World {
                 pair_skip: self.work.pair_skip.clone(),
                 scan_all: self.work.scan_all,
                 branchy_gather: self.work.branchy_gather,
+                scalar_pairs: self.work.scalar_pairs,
                 chunk_gap: self.work.chunk_gap.clone(),
                 wall_near: self.work.wall_near.clone(),
                 wall_axis: self.work.wall_axis.clone(),

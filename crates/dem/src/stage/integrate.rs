@@ -374,11 +374,17 @@ impl ParticleCtx<'_> {
                     super::kinematics::prefetch(&self.pair_out.force[list.rev_entry[q] as usize]);
                 }
             }
-            if pair_flag[l].load(Relaxed) {
+            let flagged = pair_flag[l].load(Relaxed);
+            if flagged {
                 pair_flag[l].store(false, Relaxed);
-                if let Some(sums) = sums {
-                    f = sums[l];
-                } else if self.masked_gather && !with_body {
+            }
+            // The one-pass sums are taken whatever the flag: the pair pass on four entries
+            // at a time sets flags only where a chunk's particle pass reads them (a body
+            // touches it), and a particle without touching pairs sums to +0, as ZERO.
+            if let Some(sums) = sums {
+                f = sums[l];
+            } else if flagged {
+                if self.masked_gather && !with_body {
                     f = self.gather_masked(i, own());
                 } else {
                     self.gather_pairs(i, own(), &mut f, &mut t);

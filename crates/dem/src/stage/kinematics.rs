@@ -167,15 +167,29 @@ pub(super) mod tests {
     /// `sleep`: the odd layers sit a fifth of a radius off the even ones, so the pile
     /// slumps, and contacts are made and broken as it does.
     pub(in crate::stage) fn pile_under(law: ContactLaw, mu: f64, sleep: SleepConfig) -> World {
+        pile_of(law, mu, sleep, false)
+    }
+
+    /// [`pile_under`], with every third particle of a second material when `mixed` (its
+    /// pairs stiffer and with less friction), so that neighbouring pairs differ.
+    pub(in crate::stage) fn pile_of(
+        law: ContactLaw,
+        mu: f64,
+        sleep: SleepConfig,
+        mixed: bool,
+    ) -> World {
         let r = 7e-3;
         let mut m = MaterialTable::new();
         let snow = m.add("snow");
-        m.set_pair(
-            snow,
-            snow,
-            ContactParams::paper_particle().with_friction(mu),
-        )
-        .unwrap();
+        let base = ContactParams::paper_particle().with_friction(mu);
+        m.set_pair(snow, snow, base).unwrap();
+        let ice = m.add("ice");
+        let stiffer = |f: f64| ContactParams {
+            k_n: 1.5 * base.k_n,
+            ..base.with_friction(f * mu)
+        };
+        m.set_pair(snow, ice, stiffer(0.8)).unwrap();
+        m.set_pair(ice, ice, stiffer(0.6)).unwrap();
         let mut ps = Particles::new();
         for k in 0..5 {
             for j in 0..4 {
@@ -185,7 +199,12 @@ pub(super) mod tests {
                         r + j as f64 * 2.05 * r,
                         r + k as f64 * 1.999 * r,
                     );
-                    ps.push(ParticleSpec::at_rest(x, r, 1.1e-4, snow)).unwrap();
+                    let mat = if mixed && ps.len() % 3 == 2 {
+                        ice
+                    } else {
+                        snow
+                    };
+                    ps.push(ParticleSpec::at_rest(x, r, 1.1e-4, mat)).unwrap();
                 }
             }
         }

@@ -26,6 +26,7 @@ pub(crate) mod check;
 pub(crate) mod integrate;
 pub(crate) mod kinematics;
 pub(crate) mod neighbours;
+pub(crate) mod pair_batch;
 pub(crate) mod pairs;
 
 #[cfg(feature = "serde")]

@@ -8,10 +8,11 @@ use crate::par::*;
 use glam::DVec3;
 
 use super::kinematics::prefetch;
+use super::pair_batch::{pairs_in_batches, BatchChunk, BatchInputs};
 use super::{
     baseline_and_avx2, torque_free, AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK,
 };
-use crate::contact::TangentialState;
+use crate::contact::{TangentialModel, TangentialState};
 use crate::particles::Mobility;
 use crate::world::World;
 
@@ -113,7 +114,7 @@ impl World {
         let list = &mut self.work.list;
         let min_gap = &list.min_gap[..];
         self.work.pair_out.resize(list.partner.len());
-        let (offsets, partner) = (&list.offsets, &list.partner);
+        let (offsets, partner, entry_owner) = (&list.offsets, &list.partner, &list.entry_owner);
         // Each chunk of owners owns the contiguous run of list entries of its particles.
         let mut parts = Vec::with_capacity(n_chunks);
         {
@@ -152,6 +153,24 @@ impl World {
         let (active, scan) = (&self.work.pair_active[..], &self.work.pair_scan[..]);
         // No pair torque for any pair of materials: the law's test need not run per pair.
         let torque_free = torque_free(lw.law(), params);
+        // The shipped carving bed's law with every particle awake: in batches laid out by
+        // quantity, which the compiler turns into vector code (`pair_batch`). Tests ask
+        // for the entry-by-entry pass (`scalar_pairs`), and the branching gather, which
+        // reads every chunk's pair flags, gets it too.
+        let batches = !sleep_on
+            && torque_free
+            && lw.law().tangential == TangentialModel::HistoryTotalCap
+            && !self.work.scalar_pairs
+            && !self.work.branchy_gather;
+        let batch_inputs = BatchInputs {
+            kin,
+            omega,
+            params,
+            nm,
+            dt,
+            pair_flag,
+            flag_chunks: &self.work.body_chunks,
+        };
         parts
             .into_par_iter()
             .with_max_len(1)
@@ -171,6 +190,17 @@ impl World {
                 let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                 let offs = &offsets[first..=last];
                 let entry_end = offs[last - first] as usize;
+                if batches {
+                    let chunk = BatchChunk {
+                        partner: &partner[entry0..entry_end],
+                        owner: &entry_owner[entry0..entry_end],
+                        history: hs,
+                        touching: tch,
+                        force: out_f,
+                        torqued: out_q,
+                    };
+                    return pairs_in_batches(lw, &batch_inputs, chunk);
+                }
                 for ((i, o), &gap) in (first..last)
                     .zip(offs.windows(2))
                     .zip(&min_gap[first..last])

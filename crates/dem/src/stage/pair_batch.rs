@@ -1,0 +1,515 @@
+//! The pair pass in batches laid out by quantity, for the shipped carving bed's kind of
+//! law: the Coulomb cap on spring and dashpot (`TangentialModel::HistoryTotalCap`) with
+//! no pair torque for any pair of materials, every particle awake (sleeping off).
+//!
+//! A chunk's entries are taken [`BATCH`] consecutive at a time, whatever owner each
+//! belongs to (`NeighborList::entry_owner`), in four loops:
+//!
+//! 1. *test*: every entry's distance test; its touching flag is written (its history
+//!    reset where it has just stopped touching), and a touching entry is appended to the
+//!    batch, which is written at its end whatever the test says and grows only when the
+//!    entry touches, so the loop has no branch on which entries touch (about 43 % of a
+//!    settled bed's entries do not, in no pattern a predictor learns:
+//!    `docs/bench/README.md`); the entries that have just stopped touching are gathered
+//!    the same way and reset after the loop;
+//! 2. *read*: for the touching entries, what the law needs (velocity difference, radii,
+//!    history) into the batch, an array per quantity;
+//! 3. *law*: the contact law over the batch's arrays. Both outcomes of each of its
+//!    branches are computed and one is kept, so the loop has no branch inside and the
+//!    compiler makes it vector code (four entries to a register in the AVX2 copy of the
+//!    pass): no branch on which contacts slide or which histories turn;
+//! 4. *write*: history and force back to the list's entries, and the statistics.
+//!
+//! Each entry takes the scalar law's operations in its order (Rust never fuses a multiply
+//! and an add, nor reorders a sum, vector code or not), so every entry ends with the bits
+//! the entry-by-entry pass (`pass_pairs` in [`super::pairs`]) gives it;
+//! `tests::batches_run_as_the_entry_by_entry_pass` holds them to that.
+
+use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+
+use glam::DVec3;
+
+use super::kinematics::{prefetch, Kin};
+use super::pairs::PairStats;
+use super::{LawOf, CHUNK};
+use crate::contact::{DampingModel, FrictionCapNormal, NormalModel, TangentialState};
+use crate::material::ContactParams;
+
+/// Entries per batch: its arrays (about 15 KiB) stay in the first-level cache.
+const BATCH: usize = 64;
+
+/// Entries ahead whose partners are asked for (as the entry-by-entry pass).
+const PREFETCH_AHEAD: usize = 32;
+
+/// What the batches read that is the same for every chunk.
+pub(super) struct BatchInputs<'a> {
+    /// The packed particles.
+    pub kin: &'a [Kin],
+    /// Angular velocities (rad/s), read only for particles that turn.
+    pub omega: &'a [DVec3],
+    /// Pair parameters, `nm` × `nm`.
+    pub params: &'a [ContactParams],
+    pub nm: usize,
+    /// Time step (s).
+    pub dt: f64,
+    /// Per particle: set where the particle has a touching pair, for the chunks whose
+    /// particle pass reads it (`flag_chunks`).
+    pub pair_flag: &'a [AtomicBool],
+    /// Per chunk of the particle pass: whether it reads `pair_flag` (a body touches it,
+    /// so it gathers particle by particle); the others take the one-pass sums, which
+    /// need no flag.
+    pub flag_chunks: &'a [bool],
+}
+
+/// One chunk's entries: what is read, and what is written, per entry.
+pub(super) struct BatchChunk<'a> {
+    pub partner: &'a [u32],
+    pub owner: &'a [u32],
+    pub history: &'a mut [TangentialState],
+    pub touching: &'a mut [bool],
+    pub force: &'a mut [DVec3],
+    pub torqued: &'a mut [bool],
+}
+
+/// One batch of touching entries, an array per quantity: the law's inputs, then (some
+/// in place) its outputs. Flags are words, 1 for true (the compiler makes vector code of
+/// the law's loop only with flags as wide as its numbers).
+struct Batch {
+    /// The entry, as an index into the chunk's entries.
+    entry: [u32; BATCH],
+    /// Owner minus partner position (m).
+    dx: [f64; BATCH],
+    dy: [f64; BATCH],
+    dz: [f64; BATCH],
+    /// Summed radii (m), and each.
+    rsum: [f64; BATCH],
+    ro: [f64; BATCH],
+    rj: [f64; BATCH],
+    /// Owner minus partner velocity (m/s).
+    vx: [f64; BATCH],
+    vy: [f64; BATCH],
+    vz: [f64; BATCH],
+    /// Both particles do not turn (angular velocities +0).
+    still: [u64; BATCH],
+    /// Angular velocities of owner and partner (rad/s), filled only when some pair of
+    /// the batch turns.
+    wo: [[f64; BATCH]; 3],
+    wj: [[f64; BATCH]; 3],
+    /// The history ξ (m): read, then replaced by the new one.
+    xi: [[f64; BATCH]; 3],
+    /// Sliding: read, then replaced.
+    sliding: [u64; BATCH],
+    /// Pair parameters per entry, filled only when the batch holds more than one pair
+    /// of materials.
+    p: [[f64; BATCH]; 6],
+    /// Outputs: force on the owner (N), overlap ratio.
+    f: [[f64; BATCH]; 3],
+    ratio: [f64; BATCH],
+}
+
+/// The pair parameters the law reads, for entry `k` of a batch.
+trait PairParams {
+    /// k_n, k_s, η_n, η_s, μ_static, μ_dynamic.
+    fn at(&self, b: &Batch, k: usize) -> [f64; 6];
+}
+
+/// Every entry of the batch has the same pair of materials.
+struct Uniform([f64; 6]);
+
+impl PairParams for Uniform {
+    #[inline(always)]
+    fn at(&self, _: &Batch, _: usize) -> [f64; 6] {
+        self.0
+    }
+}
+
+/// Per entry, from the batch's arrays.
+struct PerEntry;
+
+impl PairParams for PerEntry {
+    #[inline(always)]
+    fn at(&self, b: &Batch, k: usize) -> [f64; 6] {
+        std::array::from_fn(|q| b.p[q][k])
+    }
+}
+
+#[inline(always)]
+fn param_row(p: &ContactParams) -> [f64; 6] {
+    [p.k_n, p.k_s, p.eta_n, p.eta_s, p.mu_static, p.mu_dynamic]
+}
+
+/// The pair pass over one chunk's entries, a batch at a time.
+#[inline(always)]
+pub(super) fn pairs_in_batches<L: LawOf>(
+    lw: L,
+    inp: &BatchInputs<'_>,
+    mut ch: BatchChunk<'_>,
+) -> PairStats {
+    debug_assert!(lw.law().normal == NormalModel::Hooke);
+    // No torques under this law: the branching gather must not find one left from
+    // another law.
+    ch.torqued.fill(false);
+    let flags = inp.flag_chunks.iter().any(|&f| f);
+    // On the stack, 15 KiB, zeroed once a chunk: every loop reads only what the loops
+    // before it wrote for the batch at hand.
+    let mut b = Batch {
+        entry: [0; BATCH],
+        dx: [0.0; BATCH],
+        dy: [0.0; BATCH],
+        dz: [0.0; BATCH],
+        rsum: [0.0; BATCH],
+        ro: [0.0; BATCH],
+        rj: [0.0; BATCH],
+        vx: [0.0; BATCH],
+        vy: [0.0; BATCH],
+        vz: [0.0; BATCH],
+        still: [1; BATCH],
+        wo: [[0.0; BATCH]; 3],
+        wj: [[0.0; BATCH]; 3],
+        xi: [[0.0; BATCH]; 3],
+        sliding: [0; BATCH],
+        p: [[0.0; BATCH]; 6],
+        f: [[0.0; BATCH]; 3],
+        ratio: [0.0; BATCH],
+    };
+    batches(lw, inp, &mut ch, &mut b, flags)
+}
+
+/// The batches of one chunk, in the batch `b`.
+#[inline(always)]
+fn batches<L: LawOf>(
+    lw: L,
+    inp: &BatchInputs<'_>,
+    ch: &mut BatchChunk<'_>,
+    b: &mut Batch,
+    flags: bool,
+) -> PairStats {
+    let len = ch.partner.len();
+    let mut st = PairStats::default();
+    let (mut best, mut best_owner) = (f64::NEG_INFINITY, 0usize);
+    for start in (0..len).step_by(BATCH) {
+        let m = test(inp, ch, start, (len - start).min(BATCH), b);
+        if m == 0 {
+            continue;
+        }
+        let uniform = read(inp, ch, m, b);
+        let turning = b.still[..m].iter().any(|&s| s == 0);
+        match (uniform, turning) {
+            (Some(p), false) => law_loop::<L, _, false>(lw, b, m, inp.dt, &Uniform(p)),
+            (Some(p), true) => law_loop::<L, _, true>(lw, b, m, inp.dt, &Uniform(p)),
+            (None, false) => law_loop::<L, _, false>(lw, b, m, inp.dt, &PerEntry),
+            (None, true) => law_loop::<L, _, true>(lw, b, m, inp.dt, &PerEntry),
+        }
+        st.pair_contacts += m;
+        for s in 0..m {
+            let k = b.entry[s] as usize;
+            ch.history[k] = TangentialState {
+                xi: DVec3::new(b.xi[0][s], b.xi[1][s], b.xi[2][s]),
+                sliding: b.sliding[s] != 0,
+            };
+            ch.force[k] = DVec3::new(b.f[0][s], b.f[1][s], b.f[2][s]);
+            // The largest overlap ratio, on the lowest owner among ties, as the scalar
+            // pass finds it (owners ascend along the entries).
+            if b.ratio[s] > best {
+                best = b.ratio[s];
+                best_owner = ch.owner[k] as usize;
+            }
+        }
+        if flags {
+            for &k in &b.entry[..m] {
+                let (o, j) = (
+                    ch.owner[k as usize] as usize,
+                    ch.partner[k as usize] as usize,
+                );
+                if inp.flag_chunks[o / CHUNK] {
+                    inp.pair_flag[o].store(true, Relaxed);
+                }
+                if inp.flag_chunks[j / CHUNK] {
+                    inp.pair_flag[j].store(true, Relaxed);
+                }
+            }
+        }
+    }
+    if best > f64::NEG_INFINITY {
+        st.overlap.take(best, best_owner);
+    }
+    st
+}
+
+/// Loop 1: the distance test of entries `start..start + n` of the chunk (`n` ≤
+/// [`BATCH`]); the touching ones are appended to the batch (entry and separation), and
+/// their count is returned.
+#[inline(always)]
+fn test(
+    inp: &BatchInputs<'_>,
+    ch: &mut BatchChunk<'_>,
+    start: usize,
+    n: usize,
+    b: &mut Batch,
+) -> usize {
+    let kin = inp.kin;
+    let mut m = 0;
+    // Entries that have just stopped touching, which lose their history after the loop
+    // (rare; gathered as the touching ones, since a branch on the test inside the loop
+    // would be mispredicted as often as the test goes either way).
+    let mut resets = [0u32; BATCH];
+    let mut r = 0;
+    for k in start..start + n {
+        if let Some(&j) = ch.partner.get(k + PREFETCH_AHEAD) {
+            prefetch(&kin[j as usize]);
+        }
+        let (a, c) = (&kin[ch.owner[k] as usize], &kin[ch.partner[k] as usize]);
+        let (dx, dy, dz) = (a.x.x - c.x.x, a.x.y - c.x.y, a.x.z - c.x.z);
+        let rsum = a.r + c.r;
+        let d2 = dx * dx + dy * dy + dz * dz;
+        // The complement of the scalar test `d2 >= rsum²` (a NaN distance touches).
+        let touch = !(d2 >= rsum * rsum);
+        // Written at the batch's end either way; kept only where the entry touches (the
+        // slot is below `BATCH`: at most one per entry tested).
+        let slot = m % BATCH;
+        b.entry[slot] = k as u32;
+        (b.dx[slot], b.dy[slot], b.dz[slot], b.rsum[slot]) = (dx, dy, dz, rsum);
+        m += touch as usize;
+        let was = ch.touching[k];
+        ch.touching[k] = touch;
+        resets[r % BATCH] = k as u32;
+        r += (was as usize) & !(touch as usize) & 1;
+    }
+    for &k in &resets[..r] {
+        ch.history[k as usize] = TangentialState::default();
+    }
+    m
+}
+
+/// Loop 2: what the law reads of the batch's `m` touching entries. Returns the pair
+/// parameters when every entry has the same pair of materials; else they are in `b.p`.
+#[inline(always)]
+fn read(inp: &BatchInputs<'_>, ch: &BatchChunk<'_>, m: usize, b: &mut Batch) -> Option<[f64; 6]> {
+    let (kin, nm) = (inp.kin, inp.nm);
+    let mut pairs = [0u32; BATCH];
+    for s in 0..m.min(BATCH) {
+        let k = b.entry[s] as usize;
+        let (o, j) = (ch.owner[k] as usize, ch.partner[k] as usize);
+        let (a, c) = (&kin[o], &kin[j]);
+        (b.ro[s], b.rj[s]) = (a.r, c.r);
+        (b.vx[s], b.vy[s], b.vz[s]) = (a.v.x - c.v.x, a.v.y - c.v.y, a.v.z - c.v.z);
+        b.still[s] = (a.still && c.still) as u64;
+        pairs[s] = (a.mat as usize * nm + c.mat as usize) as u32;
+        let h = &ch.history[k];
+        (b.xi[0][s], b.xi[1][s], b.xi[2][s]) = (h.xi.x, h.xi.y, h.xi.z);
+        b.sliding[s] = h.sliding as u64;
+    }
+    if b.still[..m].iter().any(|&s| s == 0) {
+        for s in 0..m {
+            let k = b.entry[s] as usize;
+            let (a, c) = (
+                inp.omega[ch.owner[k] as usize],
+                inp.omega[ch.partner[k] as usize],
+            );
+            (b.wo[0][s], b.wo[1][s], b.wo[2][s]) = (a.x, a.y, a.z);
+            (b.wj[0][s], b.wj[1][s], b.wj[2][s]) = (c.x, c.y, c.z);
+        }
+    }
+    let first = pairs[0];
+    if pairs[..m].iter().all(|&p| p == first) {
+        return Some(param_row(&inp.params[first as usize]));
+    }
+    for s in 0..m {
+        let row = param_row(&inp.params[pairs[s] as usize]);
+        for (q, v) in row.into_iter().enumerate() {
+            b.p[q][s] = v;
+        }
+    }
+    None
+}
+
+/// Loop 3: the law (`ContactLaw::force_with` with `in_plane` false, the cap on spring
+/// and dashpot) for the batch's first `n` entries, every branch a choice between values.
+/// `TURN`: some pair of the batch turns, so the spin term is made from the angular
+/// velocities where the pair is not still.
+#[inline(always)]
+fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
+    lw: L,
+    b: &mut Batch,
+    n: usize,
+    dt: f64,
+    params: &P,
+) {
+    let law = lw.law();
+    let n = n.min(BATCH);
+    for k in 0..n {
+        let [k_n, k_s, eta_n, eta_s, mu_s, mu_d] = params.at(b, k);
+        let (dx, dy, dz, rsum) = (b.dx[k], b.dy[k], b.dz[k], b.rsum[k]);
+        let d2 = dx * dx + dy * dy + dz * dz;
+        let dist = d2.sqrt();
+        let (nx, ny, nz) = (dx / dist, dy / dist, dz / dist);
+        let delta = rsum - dist;
+        // Two particles that do not turn: the spin term from zeros (`DVec3::ZERO.cross`).
+        let (wx, wy, wz) = if TURN && b.still[k] == 0 {
+            let li = b.ro[k] - 0.5 * delta;
+            let lj = b.rj[k] - 0.5 * delta;
+            (
+                li * b.wo[0][k] + lj * b.wj[0][k],
+                li * b.wo[1][k] + lj * b.wj[1][k],
+                li * b.wo[2][k] + lj * b.wj[2][k],
+            )
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        let (sx, sy, sz) = (wy * nz - ny * wz, wz * nx - nz * wx, wx * ny - nx * wy);
+        let (vx, vy, vz) = (b.vx[k] - sx, b.vy[k] - sy, b.vz[k] - sz);
+        let v_n = vx * nx + vy * ny + vz * nz;
+        let elastic = k_n * delta;
+        let f_n = match law.damping {
+            DampingModel::Viscous => elastic - eta_n * v_n,
+            DampingModel::ViscousNoTension => (elastic - eta_n * v_n).max(0.0),
+            DampingModel::None => elastic,
+        };
+        let (tx, ty, tz) = (vx - v_n * nx, vy - v_n * ny, vz - v_n * nz);
+        // ξ kept in the tangent plane, with its length, as the contact turns.
+        let (ox, oy, oz) = (b.xi[0][k], b.xi[1][k], b.xi[2][k]);
+        let old_len2 = ox * ox + oy * oy + oz * oz;
+        let dn = nx * ox + ny * oy + nz * oz;
+        let (px, py, pz) = (ox - nx * dn, oy - ny * dn, oz - nz * dn);
+        let turned = dn * dn > 1e-16 * old_len2;
+        let new_len2 = px * px + py * py + pz * pz;
+        let s = (old_len2 / new_len2).sqrt();
+        let (qx, qy, qz) = if new_len2 > 0.0 {
+            (px * s, py * s, pz * s)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        let (qx, qy, qz) = if turned { (qx, qy, qz) } else { (px, py, pz) };
+        let (xx, xy, xz) = if old_len2 > 0.0 {
+            (qx, qy, qz)
+        } else {
+            (ox, oy, oz)
+        };
+        let (xx, xy, xz) = (xx + tx * dt, xy + ty * dt, xz + tz * dt);
+        let cap = match law.cap_normal {
+            FrictionCapNormal::Compressive => f_n,
+            FrictionCapNormal::Absolute => f_n.abs(),
+        }
+        .max(0.0);
+        let (cx, cy, cz) = (
+            -k_s * xx + -eta_s * tx,
+            -k_s * xy + -eta_s * ty,
+            -k_s * xz + -eta_s * tz,
+        );
+        let sliding = b.sliding[k] != 0;
+        let limit = (if sliding { mu_d } else { mu_s }) * cap;
+        let mag2 = cx * cx + cy * cy + cz * cz;
+        let slip = mag2 > limit * limit;
+        let mag = mag2.sqrt();
+        let q = mu_d * cap / mag;
+        let (gx, gy, gz) = if mag > 0.0 {
+            (cx * q, cy * q, cz * q)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        // The spring holds the capped force, less what the dashpot supplies in it.
+        let (hx, hy, hz) = (
+            -(gx - -eta_s * tx) / k_s,
+            -(gy - -eta_s * ty) / k_s,
+            -(gz - -eta_s * tz) / k_s,
+        );
+        let (ftx, fty, ftz) = if slip { (gx, gy, gz) } else { (cx, cy, cz) };
+        let (xx, xy, xz) = if slip { (hx, hy, hz) } else { (xx, xy, xz) };
+        b.f[0][k] = f_n * nx + ftx;
+        b.f[1][k] = f_n * ny + fty;
+        b.f[2][k] = f_n * nz + ftz;
+        b.xi[0][k] = xx;
+        b.xi[1][k] = xy;
+        b.xi[2][k] = xz;
+        b.sliding[k] = slip as u64;
+        b.ratio[k] = delta / b.ro[k].min(b.rj[k]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::super::kinematics::tests::{bits, pile_of};
+    use crate::contact::{ContactLaw, RollingModel, TangentialModel};
+    use crate::{SleepConfig, VectorUnits, World};
+
+    /// The batches give the same run, bit for bit, as the entry-by-entry pass, under the
+    /// shipped carving bed's kind of law (the cap on spring and dashpot, the paper's
+    /// rolling threshold with μ_r far above μ), through a slump in which contacts are
+    /// made, slide and break: with one material and with two (pairs whose parameters
+    /// differ within a batch), and with particles that do not turn and with every third
+    /// one spinning (the spin term from angular velocities); in the baseline copy of the
+    /// pass and in the one for this processor's vector units.
+    #[test]
+    fn batches_run_as_the_entry_by_entry_pass() {
+        let law = ContactLaw::default()
+            .with_tangential(TangentialModel::HistoryTotalCap)
+            .with_rolling(RollingModel::PaperThreshold);
+        let sleep = SleepConfig {
+            enabled: false,
+            ..SleepConfig::default()
+        };
+        let cases = [(false, false), (true, false), (false, true), (true, true)];
+        for ((mixed, spinning), units) in cases
+            .into_iter()
+            .flat_map(|c| [(c, VectorUnits::Baseline), (c, VectorUnits::Detect)])
+        {
+            let build = || {
+                let mut w = pile_of(law, 0.285, sleep, mixed);
+                if spinning {
+                    let p = w.particles_mut();
+                    for (i, om) in p.angular_velocity.iter_mut().enumerate() {
+                        if i % 3 == 0 {
+                            *om = DVec3::new(3.0, -2.0, 5.0) * (1.0 + i as f64 / 80.0);
+                        }
+                    }
+                }
+                w
+            };
+            let (mut batched, mut scalar) = (build(), build());
+            batched.set_vector_units(units);
+            scalar.work.scalar_pairs = true;
+            assert!(batched.model.params.iter().all(|cp| law.never_torques(cp)));
+            let (mut broke, mut most, mut slid) = (0, 0, 0);
+            for _ in 0..1500 {
+                let builds = |w: &World| (w.work.list.builds, w.work.list.partial_builds);
+                let (before, b0) = (batched.work.list.touching.clone(), builds(&batched));
+                let st = batched.step().unwrap();
+                let sc = scalar.step().unwrap();
+                assert_eq!(st.pair_contacts, sc.pair_contacts);
+                assert_eq!(
+                    st.max_overlap_ratio.to_bits(),
+                    sc.max_overlap_ratio.to_bits()
+                );
+                most = most.max(st.pair_contacts);
+                let sliding = batched.work.list.history.iter().filter(|h| h.sliding);
+                slid = slid.max(sliding.count());
+                if builds(&batched) == b0 {
+                    let after = &batched.work.list.touching;
+                    broke += before
+                        .iter()
+                        .zip(after)
+                        .filter(|(b, a)| **b && !**a)
+                        .count();
+                }
+            }
+            let what = format!("two materials {mixed}, spinning {spinning}, {units:?}");
+            assert!(broke > 20, "{what}: entries that stopped touching: {broke}");
+            assert!(most > 50, "{what}: most pairs touching: {most}");
+            assert!(slid > 5, "{what}: most contacts sliding at once: {slid}");
+            assert_eq!(bits(&batched), bits(&scalar), "{what}");
+            let xi_bits = |w: &World| -> Vec<u64> {
+                let h = &w.work.list.history;
+                h.iter()
+                    .flat_map(|h| h.xi.to_array().map(f64::to_bits))
+                    .collect()
+            };
+            assert_eq!(xi_bits(&batched), xi_bits(&scalar), "{what}");
+            assert_eq!(
+                batched.work.list.touching, scalar.work.list.touching,
+                "{what}"
+            );
+        }
+    }
+}
