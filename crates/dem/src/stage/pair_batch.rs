@@ -102,9 +102,18 @@ struct Batch {
     /// Pair parameters per entry, filled only when the batch holds more than one pair
     /// of materials.
     p: [[f64; BATCH]; 6],
-    /// Outputs: force on the owner (N), overlap ratio.
+    /// Outputs: force on the owner (N), overlap (m).
     f: [[f64; BATCH]; 3],
-    ratio: [f64; BATCH],
+    delta: [f64; BATCH],
+    /// What a sliding contact's force is made from, kept by the law's loop for the
+    /// slides (`slide`): the normal force along the normal (N), spring plus dashpot
+    /// (N), the dashpot (N), the square of spring plus dashpot (N²), and the normal
+    /// force the cap takes (N).
+    fnn: [[f64; BATCH]; 3],
+    capped: [[f64; BATCH]; 3],
+    damper: [[f64; BATCH]; 3],
+    mag2: [f64; BATCH],
+    cap: [f64; BATCH],
 }
 
 /// The pair parameters the law reads, for entry `k` of a batch.
@@ -150,27 +159,34 @@ pub(super) fn pairs_in_batches<L: LawOf>(
     // another law.
     ch.torqued.fill(false);
     let flags = inp.flag_chunks.iter().any(|&f| f);
-    // On the stack, 15 KiB, zeroed once a chunk: every loop reads only what the loops
-    // before it wrote for the batch at hand.
+    // On the stack, 15 KiB, filled once a chunk: every loop reads only what the loops
+    // before it wrote for the batch at hand, but for the law's last vector, whose lanes
+    // past the batch's end compute on what is there (ones at first: normal numbers,
+    // which cost the law no more than any).
     let mut b = Batch {
         entry: [0; BATCH],
-        dx: [0.0; BATCH],
-        dy: [0.0; BATCH],
-        dz: [0.0; BATCH],
-        rsum: [0.0; BATCH],
-        ro: [0.0; BATCH],
-        rj: [0.0; BATCH],
-        vx: [0.0; BATCH],
-        vy: [0.0; BATCH],
-        vz: [0.0; BATCH],
+        dx: [1.0; BATCH],
+        dy: [1.0; BATCH],
+        dz: [1.0; BATCH],
+        rsum: [1.0; BATCH],
+        ro: [1.0; BATCH],
+        rj: [1.0; BATCH],
+        vx: [1.0; BATCH],
+        vy: [1.0; BATCH],
+        vz: [1.0; BATCH],
         still: [1; BATCH],
-        wo: [[0.0; BATCH]; 3],
-        wj: [[0.0; BATCH]; 3],
-        xi: [[0.0; BATCH]; 3],
+        wo: [[1.0; BATCH]; 3],
+        wj: [[1.0; BATCH]; 3],
+        xi: [[1.0; BATCH]; 3],
         sliding: [0; BATCH],
-        p: [[0.0; BATCH]; 6],
-        f: [[0.0; BATCH]; 3],
-        ratio: [0.0; BATCH],
+        p: [[1.0; BATCH]; 6],
+        f: [[1.0; BATCH]; 3],
+        delta: [1.0; BATCH],
+        fnn: [[1.0; BATCH]; 3],
+        capped: [[1.0; BATCH]; 3],
+        damper: [[1.0; BATCH]; 3],
+        mag2: [1.0; BATCH],
+        cap: [1.0; BATCH],
     };
     batches(lw, inp, &mut ch, &mut b, flags)
 }
@@ -200,6 +216,10 @@ fn batches<L: LawOf>(
             (None, false) => law_loop::<L, _, false>(lw, b, m, inp.dt, &PerEntry),
             (None, true) => law_loop::<L, _, true>(lw, b, m, inp.dt, &PerEntry),
         }
+        match uniform {
+            Some(p) => slide(b, m, &Uniform(p)),
+            None => slide(b, m, &PerEntry),
+        }
         st.pair_contacts += m;
         for s in 0..m {
             let k = b.entry[s] as usize;
@@ -209,10 +229,17 @@ fn batches<L: LawOf>(
             };
             ch.force[k] = DVec3::new(b.f[0][s], b.f[1][s], b.f[2][s]);
             // The largest overlap ratio, on the lowest owner among ties, as the scalar
-            // pass finds it (owners ascend along the entries).
-            if b.ratio[s] > best {
-                best = b.ratio[s];
-                best_owner = ch.owner[k] as usize;
+            // pass finds it (owners ascend along the entries). The division is made only
+            // where the ratio can exceed the largest so far: fl(δ/r) > best needs
+            // δ > best·r·(1 − 2⁻⁵²), which the test's margin of 1e-15 (well above its
+            // own two roundings) never refuses.
+            let (delta, r) = (b.delta[s], b.ro[s].min(b.rj[s]));
+            if delta > best * r * (1.0 - 1e-15) {
+                let ratio = delta / r;
+                if ratio > best {
+                    best = ratio;
+                    best_owner = ch.owner[k] as usize;
+                }
             }
         }
         if flags {
@@ -254,11 +281,14 @@ fn test(
     // would be mispredicted as often as the test goes either way).
     let mut resets = [0u32; BATCH];
     let mut r = 0;
-    for k in start..start + n {
-        if let Some(&j) = ch.partner.get(k + PREFETCH_AHEAD) {
-            prefetch(&kin[j as usize]);
+    let end = start + n;
+    let ahead = ch.partner.get(start + PREFETCH_AHEAD..).unwrap_or(&[]);
+    let entries = ch.owner[start..end].iter().zip(&ch.partner[start..end]);
+    for (l, ((&o, &j), t)) in entries.zip(&mut ch.touching[start..end]).enumerate() {
+        if let Some(&p) = ahead.get(l) {
+            prefetch(&kin[p as usize]);
         }
-        let (a, c) = (&kin[ch.owner[k] as usize], &kin[ch.partner[k] as usize]);
+        let (a, c) = (&kin[o as usize], &kin[j as usize]);
         let (dx, dy, dz) = (a.x.x - c.x.x, a.x.y - c.x.y, a.x.z - c.x.z);
         let rsum = a.r + c.r;
         let d2 = dx * dx + dy * dy + dz * dz;
@@ -266,13 +296,12 @@ fn test(
         let touch = !(d2 >= rsum * rsum);
         // Written at the batch's end either way; kept only where the entry touches (the
         // slot is below `BATCH`: at most one per entry tested).
-        let slot = m % BATCH;
-        b.entry[slot] = k as u32;
+        let (k, slot) = ((start + l) as u32, m % BATCH);
+        b.entry[slot] = k;
         (b.dx[slot], b.dy[slot], b.dz[slot], b.rsum[slot]) = (dx, dy, dz, rsum);
         m += touch as usize;
-        let was = ch.touching[k];
-        ch.touching[k] = touch;
-        resets[r % BATCH] = k as u32;
+        let was = std::mem::replace(t, touch);
+        resets[r % BATCH] = k;
         r += (was as usize) & !(touch as usize) & 1;
     }
     for &k in &resets[..r] {
@@ -323,6 +352,32 @@ fn read(inp: &BatchInputs<'_>, ch: &BatchChunk<'_>, m: usize, b: &mut Batch) -> 
     None
 }
 
+/// After loop 3, for the batch's first `m` entries that slide: the force at the dynamic
+/// limit along spring plus dashpot, and the spring that holds it less the dashpot
+/// (`TangentialModel::force_with`'s slip), in its operations. The slides are gathered
+/// first without a branch on which entries slide.
+#[inline(always)]
+fn slide<P: PairParams>(b: &mut Batch, m: usize, params: &P) {
+    let mut slides = [0u8; BATCH];
+    let mut n = 0;
+    for k in 0..m.min(BATCH) {
+        slides[n % BATCH] = k as u8;
+        n += (b.sliding[k] & 1) as usize;
+    }
+    for &k in &slides[..n] {
+        let k = k as usize;
+        let [_, k_s, _, _, _, mu_d] = params.at(b, k);
+        let mag = b.mag2[k].sqrt();
+        let q = mu_d * b.cap[k] / mag;
+        for c in 0..3 {
+            let g = if mag > 0.0 { b.capped[c][k] * q } else { 0.0 };
+            // The spring holds the capped force, less what the dashpot supplies in it.
+            b.xi[c][k] = -(g - b.damper[c][k]) / k_s;
+            b.f[c][k] = b.fnn[c][k] + g;
+        }
+    }
+}
+
 /// Loop 3: the law (`ContactLaw::force_with` with `in_plane` false, the cap on spring
 /// and dashpot) for the batch's first `n` entries, every branch a choice between values.
 /// `TURN`: some pair of the batch turns, so the spin term is made from the angular
@@ -336,7 +391,10 @@ fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
     params: &P,
 ) {
     let law = lw.law();
-    let n = n.min(BATCH);
+    // Rounded up to whole vectors: the entries past `n` hold what earlier batches (or
+    // the ones at the start) left, numbers on which the law does no harm, and nothing
+    // reads their results; so no entry is left to a scalar loop after the vector one.
+    let n = ((n + 3) & !3).min(BATCH);
     for k in 0..n {
         let [k_n, k_s, eta_n, eta_s, mu_s, mu_d] = params.at(b, k);
         let (dx, dy, dz, rsum) = (b.dx[k], b.dy[k], b.dz[k], b.rsum[k]);
@@ -400,29 +458,21 @@ fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
         let limit = (if sliding { mu_d } else { mu_s }) * cap;
         let mag2 = cx * cx + cy * cy + cz * cz;
         let slip = mag2 > limit * limit;
-        let mag = mag2.sqrt();
-        let q = mu_d * cap / mag;
-        let (gx, gy, gz) = if mag > 0.0 {
-            (cx * q, cy * q, cz * q)
-        } else {
-            (0.0, 0.0, 0.0)
-        };
-        // The spring holds the capped force, less what the dashpot supplies in it.
-        let (hx, hy, hz) = (
-            -(gx - -eta_s * tx) / k_s,
-            -(gy - -eta_s * ty) / k_s,
-            -(gz - -eta_s * tz) / k_s,
-        );
-        let (ftx, fty, ftz) = if slip { (gx, gy, gz) } else { (cx, cy, cz) };
-        let (xx, xy, xz) = if slip { (hx, hy, hz) } else { (xx, xy, xz) };
-        b.f[0][k] = f_n * nx + ftx;
-        b.f[1][k] = f_n * ny + fty;
-        b.f[2][k] = f_n * nz + ftz;
+        // A sliding contact's force and history are made after the loop, for the
+        // slides only (`slide`: a square root and four divisions, which would cost
+        // every entry in vector code).
+        b.f[0][k] = f_n * nx + cx;
+        b.f[1][k] = f_n * ny + cy;
+        b.f[2][k] = f_n * nz + cz;
         b.xi[0][k] = xx;
         b.xi[1][k] = xy;
         b.xi[2][k] = xz;
+        (b.fnn[0][k], b.fnn[1][k], b.fnn[2][k]) = (f_n * nx, f_n * ny, f_n * nz);
+        (b.capped[0][k], b.capped[1][k], b.capped[2][k]) = (cx, cy, cz);
+        (b.damper[0][k], b.damper[1][k], b.damper[2][k]) = (-eta_s * tx, -eta_s * ty, -eta_s * tz);
+        (b.mag2[k], b.cap[k]) = (mag2, cap);
         b.sliding[k] = slip as u64;
-        b.ratio[k] = delta / b.ro[k].min(b.rj[k]);
+        b.delta[k] = delta;
     }
 }
 
