@@ -17,7 +17,9 @@
 //! 3. *law*: the contact law over the batch's arrays. Both outcomes of each of its
 //!    branches are computed and one is kept, so the loop has no branch inside and the
 //!    compiler makes it vector code (four entries to a register in the AVX2 copy of the
-//!    pass): no branch on which contacts slide or which histories turn;
+//!    pass): no branch on which contacts slide or which histories turn. Only a sliding
+//!    contact's force and history (a square root and four divisions) are left to a
+//!    short loop over the slides after it;
 //! 4. *write*: history and force back to the list's entries, and the statistics.
 //!
 //! Each entry takes the scalar law's operations in its order (Rust never fuses a multiply
@@ -35,7 +37,7 @@ use super::{LawOf, CHUNK};
 use crate::contact::{DampingModel, FrictionCapNormal, NormalModel, TangentialState};
 use crate::material::ContactParams;
 
-/// Entries per batch: its arrays (about 15 KiB) stay in the first-level cache.
+/// Entries per batch: its arrays (about 21 KiB) stay in the first-level cache.
 const BATCH: usize = 64;
 
 /// Entries ahead whose partners are asked for (as the entry-by-entry pass).
@@ -159,7 +161,7 @@ pub(super) fn pairs_in_batches<L: LawOf>(
     // another law.
     ch.torqued.fill(false);
     let flags = inp.flag_chunks.iter().any(|&f| f);
-    // On the stack, 15 KiB, filled once a chunk: every loop reads only what the loops
+    // On the stack, 21 KiB, filled once a chunk: every loop reads only what the loops
     // before it wrote for the batch at hand, but for the law's last vector, whose lanes
     // past the batch's end compute on what is there (ones at first: normal numbers,
     // which cost the law no more than any).
