@@ -378,9 +378,9 @@ impl ParticleCtx<'_> {
             if flagged {
                 pair_flag[l].store(false, Relaxed);
             }
-            // The one-pass sums are taken whatever the flag: the pair pass on four entries
-            // at a time sets flags only where a chunk's particle pass reads them (a body
-            // touches it), and a particle without touching pairs sums to +0, as ZERO.
+            // The one-pass sums are taken whatever the flag: the batched pair pass
+            // (`pair_batch`) sets flags only where a chunk's particle pass reads them (a
+            // body touches it), and a particle without touching pairs sums to +0, as ZERO.
             if let Some(sums) = sums {
                 f = sums[l];
             } else if flagged {
