@@ -183,13 +183,17 @@ pub(super) mod tests {
         let snow = m.add("snow");
         let base = ContactParams::paper_particle().with_friction(mu);
         m.set_pair(snow, snow, base).unwrap();
-        let ice = m.add("ice");
-        let stiffer = |f: f64| ContactParams {
-            k_n: 1.5 * base.k_n,
-            ..base.with_friction(f * mu)
-        };
-        m.set_pair(snow, ice, stiffer(0.8)).unwrap();
-        m.set_pair(ice, ice, stiffer(0.6)).unwrap();
+        // The one-material pile has one material in its table, as it always had.
+        let ice = mixed.then(|| {
+            let ice = m.add("ice");
+            let stiffer = |f: f64| ContactParams {
+                k_n: 1.5 * base.k_n,
+                ..base.with_friction(f * mu)
+            };
+            m.set_pair(snow, ice, stiffer(0.8)).unwrap();
+            m.set_pair(ice, ice, stiffer(0.6)).unwrap();
+            ice
+        });
         let mut ps = Particles::new();
         for k in 0..5 {
             for j in 0..4 {
@@ -199,10 +203,9 @@ pub(super) mod tests {
                         r + j as f64 * 2.05 * r,
                         r + k as f64 * 1.999 * r,
                     );
-                    let mat = if mixed && ps.len() % 3 == 2 {
-                        ice
-                    } else {
-                        snow
+                    let mat = match ice {
+                        Some(ice) if ps.len() % 3 == 2 => ice,
+                        _ => snow,
                     };
                     ps.push(ParticleSpec::at_rest(x, r, 1.1e-4, mat)).unwrap();
                 }
