@@ -513,9 +513,8 @@ impl ParticleCtx<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::kinematics::tests::{bits, pile_under};
-    use crate::contact::{ContactLaw, RollingModel, TangentialModel};
-    use crate::{SleepConfig, World};
+    use super::super::kinematics::tests::{bits, carving_law, pile_under, slump_side_by_side};
+    use crate::SleepConfig;
 
     /// Under a law without pair torques (the shipped carving bed's: the cap on spring and
     /// dashpot, the paper's rolling threshold with μ_r far above μ), the masked gathers
@@ -525,9 +524,7 @@ mod tests {
     /// one-pass gather with sleeping off, the particle-by-particle one with it on.
     #[test]
     fn masked_gathers_run_as_the_branching_one() {
-        let law = ContactLaw::default()
-            .with_tangential(TangentialModel::HistoryTotalCap)
-            .with_rolling(RollingModel::PaperThreshold);
+        let law = carving_law();
         for enabled in [false, true] {
             let sleep = SleepConfig {
                 enabled,
@@ -537,27 +534,13 @@ mod tests {
                 (pile_under(law, 0.285, sleep), pile_under(law, 0.285, sleep));
             branchy.work.branchy_gather = true;
             assert!(masked.model.params.iter().all(|cp| law.never_torques(cp)));
-            // Entries that stopped touching between two steps of one list.
-            let mut broke = 0;
-            let mut most = 0;
-            for _ in 0..1500 {
-                let builds = |w: &World| (w.work.list.builds, w.work.list.partial_builds);
-                let (before, b0) = (masked.work.list.touching.clone(), builds(&masked));
-                most = most.max(masked.step().unwrap().pair_contacts);
-                branchy.step().unwrap();
-                if builds(&masked) == b0 {
-                    let after = &masked.work.list.touching;
-                    broke += before
-                        .iter()
-                        .zip(after)
-                        .filter(|(b, a)| **b && !**a)
-                        .count();
-                }
-            }
+            let seen = slump_side_by_side(&mut masked, &mut branchy, 1500);
+            let broke = seen.broke;
             assert!(
                 broke > 20,
                 "sleeping {enabled}: entries that stopped touching: {broke}"
             );
+            let most = seen.most;
             assert!(most > 50, "sleeping {enabled}: most pairs touching: {most}");
             assert_eq!(bits(&masked), bits(&branchy), "sleeping {enabled}");
         }

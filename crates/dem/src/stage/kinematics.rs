@@ -227,6 +227,60 @@ pub(super) mod tests {
         World::new(cfg, m, ps, walls, vec![]).unwrap()
     }
 
+    /// The shipped carving bed's kind of law: the cap on spring and dashpot under the
+    /// paper's rolling threshold, which with μ_r far above μ exerts no pair torque.
+    pub(in crate::stage) fn carving_law() -> ContactLaw {
+        ContactLaw::default()
+            .with_tangential(TangentialModel::HistoryTotalCap)
+            .with_rolling(RollingModel::PaperThreshold)
+    }
+
+    /// What the first world of [`slump_side_by_side`] went through.
+    pub(in crate::stage) struct Slump {
+        /// Entries that stopped touching between two steps of one list.
+        pub broke: usize,
+        /// The most pairs touching at once.
+        pub most: usize,
+        /// The most contacts sliding at once.
+        pub slid: usize,
+    }
+
+    /// Steps `a` and `b` together `steps` times, each step's pair count and largest
+    /// overlap ratio the same bits in both, and tells what `a` went through.
+    pub(in crate::stage) fn slump_side_by_side(
+        a: &mut World,
+        b: &mut World,
+        steps: usize,
+    ) -> Slump {
+        let mut seen = Slump {
+            broke: 0,
+            most: 0,
+            slid: 0,
+        };
+        for _ in 0..steps {
+            let builds = |w: &World| (w.work.list.builds, w.work.list.partial_builds);
+            let (before, b0) = (a.work.list.touching.clone(), builds(a));
+            let (sa, sb) = (a.step().unwrap(), b.step().unwrap());
+            assert_eq!(sa.pair_contacts, sb.pair_contacts);
+            assert_eq!(
+                sa.max_overlap_ratio.to_bits(),
+                sb.max_overlap_ratio.to_bits()
+            );
+            seen.most = seen.most.max(sa.pair_contacts);
+            let sliding = a.work.list.history.iter().filter(|h| h.sliding).count();
+            seen.slid = seen.slid.max(sliding);
+            if builds(a) == b0 {
+                let after = &a.work.list.touching;
+                seen.broke += before
+                    .iter()
+                    .zip(after)
+                    .filter(|(x, y)| **x && !**y)
+                    .count();
+            }
+        }
+        seen
+    }
+
     pub(in crate::stage) fn bits(w: &World) -> Vec<u64> {
         let p = w.particles();
         p.position

@@ -14,17 +14,16 @@
 //!    the same way and reset after the loop;
 //! 2. *read*: for the touching entries, what the law needs (velocity difference, radii,
 //!    history) into the batch, an array per quantity;
-//! 3. *law*: the contact law over the batch's arrays. Both outcomes of each of its
-//!    branches are computed and one is kept, so the loop has no branch inside and the
-//!    compiler makes it vector code (four entries to a register in the AVX2 copy of the
-//!    pass): no branch on which contacts slide or which histories turn. Only a sliding
-//!    contact's force and history (a square root and four divisions) are left to a
-//!    short loop over the slides after it;
+//! 3. *law*: the contact law itself (`ContactLaw::force_with`, the one every contact
+//!    uses) on each touching entry, read from and written to the batch's arrays. The
+//!    compiler turns the law's branches into choices between values and the loop into
+//!    vector code (four entries to a register in the AVX2 copy of the pass), so no branch
+//!    depends on which contacts slide or which histories turn;
 //! 4. *write*: history and force back to the list's entries, and the statistics.
 //!
-//! Each entry takes the scalar law's operations in its order (Rust never fuses a multiply
-//! and an add, nor reorders a sum, vector code or not), so every entry ends with the bits
-//! the entry-by-entry pass (`pass_pairs` in [`super::pairs`]) gives it;
+//! Each entry takes the entry-by-entry pass's operations (`pass_pairs` in
+//! [`super::pairs`]) in their order (Rust never fuses a multiply and an add, nor reorders
+//! a sum, vector code or not), so every entry ends with the bits that pass gives it;
 //! `tests::batches_run_as_the_entry_by_entry_pass` holds them to that.
 
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
@@ -34,10 +33,10 @@ use glam::DVec3;
 use super::kinematics::{prefetch, Kin};
 use super::pairs::PairStats;
 use super::{LawOf, CHUNK};
-use crate::contact::{DampingModel, FrictionCapNormal, NormalModel, TangentialState};
+use crate::contact::TangentialState;
 use crate::material::ContactParams;
 
-/// Entries per batch: its arrays (about 21 KiB) stay in the first-level cache.
+/// Entries per batch: its arrays (about 17 KiB) stay in the first-level cache.
 const BATCH: usize = 64;
 
 /// Entries ahead whose partners are asked for (as the entry-by-entry pass).
@@ -61,16 +60,21 @@ pub(super) struct BatchInputs<'a> {
     /// so it gathers particle by particle); the others take the one-pass sums, which
     /// need no flag.
     pub flag_chunks: &'a [bool],
+    /// Whether any chunk reads them.
+    pub any_flags: bool,
 }
 
-/// One chunk's entries: what is read, and what is written, per entry.
+/// One chunk's entries: what is read, and what is written, per entry. The torque flags
+/// are not among them: under a law without pair torques no pass ever sets one (the
+/// entry-by-entry pass writes false, new entries start false), and a world's law and
+/// parameters never change, so the flags the gather of a chunk a body touches reads stay
+/// false.
 pub(super) struct BatchChunk<'a> {
     pub partner: &'a [u32],
     pub owner: &'a [u32],
     pub history: &'a mut [TangentialState],
     pub touching: &'a mut [bool],
     pub force: &'a mut [DVec3],
-    pub torqued: &'a mut [bool],
 }
 
 /// One batch of touching entries, an array per quantity: the law's inputs, then (some
@@ -103,50 +107,35 @@ struct Batch {
     sliding: [u64; BATCH],
     /// Pair parameters per entry, filled only when the batch holds more than one pair
     /// of materials.
-    p: [[f64; BATCH]; 6],
+    p: [ContactParams; BATCH],
     /// Outputs: force on the owner (N), overlap (m).
     f: [[f64; BATCH]; 3],
     delta: [f64; BATCH],
-    /// What a sliding contact's force is made from, kept by the law's loop for the
-    /// slides (`slide`): the normal force along the normal (N), spring plus dashpot
-    /// (N), the dashpot (N), the square of spring plus dashpot (N²), and the normal
-    /// force the cap takes (N).
-    fnn: [[f64; BATCH]; 3],
-    capped: [[f64; BATCH]; 3],
-    damper: [[f64; BATCH]; 3],
-    mag2: [f64; BATCH],
-    cap: [f64; BATCH],
 }
 
 /// The pair parameters the law reads, for entry `k` of a batch.
 trait PairParams {
-    /// k_n, k_s, η_n, η_s, μ_static, μ_dynamic.
-    fn at(&self, b: &Batch, k: usize) -> [f64; 6];
+    fn at<'a>(&'a self, b: &'a Batch, k: usize) -> &'a ContactParams;
 }
 
 /// Every entry of the batch has the same pair of materials.
-struct Uniform([f64; 6]);
+struct Uniform<'a>(&'a ContactParams);
 
-impl PairParams for Uniform {
+impl PairParams for Uniform<'_> {
     #[inline(always)]
-    fn at(&self, _: &Batch, _: usize) -> [f64; 6] {
+    fn at<'a>(&'a self, _: &'a Batch, _: usize) -> &'a ContactParams {
         self.0
     }
 }
 
-/// Per entry, from the batch's arrays.
+/// Per entry, from the batch's array.
 struct PerEntry;
 
 impl PairParams for PerEntry {
     #[inline(always)]
-    fn at(&self, b: &Batch, k: usize) -> [f64; 6] {
-        std::array::from_fn(|q| b.p[q][k])
+    fn at<'a>(&'a self, b: &'a Batch, k: usize) -> &'a ContactParams {
+        &b.p[k]
     }
-}
-
-#[inline(always)]
-fn param_row(p: &ContactParams) -> [f64; 6] {
-    [p.k_n, p.k_s, p.eta_n, p.eta_s, p.mu_static, p.mu_dynamic]
 }
 
 /// The pair pass over one chunk's entries, a batch at a time.
@@ -156,12 +145,7 @@ pub(super) fn pairs_in_batches<L: LawOf>(
     inp: &BatchInputs<'_>,
     mut ch: BatchChunk<'_>,
 ) -> PairStats {
-    debug_assert!(lw.law().normal == NormalModel::Hooke);
-    // No torques under this law: the branching gather must not find one left from
-    // another law.
-    ch.torqued.fill(false);
-    let flags = inp.flag_chunks.iter().any(|&f| f);
-    // On the stack, 21 KiB, filled once a chunk: every loop reads only what the loops
+    // On the stack, 17 KiB, filled once a chunk: every loop reads only what the loops
     // before it wrote for the batch at hand, but for the law's last vector, whose lanes
     // past the batch's end compute on what is there (ones at first: normal numbers,
     // which cost the law no more than any).
@@ -181,16 +165,11 @@ pub(super) fn pairs_in_batches<L: LawOf>(
         wj: [[1.0; BATCH]; 3],
         xi: [[1.0; BATCH]; 3],
         sliding: [0; BATCH],
-        p: [[1.0; BATCH]; 6],
+        p: [ContactParams::default(); BATCH],
         f: [[1.0; BATCH]; 3],
         delta: [1.0; BATCH],
-        fnn: [[1.0; BATCH]; 3],
-        capped: [[1.0; BATCH]; 3],
-        damper: [[1.0; BATCH]; 3],
-        mag2: [1.0; BATCH],
-        cap: [1.0; BATCH],
     };
-    batches(lw, inp, &mut ch, &mut b, flags)
+    batches(lw, inp, &mut ch, &mut b)
 }
 
 /// The batches of one chunk, in the batch `b`.
@@ -200,7 +179,6 @@ fn batches<L: LawOf>(
     inp: &BatchInputs<'_>,
     ch: &mut BatchChunk<'_>,
     b: &mut Batch,
-    flags: bool,
 ) -> PairStats {
     let len = ch.partner.len();
     let mut st = PairStats::default();
@@ -217,10 +195,6 @@ fn batches<L: LawOf>(
             (Some(p), true) => law_loop::<L, _, true>(lw, b, m, inp.dt, &Uniform(p)),
             (None, false) => law_loop::<L, _, false>(lw, b, m, inp.dt, &PerEntry),
             (None, true) => law_loop::<L, _, true>(lw, b, m, inp.dt, &PerEntry),
-        }
-        match uniform {
-            Some(p) => slide(b, m, &Uniform(p)),
-            None => slide(b, m, &PerEntry),
         }
         st.pair_contacts += m;
         for s in 0..m {
@@ -244,7 +218,7 @@ fn batches<L: LawOf>(
                 }
             }
         }
-        if flags {
+        if inp.any_flags {
             for &k in &b.entry[..m] {
                 let (o, j) = (
                     ch.owner[k as usize] as usize,
@@ -315,7 +289,12 @@ fn test(
 /// Loop 2: what the law reads of the batch's `m` touching entries. Returns the pair
 /// parameters when every entry has the same pair of materials; else they are in `b.p`.
 #[inline(always)]
-fn read(inp: &BatchInputs<'_>, ch: &BatchChunk<'_>, m: usize, b: &mut Batch) -> Option<[f64; 6]> {
+fn read<'a>(
+    inp: &BatchInputs<'a>,
+    ch: &BatchChunk<'_>,
+    m: usize,
+    b: &mut Batch,
+) -> Option<&'a ContactParams> {
     let (kin, nm) = (inp.kin, inp.nm);
     let mut pairs = [0u32; BATCH];
     for s in 0..m.min(BATCH) {
@@ -343,47 +322,17 @@ fn read(inp: &BatchInputs<'_>, ch: &BatchChunk<'_>, m: usize, b: &mut Batch) -> 
     }
     let first = pairs[0];
     if pairs[..m].iter().all(|&p| p == first) {
-        return Some(param_row(&inp.params[first as usize]));
+        return Some(&inp.params[first as usize]);
     }
     for s in 0..m {
-        let row = param_row(&inp.params[pairs[s] as usize]);
-        for (q, v) in row.into_iter().enumerate() {
-            b.p[q][s] = v;
-        }
+        b.p[s] = inp.params[pairs[s] as usize];
     }
     None
 }
 
-/// After loop 3, for the batch's first `m` entries that slide: the force at the dynamic
-/// limit along spring plus dashpot, and the spring that holds it less the dashpot
-/// (`TangentialModel::force_with`'s slip), in its operations. The slides are gathered
-/// first without a branch on which entries slide.
-#[inline(always)]
-fn slide<P: PairParams>(b: &mut Batch, m: usize, params: &P) {
-    let mut slides = [0u8; BATCH];
-    let mut n = 0;
-    for k in 0..m.min(BATCH) {
-        slides[n % BATCH] = k as u8;
-        n += (b.sliding[k] & 1) as usize;
-    }
-    for &k in &slides[..n] {
-        let k = k as usize;
-        let [_, k_s, _, _, _, mu_d] = params.at(b, k);
-        let mag = b.mag2[k].sqrt();
-        let q = mu_d * b.cap[k] / mag;
-        for c in 0..3 {
-            let g = if mag > 0.0 { b.capped[c][k] * q } else { 0.0 };
-            // The spring holds the capped force, less what the dashpot supplies in it.
-            b.xi[c][k] = -(g - b.damper[c][k]) / k_s;
-            b.f[c][k] = b.fnn[c][k] + g;
-        }
-    }
-}
-
-/// Loop 3: the law (`ContactLaw::force_with` with `in_plane` false, the cap on spring
-/// and dashpot) for the batch's first `n` entries, every branch a choice between values.
-/// `TURN`: some pair of the batch turns, so the spin term is made from the angular
-/// velocities where the pair is not still.
+/// Loop 3: the law (`ContactLaw::force_with`, `in_plane` false) for the batch's first
+/// `n` entries. `TURN`: some pair of the batch turns, so the spin term is made from the
+/// angular velocities where the pair is not still.
 #[inline(always)]
 fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
     lw: L,
@@ -398,82 +347,34 @@ fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
     // reads their results; so no entry is left to a scalar loop after the vector one.
     let n = ((n + 3) & !3).min(BATCH);
     for k in 0..n {
-        let [k_n, k_s, eta_n, eta_s, mu_s, mu_d] = params.at(b, k);
-        let (dx, dy, dz, rsum) = (b.dx[k], b.dy[k], b.dz[k], b.rsum[k]);
-        let d2 = dx * dx + dy * dy + dz * dz;
-        let dist = d2.sqrt();
-        let (nx, ny, nz) = (dx / dist, dy / dist, dz / dist);
-        let delta = rsum - dist;
-        // Two particles that do not turn: the spin term from zeros (`DVec3::ZERO.cross`).
-        let (wx, wy, wz) = if TURN && b.still[k] == 0 {
+        // The entry-by-entry pass's geometry, in its operations.
+        let d = DVec3::new(b.dx[k], b.dy[k], b.dz[k]);
+        let dist = d.length_squared().sqrt();
+        let nrm = d / dist;
+        let delta = b.rsum[k] - dist;
+        // Two particles that do not turn: the spin term from zeros.
+        let spin = if TURN && b.still[k] == 0 {
             let li = b.ro[k] - 0.5 * delta;
             let lj = b.rj[k] - 0.5 * delta;
-            (
-                li * b.wo[0][k] + lj * b.wj[0][k],
-                li * b.wo[1][k] + lj * b.wj[1][k],
-                li * b.wo[2][k] + lj * b.wj[2][k],
-            )
+            let wo = DVec3::new(b.wo[0][k], b.wo[1][k], b.wo[2][k]);
+            let wj = DVec3::new(b.wj[0][k], b.wj[1][k], b.wj[2][k]);
+            (li * wo + lj * wj).cross(nrm)
         } else {
-            (0.0, 0.0, 0.0)
+            DVec3::ZERO.cross(nrm)
         };
-        let (sx, sy, sz) = (wy * nz - ny * wz, wz * nx - nz * wx, wx * ny - nx * wy);
-        let (vx, vy, vz) = (b.vx[k] - sx, b.vy[k] - sy, b.vz[k] - sz);
-        let v_n = vx * nx + vy * ny + vz * nz;
-        let elastic = k_n * delta;
-        let f_n = match law.damping {
-            DampingModel::Viscous => elastic - eta_n * v_n,
-            DampingModel::ViscousNoTension => (elastic - eta_n * v_n).max(0.0),
-            DampingModel::None => elastic,
+        let v_rel = DVec3::new(b.vx[k], b.vy[k], b.vz[k]) - spin;
+        let mut state = TangentialState {
+            xi: DVec3::new(b.xi[0][k], b.xi[1][k], b.xi[2][k]),
+            sliding: b.sliding[k] != 0,
         };
-        let (tx, ty, tz) = (vx - v_n * nx, vy - v_n * ny, vz - v_n * nz);
-        // ξ kept in the tangent plane, with its length, as the contact turns.
-        let (ox, oy, oz) = (b.xi[0][k], b.xi[1][k], b.xi[2][k]);
-        let old_len2 = ox * ox + oy * oy + oz * oz;
-        let dn = nx * ox + ny * oy + nz * oz;
-        let (px, py, pz) = (ox - nx * dn, oy - ny * dn, oz - nz * dn);
-        let turned = dn * dn > 1e-16 * old_len2;
-        let new_len2 = px * px + py * py + pz * pz;
-        let s = (old_len2 / new_len2).sqrt();
-        let (qx, qy, qz) = if new_len2 > 0.0 {
-            (px * s, py * s, pz * s)
-        } else {
-            (0.0, 0.0, 0.0)
-        };
-        let (qx, qy, qz) = if turned { (qx, qy, qz) } else { (px, py, pz) };
-        let (xx, xy, xz) = if old_len2 > 0.0 {
-            (qx, qy, qz)
-        } else {
-            (ox, oy, oz)
-        };
-        let (xx, xy, xz) = (xx + tx * dt, xy + ty * dt, xz + tz * dt);
-        let cap = match law.cap_normal {
-            FrictionCapNormal::Compressive => f_n,
-            FrictionCapNormal::Absolute => f_n.abs(),
-        }
-        .max(0.0);
-        let (cx, cy, cz) = (
-            -k_s * xx + -eta_s * tx,
-            -k_s * xy + -eta_s * ty,
-            -k_s * xz + -eta_s * tz,
-        );
-        let sliding = b.sliding[k] != 0;
-        let limit = (if sliding { mu_d } else { mu_s }) * cap;
-        let mag2 = cx * cx + cy * cy + cz * cz;
-        let slip = mag2 > limit * limit;
-        // A sliding contact's force and history are made after the loop, for the
-        // slides only (`slide`: a square root and four divisions, which would cost
-        // every entry in vector code).
-        b.f[0][k] = f_n * nx + cx;
-        b.f[1][k] = f_n * ny + cy;
-        b.f[2][k] = f_n * nz + cz;
-        b.xi[0][k] = xx;
-        b.xi[1][k] = xy;
-        b.xi[2][k] = xz;
-        (b.fnn[0][k], b.fnn[1][k], b.fnn[2][k]) = (f_n * nx, f_n * ny, f_n * nz);
-        (b.capped[0][k], b.capped[1][k], b.capped[2][k]) = (cx, cy, cz);
-        (b.damper[0][k], b.damper[1][k], b.damper[2][k]) = (-eta_s * tx, -eta_s * ty, -eta_s * tz);
-        (b.mag2[k], b.cap[k]) = (mag2, cap);
-        b.sliding[k] = slip as u64;
+        let cf = law.force_with(params.at(b, k), &mut state, nrm, delta, v_rel, dt, false);
+        b.f[0][k] = cf.force.x;
+        b.f[1][k] = cf.force.y;
+        b.f[2][k] = cf.force.z;
+        b.xi[0][k] = state.xi.x;
+        b.xi[1][k] = state.xi.y;
+        b.xi[2][k] = state.xi.z;
+        b.sliding[k] = state.sliding as u64;
         b.delta[k] = delta;
     }
 }
@@ -482,8 +383,7 @@ fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
 mod tests {
     use glam::DVec3;
 
-    use super::super::kinematics::tests::{bits, pile_of};
-    use crate::contact::{ContactLaw, RollingModel, TangentialModel};
+    use super::super::kinematics::tests::{bits, carving_law, pile_of, slump_side_by_side};
     use crate::{SleepConfig, VectorUnits, World};
 
     /// The batches give the same run, bit for bit, as the entry-by-entry pass, under the
@@ -495,9 +395,7 @@ mod tests {
     /// pass and in the one for this processor's vector units.
     #[test]
     fn batches_run_as_the_entry_by_entry_pass() {
-        let law = ContactLaw::default()
-            .with_tangential(TangentialModel::HistoryTotalCap)
-            .with_rolling(RollingModel::PaperThreshold);
+        let law = carving_law();
         let sleep = SleepConfig {
             enabled: false,
             ..SleepConfig::default()
@@ -523,33 +421,16 @@ mod tests {
             batched.set_vector_units(units);
             scalar.work.scalar_pairs = true;
             assert!(batched.model.params.iter().all(|cp| law.never_torques(cp)));
-            let (mut broke, mut most, mut slid) = (0, 0, 0);
-            for _ in 0..1500 {
-                let builds = |w: &World| (w.work.list.builds, w.work.list.partial_builds);
-                let (before, b0) = (batched.work.list.touching.clone(), builds(&batched));
-                let st = batched.step().unwrap();
-                let sc = scalar.step().unwrap();
-                assert_eq!(st.pair_contacts, sc.pair_contacts);
-                assert_eq!(
-                    st.max_overlap_ratio.to_bits(),
-                    sc.max_overlap_ratio.to_bits()
-                );
-                most = most.max(st.pair_contacts);
-                let sliding = batched.work.list.history.iter().filter(|h| h.sliding);
-                slid = slid.max(sliding.count());
-                if builds(&batched) == b0 {
-                    let after = &batched.work.list.touching;
-                    broke += before
-                        .iter()
-                        .zip(after)
-                        .filter(|(b, a)| **b && !**a)
-                        .count();
-                }
-            }
+            let seen = slump_side_by_side(&mut batched, &mut scalar, 1500);
             let what = format!("two materials {mixed}, spinning {spinning}, {units:?}");
+            let broke = seen.broke;
             assert!(broke > 20, "{what}: entries that stopped touching: {broke}");
-            assert!(most > 50, "{what}: most pairs touching: {most}");
-            assert!(slid > 5, "{what}: most contacts sliding at once: {slid}");
+            assert!(seen.most > 50, "{what}: most pairs touching: {}", seen.most);
+            assert!(
+                seen.slid > 5,
+                "{what}: most contacts sliding at once: {}",
+                seen.slid
+            );
             assert_eq!(bits(&batched), bits(&scalar), "{what}");
             let xi_bits = |w: &World| -> Vec<u64> {
                 let h = &w.work.list.history;

@@ -170,6 +170,7 @@ impl World {
             dt,
             pair_flag,
             flag_chunks: &self.work.body_chunks,
+            any_flags: self.work.body_chunks.iter().any(|&f| f),
         };
         parts
             .into_par_iter()
@@ -197,7 +198,6 @@ impl World {
                         history: hs,
                         touching: tch,
                         force: out_f,
-                        torqued: out_q,
                     };
                     return pairs_in_batches(lw, &batch_inputs, chunk);
                 }
