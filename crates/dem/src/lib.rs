@@ -130,7 +130,7 @@ pub use solver_state::{
     BodyHistory, BodyState, DemState, History, PairHistory, ParticleState, SleepFlags, WallHistory,
     WallState,
 };
-pub use stage::{StepStats, VectorUnits};
+pub use stage::{StepStats, VectorCopy, VectorUnits};
 pub use state::WorldState;
 pub use state_file::{StateFileError, STATE_VERSION};
 pub use timestep::StepLimit;

@@ -266,9 +266,8 @@ pub struct World {
     /// Which vector instructions the passes use (`World::set_vector_units`; bookkeeping
     /// like the pool: the results do not depend on it).
     pub(crate) vector_units: crate::stage::VectorUnits,
-    /// Whether the AVX2 copies of the passes run: `vector_units` resolved on this
-    /// processor.
-    pub(crate) avx2: bool,
+    /// Which copy of the passes runs: `vector_units` resolved on this processor.
+    pub(crate) copy: crate::stage::VectorCopy,
 }
 
 impl World {
@@ -547,7 +546,7 @@ impl World {
             checkpoint: None,
             pool: None,
             vector_units: crate::stage::VectorUnits::process_default(),
-            avx2: crate::stage::VectorUnits::process_default().avx2(),
+            copy: crate::stage::VectorUnits::process_default().copy(),
         };
         world.rebuild_list();
         Ok(world)
@@ -796,18 +795,18 @@ impl World {
 
     /// Which vector instructions the hot passes of a step run with (default
     /// [`VectorUnits::process_default`](crate::VectorUnits::process_default), itself
-    /// [`VectorUnits::Detect`](crate::VectorUnits) unless set: AVX2 where the processor
-    /// has it).
+    /// [`VectorUnits::Detect`](crate::VectorUnits) unless set: the widest the processor
+    /// has, AVX-512 or AVX2).
     /// Results do not depend on it, bit for bit; only the speed does.
     pub fn set_vector_units(&mut self, units: crate::stage::VectorUnits) {
         self.vector_units = units;
-        self.avx2 = units.avx2();
+        self.copy = units.copy();
     }
 
-    /// The vector instructions asked for ([`World::set_vector_units`]) and whether the
-    /// AVX2 copies of the passes are in use on this processor.
-    pub fn vector_units(&self) -> (crate::stage::VectorUnits, bool) {
-        (self.vector_units, self.avx2)
+    /// The vector instructions asked for ([`World::set_vector_units`]) and the copy of
+    /// the passes in use on this processor.
+    pub fn vector_units(&self) -> (crate::stage::VectorUnits, crate::stage::VectorCopy) {
+        (self.vector_units, self.copy)
     }
 
     /// Runs `f` on this world's pool, if it has one.
@@ -877,7 +876,7 @@ impl Clone for World {
             checkpoint: self.checkpoint.clone(),
             pool: self.pool.clone(),
             vector_units: self.vector_units,
-            avx2: self.avx2,
+            copy: self.copy,
         }
     }
 }

@@ -120,19 +120,21 @@ fn exported_state_continues_bit_for_bit() {
     assert!(c.import_state(&saved).is_err());
 }
 
-/// The AVX2 copies of the pair and particle passes (used where the processor has AVX2)
-/// compute the same bits as the baseline copies, under each of the three compiled laws
-/// (the default, the total cap, and a law read at run time: free rotation, so torques
-/// are exerted), with sleeping on and off.
+/// The AVX2 and AVX-512 copies of the pair and particle passes (used where the
+/// processor has them) compute the same bits as the baseline copies, under each of the
+/// three compiled laws (the default, the total cap, and a law read at run time: free
+/// rotation, so torques are exerted), with sleeping on and off.
 #[test]
 fn vector_units_do_not_change_the_result() {
-    use carve_dem::{ContactLaw, RollingModel, SleepConfig, TangentialModel, VectorUnits};
+    use carve_dem::{
+        ContactLaw, RollingModel, SleepConfig, TangentialModel, VectorCopy, VectorUnits,
+    };
     let laws = [
         ContactLaw::default(),
         ContactLaw::default().with_tangential(TangentialModel::HistoryTotalCap),
         ContactLaw::default().with_rolling(RollingModel::None),
     ];
-    let mut compared_wide = false;
+    let mut compared = Vec::new();
     let mut omegas = Vec::new();
     for (k, law) in laws.into_iter().enumerate() {
         let sleep = SleepConfig::default().with_enabled(k == 0);
@@ -146,22 +148,41 @@ fn vector_units_do_not_change_the_result() {
             assert!(contacts > 5_000, "the pour must collide: {contacts}");
             (w.export_state(), w.vector_units().1)
         };
-        let (base, base_wide) = run(VectorUnits::Baseline);
-        let (detect, wide) = run(VectorUnits::Detect);
-        assert!(!base_wide, "Baseline must not use the AVX2 copies");
-        compared_wide |= wide;
-        same(k, "position", &base.position, &detect.position);
-        same(k, "velocity", &base.velocity, &detect.velocity);
-        same(
-            k,
-            "angular velocity",
-            &base.angular_velocity,
-            &detect.angular_velocity,
+        let (base, base_copy) = run(VectorUnits::Baseline);
+        assert_eq!(
+            base_copy,
+            VectorCopy::Baseline,
+            "Baseline must use the baseline copies"
         );
-        same(k, "pair history", &base.pair_history, &detect.pair_history);
-        same(k, "wall history", &base.wall_history, &detect.wall_history);
-        same(k, "sleep", &base.asleep, &detect.asleep);
-        omegas.push(detect.angular_velocity);
+        for units in [VectorUnits::Avx2, VectorUnits::Detect] {
+            let (wide, copy) = run(units);
+            compared.push(copy);
+            let what = format!("law {k}, {units:?} ({})", copy.name());
+            same(&what, "position", &base.position, &wide.position);
+            same(&what, "velocity", &base.velocity, &wide.velocity);
+            same(
+                &what,
+                "angular velocity",
+                &base.angular_velocity,
+                &wide.angular_velocity,
+            );
+            same(
+                &what,
+                "pair history",
+                &base.pair_history,
+                &wide.pair_history,
+            );
+            same(
+                &what,
+                "wall history",
+                &base.wall_history,
+                &wide.wall_history,
+            );
+            same(&what, "sleep", &base.asleep, &wide.asleep);
+            if units == VectorUnits::Detect {
+                omegas.push(wide.angular_velocity);
+            }
+        }
     }
     // Free rotation exerts torques (the torque path was compared too); the paper's law
     // does not.
@@ -170,23 +191,41 @@ fn vector_units_do_not_change_the_result() {
         "free rotation must turn the particles"
     );
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        assert!(
-            compared_wide,
-            "AVX2 is present, so Detect must have used it"
-        );
+    {
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        let avx512 = avx2
+            && std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("avx512vl");
+        if avx2 {
+            assert!(
+                compared.contains(&VectorCopy::Avx2),
+                "AVX2 is present, so VectorUnits::Avx2 must have used it"
+            );
+        }
+        if avx512 {
+            assert!(
+                compared.contains(&VectorCopy::Avx512),
+                "AVX-512 is present, so Detect must have used it"
+            );
+        }
     }
-    if !compared_wide {
-        eprintln!("no AVX2 on this processor: both runs used the baseline copies");
+    for copy in [VectorCopy::Avx2, VectorCopy::Avx512] {
+        if !compared.contains(&copy) {
+            eprintln!(
+                "no {} on this processor: its copy was not compared",
+                copy.name()
+            );
+        }
     }
 }
 
 /// Fails, naming the first differing entry, unless `a` and `b` are equal.
-fn same<T: PartialEq + std::fmt::Debug>(law: usize, what: &str, a: &[T], b: &[T]) {
-    assert_eq!(a.len(), b.len(), "law {law}: {what}: lengths differ");
+fn same<T: PartialEq + std::fmt::Debug>(run: &str, what: &str, a: &[T], b: &[T]) {
+    assert_eq!(a.len(), b.len(), "{run}: {what}: lengths differ");
     if let Some(i) = (0..a.len()).find(|&i| a[i] != b[i]) {
         panic!(
-            "law {law}: {what} differs between the baseline and the detected units, first at {i}: {:?} against {:?}",
+            "{run}: {what} differs from the baseline copies' run, first at {i}: {:?} against {:?}",
             a[i], b[i]
         );
     }

@@ -71,9 +71,10 @@ pub struct BenchArgs {
     /// under the data root).
     #[arg(long, value_name = "FILE.ron")]
     pub scenario: Option<PathBuf>,
-    /// Vector instructions of the solver's hot passes: `detect` (AVX2 where the processor
-    /// has it) or `baseline` (the target's baseline only). Results are the same bits; the
-    /// records say which ran (`avx2`).
+    /// Vector instructions of the solver's hot passes: `detect` (the widest the processor
+    /// has: AVX-512, else AVX2), `avx2` (AVX2 at most) or `baseline` (the target's
+    /// baseline only). Results are the same bits; the records say which copy ran
+    /// (`vector_copy`, and `avx2`: AVX2 or wider).
     #[arg(long, value_enum, default_value = "detect")]
     pub vector_units: Units,
 }
@@ -81,8 +82,10 @@ pub struct BenchArgs {
 /// The `--vector-units` choices (`carve_dem::VectorUnits`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Units {
-    /// AVX2 where the processor has it.
+    /// The widest the processor has: AVX-512 (F, DQ, VL), else AVX2.
     Detect,
+    /// AVX2 at most, even where AVX-512 is present.
+    Avx2,
     /// The target's baseline instructions only.
     Baseline,
 }
@@ -91,6 +94,7 @@ impl Units {
     fn solver(self) -> carve_dem::VectorUnits {
         match self {
             Units::Detect => carve_dem::VectorUnits::Detect,
+            Units::Avx2 => carve_dem::VectorUnits::Avx2,
             Units::Baseline => carve_dem::VectorUnits::Baseline,
         }
     }
@@ -119,8 +123,11 @@ pub struct Record {
     pub contacts_last_step: usize,
     /// Largest particle speed at the end, m/s.
     pub max_speed_m_s: f64,
-    /// Whether the AVX2 copies of the solver's passes ran (`--vector-units`).
+    /// Whether a copy of the solver's passes compiled with AVX2 or wider ran
+    /// (`--vector-units`).
     pub avx2: bool,
+    /// Which copy ran: `baseline`, `avx2` or `avx512`.
+    pub vector_copy: &'static str,
     /// The bits of the final motion ([`World::motion_checksum`], hexadecimal): equal
     /// between builds, thread counts and vector units that compute the same results.
     pub checksum: String,
@@ -164,7 +171,8 @@ pub fn time(case: &str, world: &World, steps: u64, threads: usize) -> Result<Rec
             list_builds: w.list_builds() - builds0,
             contacts_last_step: last.pair_contacts + last.wall_contacts + last.body_contacts,
             max_speed_m_s: last.max_speed,
-            avx2: w.vector_units().1,
+            avx2: w.vector_units().1 != carve_dem::VectorCopy::Baseline,
+            vector_copy: w.vector_units().1.name(),
             checksum: format!("{:016x}", w.motion_checksum()),
         })
     })
@@ -195,8 +203,11 @@ pub struct RunRecord {
     pub x_at_end_m: f64,
     /// Board origin's y at the end, m.
     pub y_at_end_m: f64,
-    /// Whether the AVX2 copies of the solver's passes ran (`--vector-units`).
+    /// Whether a copy of the solver's passes compiled with AVX2 or wider ran
+    /// (`--vector-units`).
     pub avx2: bool,
+    /// Which copy ran: `baseline`, `avx2` or `avx512`.
+    pub vector_copy: &'static str,
 }
 
 /// The fraction awake in the DEM bed's progress note, "A of N particles awake".
@@ -280,6 +291,7 @@ pub fn paper_run(
             x_at_end_m: last.x,
             y_at_end_m: last.y,
             avx2: carve_dem::VectorUnits::process_default().avx2(),
+            vector_copy: carve_dem::VectorUnits::process_default().copy().name(),
         })
     })
 }

@@ -5,8 +5,9 @@
 #   docs/bench/peers/carving_vs_lammps.sh [ROUNDS] > results.jsonl
 #
 # Each round runs, in turn: carve's `carving-bed` case on 1 and 2 threads with the
-# baseline copies of the step, the same with the copies for this processor's vector units
-# (`--vector-units detect`), then LAMMPS `gran/hooke/history` (`in.carving.lmp`) on 1 and
+# baseline copies of the step, the same with the AVX2 copies (`--vector-units avx2`) and
+# with the widest this processor has (`--vector-units detect`: AVX-512 where present),
+# then LAMMPS `gran/hooke/history` (`in.carving.lmp`) on 1 and
 # 2 ranks, all on the same settled bed (exported by carve on the first round). Interleaving
 # puts any change of load on every code alike. One JSON object per timed run on stdout
 # (LAMMPS: its `Loop time`); the best of each (code, threads) and the speed ratios on
@@ -40,7 +41,7 @@ lammps() {
     rm -f "$log"
 }
 for _ in $(seq "$rounds"); do
-    for units in baseline detect; do
+    for units in baseline avx2 detect; do
         "$xtask" bench --case carving-bed --threads 1,2 --steps "$steps" --vector-units "$units" \
             2>/dev/null | sed "s/^{/{\"code\":\"carve-$units\",/"
     done
@@ -59,7 +60,7 @@ for (code, t), w in sorted(best.items()):
     print(f"{code:16s} {t} thread(s): best {w:.2f} s")
 for t in (1, 2):
     lmp = best.get(("lammps", t))
-    for code in ("carve-baseline", "carve-detect"):
+    for code in ("carve-baseline", "carve-avx2", "carve-detect"):
         c = best.get((code, t))
         if lmp and c:
             print(f"{code} / LAMMPS speed at {t}: {lmp / c:.2f}x")

@@ -80,8 +80,21 @@ impl ContactLaw {
         self.force_with(p, state, n, delta, v_rel, dt, false)
     }
 
-    /// [`ContactLaw::force`], told by the caller when n·ξ is known to be exactly zero
-    /// (`in_plane`: a plane wall along an axis, whose ξ never leaves the plane).
+    /// The first part of [`ContactLaw::force`]: the history ξ turned into the tangent
+    /// plane of the normal `n`, keeping its length (nothing for a law without tangential
+    /// force). For a caller that makes it in a loop of its own and then calls
+    /// [`ContactLaw::force_with`] with `in_plane`.
+    #[inline(always)]
+    pub(crate) fn keep_in_plane(&self, state: &mut TangentialState, n: DVec3) {
+        if self.tangential != TangentialModel::None {
+            TangentialModel::keep_in_plane(state, n);
+        }
+    }
+
+    /// [`ContactLaw::force`], told by the caller when ξ needs no turning into the tangent
+    /// plane (`in_plane`): n·ξ is known to be exactly zero (a plane wall along an axis,
+    /// whose ξ never leaves the plane), or the caller has just made
+    /// [`ContactLaw::keep_in_plane`].
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn force_with(

@@ -92,8 +92,35 @@ impl TangentialModel {
         self.force_with(state, p, n, v_t, f_n, dt, false)
     }
 
-    /// [`TangentialModel::force`], told by the caller when n·ξ is known to be exactly
-    /// zero (`in_plane`), so that keeping ξ in the tangent plane would change nothing.
+    /// Turns the history ξ into the current tangent plane (normal `n`), keeping its
+    /// length: the first part of [`TangentialModel::force`], for a caller that makes it
+    /// in a loop of its own (the batched pair pass, whose loops are shorter chains of
+    /// dependent operations that way) and then calls [`TangentialModel::force_with`]
+    /// with `in_plane`. When the normal has barely turned (|n·ξ| < 1e-8 |ξ|) the length
+    /// changes by less than 1e-16 relative, below round-off, and the square root is
+    /// skipped.
+    #[inline(always)]
+    pub(crate) fn keep_in_plane(state: &mut TangentialState, n: DVec3) {
+        let old_len2 = state.xi.length_squared();
+        if old_len2 > 0.0 {
+            let dn = n.dot(state.xi);
+            let projected = state.xi - n * dn;
+            if dn * dn > 1e-16 * old_len2 {
+                let new_len2 = projected.length_squared();
+                state.xi = if new_len2 > 0.0 {
+                    projected * (old_len2 / new_len2).sqrt()
+                } else {
+                    DVec3::ZERO
+                };
+            } else {
+                state.xi = projected;
+            }
+        }
+    }
+
+    /// [`TangentialModel::force`], told by the caller when ξ needs no turning into the
+    /// tangent plane (`in_plane`): n·ξ is known to be exactly zero, or the caller has
+    /// just made [`TangentialModel::keep_in_plane`] itself.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn force_with(
@@ -109,27 +136,9 @@ impl TangentialModel {
         if self == TangentialModel::None {
             return DVec3::ZERO;
         }
-        // Keep ξ in the current tangent plane, with its length, as the contact turns. When
-        // the normal has barely turned (|n·ξ| < 1e-8 |ξ|) the length changes by less than
-        // 1e-16 relative, below round-off, and the square root is skipped.
-        let old_len2 = if in_plane {
-            0.0
-        } else {
-            state.xi.length_squared()
-        };
-        if old_len2 > 0.0 {
-            let dn = n.dot(state.xi);
-            let projected = state.xi - n * dn;
-            if dn * dn > 1e-16 * old_len2 {
-                let new_len2 = projected.length_squared();
-                state.xi = if new_len2 > 0.0 {
-                    projected * (old_len2 / new_len2).sqrt()
-                } else {
-                    DVec3::ZERO
-                };
-            } else {
-                state.xi = projected;
-            }
+        // Keep ξ in the current tangent plane, with its length, as the contact turns.
+        if !in_plane {
+            Self::keep_in_plane(state, n);
         }
         state.xi += v_t * dt;
         let cap_normal = f_n.max(0.0);

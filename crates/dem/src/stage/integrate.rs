@@ -10,8 +10,7 @@ use glam::DVec3;
 
 use super::pairs::{PairOut, PairStats};
 use super::{
-    baseline_and_avx2, torque_free, AnyLaw, ChunkStats, DefaultLaw, LawOf, LawSel, TotalCapLaw,
-    CHUNK,
+    torque_free, vector_copies, AnyLaw, ChunkStats, DefaultLaw, LawOf, LawSel, TotalCapLaw, CHUNK,
 };
 use crate::contact::TangentialState;
 use crate::particles::Mobility;
@@ -28,8 +27,8 @@ impl World {
         }
     }
 
-    baseline_and_avx2! {
-    fn pass_particles_on / pass_particles_base / pass_particles_avx2 <L: LawOf>(
+    vector_copies! {
+    fn pass_particles_on / pass_particles_base / pass_particles_avx2 / pass_particles_avx512 <L: LawOf>(
         &mut self,
         lw: L,
         pairs: Vec<PairStats>,

@@ -38,28 +38,32 @@ use crate::contact::{
 use crate::error::DemError;
 use crate::world::World;
 
-/// Two copies of a pass: `$base`, compiled for the target's baseline, and on x86-64
-/// `$wide`, compiled with AVX2 enabled (`#[target_feature]`; the closures inside inherit
-/// it, so the per-chunk work handed to rayon is compiled wide too). The body is the same
-/// tokens twice: Rust never fuses a multiply and an add unless told to, so both copies
-/// compute the same bits; only the width of the registers the compiler may use differs.
-/// `$wide` may be called only where AVX2 was detected ([`World::set_vector_units`]);
-/// `$on`, also generated, calls the copy the world's `avx2` flag chooses, so the one
-/// `unsafe` call of every pass is here.
-macro_rules! baseline_and_avx2 {
+/// Three copies of a pass: `$base`, compiled for the target's baseline, and on x86-64
+/// `$wide`, compiled with AVX2 enabled, and `$widest`, with AVX-512 (F, DQ, VL) enabled
+/// (`#[target_feature]`; the closures inside inherit it, so the per-chunk work handed to
+/// rayon is compiled wide too). The body is the same tokens each time: Rust never fuses
+/// a multiply and an add unless told to, so every copy computes the same bits; only the
+/// width of the registers the compiler may use differs. `$wide` and `$widest` may be
+/// called only where their instructions were detected ([`World::set_vector_units`]);
+/// `$on`, also generated, calls the copy the world's `copy` chooses, so the one `unsafe`
+/// call of every pass is here.
+macro_rules! vector_copies {
     (
         $(#[$m:meta])*
-        fn $on:ident / $base:ident / $wide:ident <$L:ident: LawOf>
+        fn $on:ident / $base:ident / $wide:ident / $widest:ident <$L:ident: LawOf>
             (&mut $me:ident $(, $arg:ident: $ty:ty)* $(,)?) -> $ret:ty $body:block
     ) => {
         /// The pass in the copy for this processor's vector units.
         fn $on<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             #[allow(unsafe_code)]
-            if $me.avx2 {
-                // SAFETY: `avx2` is set only where the processor was found to have
-                // AVX2 (`VectorUnits::avx2`).
-                return unsafe { $me.$wide($($arg),*) };
+            match $me.copy {
+                // SAFETY: `copy` is `Avx512` only where the processor was found to have
+                // AVX-512 F, DQ and VL, and `Avx2` only where it has AVX2
+                // (`VectorUnits::copy`).
+                $crate::stage::VectorCopy::Avx512 => return unsafe { $me.$widest($($arg),*) },
+                $crate::stage::VectorCopy::Avx2 => return unsafe { $me.$wide($($arg),*) },
+                $crate::stage::VectorCopy::Baseline => {}
             }
             $me.$base($($arg),*)
         }
@@ -67,45 +71,77 @@ macro_rules! baseline_and_avx2 {
         $(#[$m])*
         fn $base<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
 
-        // `unsafe fn` rather than a safe `#[target_feature]` function (Rust 1.86), for
-        // the workspace's minimum Rust version.
+        // Safe functions with `#[target_feature]` (Rust 1.86): only calling them from
+        // code compiled without the features is unsafe, in `$on` above.
         $(#[$m])*
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
-        #[allow(unsafe_code)]
-        unsafe fn $wide<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
+        fn $wide<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
+
+        // AVX-512's features are stable from Rust 1.89, the workspace's minimum.
+        $(#[$m])*
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,avx512f,avx512dq,avx512vl")]
+        fn $widest<$L: LawOf>(&mut $me $(, $arg: $ty)*) -> $ret $body
     };
 }
-pub(crate) use baseline_and_avx2;
+pub(crate) use vector_copies;
 
-/// Which vector instructions the hot passes of a step (pair contacts, integration) run
-/// with. Results are the same bits either way (`docs/dem-integration.md`, "Vector
-/// instructions"); only the speed differs.
+/// Which vector instructions the hot passes of a step (pair contacts, integration) may
+/// run with. Results are the same bits whichever runs (`docs/dem-integration.md`,
+/// "Vector instructions"); only the speed differs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum VectorUnits {
-    /// AVX2 where the processor has it (x86-64, detected at run time), the target's
-    /// baseline otherwise. The default.
+    /// The widest the processor has (x86-64, detected at run time): AVX-512 (F, DQ and
+    /// VL), else AVX2, else the target's baseline. The default.
     #[default]
     Detect,
+    /// At most AVX2, even where AVX-512 is present: to compare the two, or on a
+    /// processor that slows its clock for 512-bit work.
+    Avx2,
     /// The target's baseline instructions only (SSE2 on x86-64), e.g. to check that
-    /// both give the same results.
+    /// every copy gives the same results.
     Baseline,
 }
 
+/// The copy of the hot passes that runs: [`VectorUnits`] resolved on this processor
+/// ([`World::vector_units`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VectorCopy {
+    /// Compiled for the target's baseline.
+    Baseline,
+    /// Compiled with AVX2 (four f64 to a register).
+    Avx2,
+    /// Compiled with AVX-512 F, DQ and VL (eight f64 to a register).
+    Avx512,
+}
+
+impl VectorCopy {
+    /// Its name in records and reports: `baseline`, `avx2` or `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            VectorCopy::Baseline => "baseline",
+            VectorCopy::Avx2 => "avx2",
+            VectorCopy::Avx512 => "avx512",
+        }
+    }
+}
+
 /// The process's default for new worlds ([`VectorUnits::set_process_default`]):
-/// 0 detect, 1 baseline.
+/// 0 detect, 1 baseline, 2 AVX2 at most.
 static PROCESS_DEFAULT: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
 
 impl VectorUnits {
     /// Sets what every world built from now on in this process starts with (default
     /// [`VectorUnits::Detect`]); one world's own choice is [`World::set_vector_units`].
-    /// For a program (a benchmark) that compares the two without reaching into every
+    /// For a program (a benchmark) that compares them without reaching into every
     /// world it builds.
     pub fn set_process_default(units: VectorUnits) {
         let code = match units {
             VectorUnits::Detect => 0,
             VectorUnits::Baseline => 1,
+            VectorUnits::Avx2 => 2,
         };
         PROCESS_DEFAULT.store(code, std::sync::atomic::Ordering::Relaxed);
     }
@@ -114,28 +150,43 @@ impl VectorUnits {
     pub fn process_default() -> VectorUnits {
         match PROCESS_DEFAULT.load(std::sync::atomic::Ordering::Relaxed) {
             1 => VectorUnits::Baseline,
+            2 => VectorUnits::Avx2,
             _ => VectorUnits::Detect,
         }
     }
 
-    /// Whether the AVX2 copies of the passes are used on this processor under this
-    /// choice.
-    pub fn avx2(self) -> bool {
+    /// The copy of the passes used on this processor under this choice.
+    pub fn copy(self) -> VectorCopy {
+        let (avx2, avx512) = detect();
         match self {
-            VectorUnits::Baseline => false,
-            VectorUnits::Detect => detect_avx2(),
+            VectorUnits::Baseline => VectorCopy::Baseline,
+            VectorUnits::Avx2 | VectorUnits::Detect if !avx2 => VectorCopy::Baseline,
+            VectorUnits::Detect if avx512 => VectorCopy::Avx512,
+            VectorUnits::Avx2 | VectorUnits::Detect => VectorCopy::Avx2,
         }
+    }
+
+    /// Whether a copy compiled with AVX2 (or wider) is used on this processor under
+    /// this choice.
+    pub fn avx2(self) -> bool {
+        self.copy() != VectorCopy::Baseline
     }
 }
 
+/// Whether this processor has AVX2, and AVX-512 F, DQ and VL (with AVX2).
 #[cfg(target_arch = "x86_64")]
-fn detect_avx2() -> bool {
-    std::arch::is_x86_feature_detected!("avx2")
+fn detect() -> (bool, bool) {
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
+    let avx512 = avx2
+        && std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512dq")
+        && std::arch::is_x86_feature_detected!("avx512vl");
+    (avx2, avx512)
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn detect_avx2() -> bool {
-    false
+fn detect() -> (bool, bool) {
+    (false, false)
 }
 
 /// Particles per work unit in the particle pass; fixed so that reductions do not depend

@@ -14,11 +14,13 @@
 //!    the same way and reset after the loop;
 //! 2. *read*: for the touching entries, what the law needs (velocity difference, radii,
 //!    history) into the batch, an array per quantity;
-//! 3. *law*: the contact law itself (`ContactLaw::force_with`, the one every contact
-//!    uses) on each touching entry, read from and written to the batch's arrays. The
-//!    compiler turns the law's branches into choices between values and the loop into
-//!    vector code (four entries to a register in the AVX2 copy of the pass), so no branch
-//!    depends on which contacts slide or which histories turn;
+//! 3. *law*: the contact law itself (`ContactLaw::keep_in_plane` and
+//!    `ContactLaw::force_with`, the ones every contact uses) on each touching entry,
+//!    read from and written to the batch's arrays, in three loops (geometry, ξ turned,
+//!    the rest). The compiler turns the law's branches into choices between values and
+//!    the loops into vector code (four entries to a register in the AVX2 copy of the
+//!    pass, eight in the AVX-512 copy), so no branch depends on which contacts slide or
+//!    which histories turn;
 //! 4. *write*: history and force back to the list's entries, and the statistics.
 //!
 //! Each entry takes the entry-by-entry pass's operations (`pass_pairs` in
@@ -91,7 +93,8 @@ struct Batch {
     rsum: [f64; BATCH],
     ro: [f64; BATCH],
     rj: [f64; BATCH],
-    /// Owner minus partner velocity (m/s).
+    /// Owner minus partner velocity (m/s), then (in the law's loops) the relative
+    /// velocity of the contact points.
     vx: [f64; BATCH],
     vy: [f64; BATCH],
     vz: [f64; BATCH],
@@ -108,6 +111,8 @@ struct Batch {
     /// Pair parameters per entry, filled only when the batch holds more than one pair
     /// of materials.
     p: [ContactParams; BATCH],
+    /// The unit contact normal, from partner to owner.
+    n: [[f64; BATCH]; 3],
     /// Outputs: force on the owner (N), overlap (m).
     f: [[f64; BATCH]; 3],
     delta: [f64; BATCH],
@@ -167,6 +172,7 @@ pub(super) fn pairs_in_batches<L: LawOf>(
         sliding: [0; BATCH],
         p: [ContactParams::default(); BATCH],
         f: [[1.0; BATCH]; 3],
+        n: [[1.0; BATCH]; 3],
         delta: [1.0; BATCH],
     };
     batches(lw, inp, &mut ch, &mut b)
@@ -330,9 +336,15 @@ fn read<'a>(
     None
 }
 
-/// Loop 3: the law (`ContactLaw::force_with`, `in_plane` false) for the batch's first
-/// `n` entries. `TURN`: some pair of the batch turns, so the spin term is made from the
-/// angular velocities where the pair is not still.
+/// Loop 3: the law for the batch's first `n` entries, in three loops over them: the
+/// geometry (normal, overlap, relative velocity), ξ turned into the tangent plane
+/// (`ContactLaw::keep_in_plane`), and the rest of the law (`ContactLaw::force_with`
+/// with `in_plane`). The same operations as one loop, in the same order for each entry,
+/// but each loop's chain of dependent operations (a square root and divisions each) is
+/// a third as long, so the processor overlaps more entries: the law's time per step
+/// fell by a tenth with four-wide vectors and by a fifth with eight-wide
+/// (`docs/bench/README.md`). `TURN`: some pair of the batch turns, so the spin term is
+/// made from the angular velocities where the pair is not still.
 #[inline(always)]
 fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
     lw: L,
@@ -342,10 +354,11 @@ fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
     params: &P,
 ) {
     let law = lw.law();
-    // Rounded up to whole vectors: the entries past `n` hold what earlier batches (or
-    // the ones at the start) left, numbers on which the law does no harm, and nothing
-    // reads their results; so no entry is left to a scalar loop after the vector one.
-    let n = ((n + 3) & !3).min(BATCH);
+    // Rounded up to whole vectors of eight (AVX-512; two of the AVX2 copy's): the
+    // entries past `n` hold what earlier batches (or the ones at the start) left,
+    // numbers on which the law does no harm, and nothing reads their results; so no
+    // entry is left to a scalar loop after the vector one.
+    let n = ((n + 7) & !7).min(BATCH);
     for k in 0..n {
         // The entry-by-entry pass's geometry, in its operations.
         let d = DVec3::new(b.dx[k], b.dy[k], b.dz[k]);
@@ -363,11 +376,36 @@ fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
             DVec3::ZERO.cross(nrm)
         };
         let v_rel = DVec3::new(b.vx[k], b.vy[k], b.vz[k]) - spin;
+        // The velocity difference is replaced by the relative velocity.
+        (b.vx[k], b.vy[k], b.vz[k]) = (v_rel.x, v_rel.y, v_rel.z);
+        (b.n[0][k], b.n[1][k], b.n[2][k]) = (nrm.x, nrm.y, nrm.z);
+        b.delta[k] = delta;
+    }
+    for k in 0..n {
+        let nrm = DVec3::new(b.n[0][k], b.n[1][k], b.n[2][k]);
+        let mut state = TangentialState {
+            xi: DVec3::new(b.xi[0][k], b.xi[1][k], b.xi[2][k]),
+            sliding: false,
+        };
+        law.keep_in_plane(&mut state, nrm);
+        (b.xi[0][k], b.xi[1][k], b.xi[2][k]) = (state.xi.x, state.xi.y, state.xi.z);
+    }
+    for k in 0..n {
+        let nrm = DVec3::new(b.n[0][k], b.n[1][k], b.n[2][k]);
+        let v_rel = DVec3::new(b.vx[k], b.vy[k], b.vz[k]);
         let mut state = TangentialState {
             xi: DVec3::new(b.xi[0][k], b.xi[1][k], b.xi[2][k]),
             sliding: b.sliding[k] != 0,
         };
-        let cf = law.force_with(params.at(b, k), &mut state, nrm, delta, v_rel, dt, false);
+        let cf = law.force_with(
+            params.at(b, k),
+            &mut state,
+            nrm,
+            b.delta[k],
+            v_rel,
+            dt,
+            true,
+        );
         b.f[0][k] = cf.force.x;
         b.f[1][k] = cf.force.y;
         b.f[2][k] = cf.force.z;
@@ -375,7 +413,6 @@ fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
         b.xi[1][k] = state.xi.y;
         b.xi[2][k] = state.xi.z;
         b.sliding[k] = state.sliding as u64;
-        b.delta[k] = delta;
     }
 }
 
@@ -392,7 +429,7 @@ mod tests {
     /// made, slide and break: with one material and with two (pairs whose parameters
     /// differ within a batch), and with particles that do not turn and with every third
     /// one spinning (the spin term from angular velocities); in the baseline copy of the
-    /// pass and in the one for this processor's vector units.
+    /// pass, the AVX2 copy and the widest this processor has (AVX-512 where present).
     #[test]
     fn batches_run_as_the_entry_by_entry_pass() {
         let law = carving_law();
@@ -401,10 +438,14 @@ mod tests {
             ..SleepConfig::default()
         };
         let cases = [(false, false), (true, false), (false, true), (true, true)];
-        for ((mixed, spinning), units) in cases
-            .into_iter()
-            .flat_map(|c| [(c, VectorUnits::Baseline), (c, VectorUnits::Detect)])
-        {
+        for ((mixed, spinning), units) in cases.into_iter().flat_map(|c| {
+            [
+                VectorUnits::Baseline,
+                VectorUnits::Avx2,
+                VectorUnits::Detect,
+            ]
+            .map(|u| (c, u))
+        }) {
             let build = || {
                 let mut w = pile_of(law, 0.285, sleep, mixed);
                 if spinning {

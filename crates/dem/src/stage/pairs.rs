@@ -10,7 +10,7 @@ use glam::DVec3;
 use super::kinematics::prefetch;
 use super::pair_batch::{pairs_in_batches, BatchChunk, BatchInputs};
 use super::{
-    baseline_and_avx2, torque_free, AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK,
+    torque_free, vector_copies, AnyLaw, DefaultLaw, LawOf, LawSel, TotalCapLaw, Worst, CHUNK,
 };
 use crate::contact::{TangentialModel, TangentialState};
 use crate::particles::Mobility;
@@ -89,8 +89,8 @@ impl World {
         self.work.pair_skip = chunk;
     }
 
-    baseline_and_avx2! {
-    fn pass_pairs_on / pass_pairs_base / pass_pairs_avx2 <L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
+    vector_copies! {
+    fn pass_pairs_on / pass_pairs_base / pass_pairs_avx2 / pass_pairs_avx512 <L: LawOf>(&mut self, lw: L) -> Vec<PairStats> {
         let n = self.particles.len();
         let n_chunks = n.div_ceil(CHUNK);
         let sleep_on = self.model.config.sleep.enabled;
