@@ -62,6 +62,7 @@ impl World {
             keep_kin: self.work.kin.fresh,
             pairs_touch: pairs.iter().any(|ps| ps.pair_contacts > 0),
             masked_gather: !self.work.branchy_gather && torque_free(lw.law(), &self.model.params),
+            forces_clean: self.work.pair_out.clean,
             n,
         };
         p.position
@@ -168,6 +169,9 @@ struct ParticleCtx<'a> {
     /// ([`crate::contact::ContactLaw::never_torques`]), and tests have not asked for the
     /// branching gather (`Workspace::branchy_gather`).
     masked_gather: bool,
+    /// Whether every entry that does not touch holds a force of +0 (`PairOut::clean`):
+    /// the one-pass gather then sums the forces as they are, without the touching flags.
+    forces_clean: bool,
     /// Whether any pair touched at this step: the pair pass then ran, and its results
     /// cover every entry of the current list (stale where the entry does not touch, and
     /// masked there).
@@ -242,8 +246,10 @@ impl ParticleCtx<'_> {
     /// own entries, so it has the same bits, without a short loop of each particle's own
     /// length to leave at every particle. For a chunk whose particles are all awake (the
     /// sums of particles that are not integrated are made for nothing).
+    /// `CLEAN`: every entry that does not touch holds +0 (`PairOut::clean`), so the
+    /// forces are summed as they are, the same bits without reading the touching flags.
     #[inline(always)]
-    fn chunk_sums(&self, first: usize, len: usize, sums: &mut [DVec3; CHUNK]) {
+    fn chunk_sums<const CLEAN: bool>(&self, first: usize, len: usize, sums: &mut [DVec3; CHUNK]) {
         let (list, out) = (self.list, self.pair_out);
         let (q0, q1) = (
             list.rev_offsets[first] as usize,
@@ -255,7 +261,11 @@ impl ParticleCtx<'_> {
                 super::kinematics::prefetch(&out.force[ahead as usize]);
             }
             let k = k as usize;
-            sums[j as usize - first] -= masked(out.force[k], list.touching[k]);
+            sums[j as usize - first] -= if CLEAN {
+                out.force[k]
+            } else {
+                masked(out.force[k], list.touching[k])
+            };
         }
         let (k0, k1) = (
             list.offsets[first] as usize,
@@ -266,7 +276,7 @@ impl ParticleCtx<'_> {
             .zip(&list.touching[k0..k1])
             .zip(&list.entry_owner[k0..k1])
         {
-            sums[o as usize - first] += masked(fk, touching);
+            sums[o as usize - first] += if CLEAN { fk } else { masked(fk, touching) };
         }
     }
 
@@ -332,7 +342,11 @@ impl ParticleCtx<'_> {
         let mut chunk_sums;
         let sums = if self.masked_gather && self.pairs_touch && !with_body && !sleep_cfg.enabled {
             chunk_sums = [DVec3::ZERO; CHUNK];
-            self.chunk_sums(first, len, &mut chunk_sums);
+            if self.forces_clean {
+                self.chunk_sums::<true>(first, len, &mut chunk_sums);
+            } else {
+                self.chunk_sums::<false>(first, len, &mut chunk_sums);
+            }
             Some(&chunk_sums)
         } else {
             None

@@ -178,6 +178,16 @@ pub(super) mod tests {
         sleep: SleepConfig,
         mixed: bool,
     ) -> World {
+        let cfg = WorldConfig {
+            law,
+            sleep,
+            ..WorldConfig::default()
+        };
+        pile_in(cfg, mu, mixed)
+    }
+
+    /// [`pile_of`] under the configuration `cfg` (its law, sleeping, skin …).
+    pub(in crate::stage) fn pile_in(cfg: WorldConfig, mu: f64, mixed: bool) -> World {
         let r = 7e-3;
         let mut m = MaterialTable::new();
         let snow = m.add("snow");
@@ -219,11 +229,6 @@ pub(super) mod tests {
             PlaneWall::new(DVec3::ZERO, DVec3::Y, snow).unwrap(),
             PlaneWall::new(DVec3::new(0.0, l, 0.0), -DVec3::Y, snow).unwrap(),
         ];
-        let cfg = WorldConfig {
-            law,
-            sleep,
-            ..WorldConfig::default()
-        };
         World::new(cfg, m, ps, walls, vec![]).unwrap()
     }
 

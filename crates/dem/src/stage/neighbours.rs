@@ -25,6 +25,8 @@ impl World {
     /// Rebuilds the neighbour list from the particles' positions, and what derives from
     /// it: the chunks' smallest gaps and the walls within reach of each particle.
     pub(crate) fn rebuild_list(&mut self) {
+        // The entries are laid out anew: the pair results no longer match them.
+        self.work.pair_out.clean = false;
         let mobility = &self.particles.mobility;
         self.work
             .list

@@ -286,8 +286,11 @@ fn test(
         resets[r % BATCH] = k;
         r += (was as usize) & !(touch as usize) & 1;
     }
+    // Their force becomes +0, which the one-pass gather sums without a mask
+    // (`PairOut::clean`).
     for &k in &resets[..r] {
         ch.history[k as usize] = TangentialState::default();
+        ch.force[k as usize] = DVec3::ZERO;
     }
     m
 }
@@ -420,7 +423,9 @@ fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
 mod tests {
     use glam::DVec3;
 
-    use super::super::kinematics::tests::{bits, carving_law, pile_of, slump_side_by_side};
+    use super::super::kinematics::tests::{
+        bits, carving_law, pile_in, pile_of, slump_side_by_side,
+    };
     use crate::{SleepConfig, VectorUnits, World};
 
     /// The batches give the same run, bit for bit, as the entry-by-entry pass, under the
@@ -485,5 +490,65 @@ mod tests {
                 "{what}"
             );
         }
+    }
+
+    /// Every entry that does not touch holds a force of +0 whenever the batches say so
+    /// (`PairOut::clean`), which lets the one-pass gather sum without the touching
+    /// flags: checked after every step of a slump whose list, with a skin of a
+    /// thousandth of a radius, is built again and again with its entries laid out anew
+    /// (so that a force left from the last layout would sit at an entry that does not
+    /// touch), and the run is the entry-by-entry pass's, bit for bit.
+    #[test]
+    fn forces_of_entries_not_touching_stay_zero_through_list_builds() {
+        let cfg = crate::WorldConfig {
+            law: carving_law(),
+            sleep: SleepConfig {
+                enabled: false,
+                ..SleepConfig::default()
+            },
+            skin: 7e-6,
+            ..crate::WorldConfig::default()
+        };
+        // Stirred: every particle thrown its own way, so pairs keep forming and parting.
+        let stirred = || {
+            let mut w = pile_in(cfg, 0.285, false);
+            for (i, v) in w.particles_mut().velocity.iter_mut().enumerate() {
+                let a = i as f64;
+                *v = 0.3 * DVec3::new(a.sin(), (2.0 * a).cos(), -0.5);
+            }
+            w
+        };
+        let (mut batched, mut scalar) = (stirred(), stirred());
+        scalar.work.scalar_pairs = true;
+        let (mut clean_steps, mut relaid) = (0, 0);
+        for _ in 0..1500 {
+            let layout = batched.work.list.partner.clone();
+            let (sa, sb) = (batched.step().unwrap(), scalar.step().unwrap());
+            assert_eq!(sa.pair_contacts, sb.pair_contacts);
+            if batched.work.list.partner != layout {
+                relaid += 1;
+            }
+            let out = &batched.work.pair_out;
+            if out.clean {
+                clean_steps += 1;
+                for (k, (f, &t)) in out
+                    .force
+                    .iter()
+                    .zip(&batched.work.list.touching)
+                    .enumerate()
+                {
+                    if !t {
+                        assert_eq!(f.to_array().map(f64::to_bits), [0; 3], "entry {k}");
+                    }
+                }
+            }
+        }
+        assert!(relaid > 20, "list builds with a new layout: {relaid}");
+        assert!(clean_steps > 1400, "steps with clean forces: {clean_steps}");
+        assert!(
+            !scalar.work.pair_out.clean,
+            "the entry-by-entry pass keeps no promise"
+        );
+        assert_eq!(bits(&batched), bits(&scalar));
     }
 }

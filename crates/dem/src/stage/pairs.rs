@@ -162,6 +162,10 @@ impl World {
             && lw.law().tangential == TangentialModel::HistoryTotalCap
             && !self.work.scalar_pairs
             && !self.work.branchy_gather;
+        // The batches' forces are +0 wherever no contact is: made so once after a list
+        // build, then kept by each pass (`PairOut::clean`).
+        let zero_first = batches && !self.work.pair_out.clean;
+        self.work.pair_out.clean = batches;
         let batch_inputs = BatchInputs {
             kin,
             omega,
@@ -184,6 +188,9 @@ impl World {
                 } = outs;
                 let law = lw.law();
                 let mut st = PairStats::default();
+                if zero_first {
+                    out_f.fill(DVec3::ZERO);
+                }
                 if skip[c] {
                     return st;
                 }
@@ -303,6 +310,12 @@ pub(crate) struct PairOut {
     pub torque: Vec<[DVec3; 2]>,
     /// Whether either torque of the entry is non-zero.
     pub torqued: Vec<bool>,
+    /// Whether `force` is +0 (every bit clear) at every entry that is not touching, so
+    /// that the one-pass gather sums forces without reading the touching flags. The
+    /// batched pair pass keeps it: it clears the whole array once after each list build
+    /// (which lays the entries out anew; `World::rebuild_list` clears the flag) and an
+    /// entry's force when the entry stops touching. Any other pair pass clears the flag.
+    pub clean: bool,
 }
 
 impl PairOut {
