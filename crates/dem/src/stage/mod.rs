@@ -45,8 +45,8 @@ use crate::world::World;
 /// a multiply and an add unless told to, so every copy computes the same bits; only the
 /// width of the registers the compiler may use differs. `$wide` and `$widest` may be
 /// called only where their instructions were detected ([`World::set_vector_units`]);
-/// `$on`, also generated, calls the copy the world's `copy` chooses, so the one `unsafe`
-/// call of every pass is here.
+/// `$on`, also generated, calls the copy the world's `copy` chooses, so the `unsafe`
+/// calls of every pass are here.
 macro_rules! vector_copies {
     (
         $(#[$m:meta])*
