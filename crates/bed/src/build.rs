@@ -417,7 +417,7 @@ fn settle(
             world.particles().len()
         };
         let done = world.steps() - start;
-        if done % 5_000 == 0 {
+        if done.is_multiple_of(5_000) {
             progress(&format!(
                 "bed ({phase}): t = {:.3} s, fastest particle {:.2e} m/s, {awake} awake",
                 world.time(),

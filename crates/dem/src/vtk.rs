@@ -114,7 +114,7 @@ impl Snapshots {
     /// Writes `particles_STEP.vtk` and `body{k}_STEP.vtk` if the world's step count is a
     /// multiple of the interval; returns whether it wrote.
     pub fn maybe_write(&self, world: &World) -> io::Result<bool> {
-        if world.steps() % self.interval != 0 {
+        if !world.steps().is_multiple_of(self.interval) {
             return Ok(false);
         }
         self.write(world)?;

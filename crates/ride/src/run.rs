@@ -382,13 +382,13 @@ pub fn run_controlled(
             posture,
             wrench,
         };
-        if k % out_every == 0 || end.is_some() {
+        if k.is_multiple_of(out_every) || end.is_some() {
             samples.push(sample);
         }
         if report_step == Some(k) {
             at_report = Some(sample);
         }
-        if k % progress_every == 0 || end.is_some() {
+        if k.is_multiple_of(progress_every) || end.is_some() {
             progress(&Progress {
                 step: k,
                 total_steps,

@@ -195,7 +195,7 @@ fn batches<L: LawOf>(
             continue;
         }
         let uniform = read(inp, ch, m, b);
-        let turning = b.still[..m].iter().any(|&s| s == 0);
+        let turning = b.still[..m].contains(&0);
         match (uniform, turning) {
             (Some(p), false) => law_loop::<L, _, false>(lw, b, m, inp.dt, &Uniform(p)),
             (Some(p), true) => law_loop::<L, _, true>(lw, b, m, inp.dt, &Uniform(p)),
@@ -275,6 +275,7 @@ fn test(
         let rsum = a.r + c.r;
         let d2 = dx * dx + dy * dy + dz * dz;
         // The complement of the scalar test `d2 >= rsum²` (a NaN distance touches).
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         let touch = !(d2 >= rsum * rsum);
         // Written at the batch's end either way; kept only where the entry touches (the
         // slot is below `BATCH`: at most one per entry tested).
@@ -297,7 +298,9 @@ fn test(
 
 /// Loop 2: what the law reads of the batch's `m` touching entries. Returns the pair
 /// parameters when every entry has the same pair of materials; else they are in `b.p`.
+/// (Indexed loops: one index into a dozen of the batch's arrays at once.)
 #[inline(always)]
+#[allow(clippy::needless_range_loop)]
 fn read<'a>(
     inp: &BatchInputs<'a>,
     ch: &BatchChunk<'_>,
@@ -318,7 +321,7 @@ fn read<'a>(
         (b.xi[0][s], b.xi[1][s], b.xi[2][s]) = (h.xi.x, h.xi.y, h.xi.z);
         b.sliding[s] = h.sliding as u64;
     }
-    if b.still[..m].iter().any(|&s| s == 0) {
+    if b.still[..m].contains(&0) {
         for s in 0..m {
             let k = b.entry[s] as usize;
             let (a, c) = (
