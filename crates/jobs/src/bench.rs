@@ -160,6 +160,7 @@ pub fn time(case: &str, world: &World, steps: u64, threads: usize) -> Result<Rec
         let last = w.run(steps)?;
         let wall_s = t0.elapsed().as_secs_f64();
         let n = w.particles().len();
+        let copy = w.vector_units().1;
         Ok(Record {
             case: case.to_string(),
             particles: n,
@@ -171,8 +172,8 @@ pub fn time(case: &str, world: &World, steps: u64, threads: usize) -> Result<Rec
             list_builds: w.list_builds() - builds0,
             contacts_last_step: last.pair_contacts + last.wall_contacts + last.body_contacts,
             max_speed_m_s: last.max_speed,
-            avx2: w.vector_units().1 != carve_dem::VectorCopy::Baseline,
-            vector_copy: w.vector_units().1.name(),
+            avx2: copy.wide(),
+            vector_copy: copy.name(),
             checksum: format!("{:016x}", w.motion_checksum()),
         })
     })
@@ -269,6 +270,8 @@ pub fn paper_run(
             .last()
             .map(|s| s.state.origin)
             .unwrap_or_default();
+        // The run's worlds start from the process default (`--vector-units`).
+        let copy = carve_dem::VectorUnits::process_default().copy();
         Ok(RunRecord {
             case: if sleeping {
                 "paper-run"
@@ -290,8 +293,8 @@ pub fn paper_run(
             },
             x_at_end_m: last.x,
             y_at_end_m: last.y,
-            avx2: carve_dem::VectorUnits::process_default().avx2(),
-            vector_copy: carve_dem::VectorUnits::process_default().copy().name(),
+            avx2: copy.wide(),
+            vector_copy: copy.name(),
         })
     })
 }

@@ -167,26 +167,17 @@ pub(super) mod tests {
     /// `sleep`: the odd layers sit a fifth of a radius off the even ones, so the pile
     /// slumps, and contacts are made and broken as it does.
     pub(in crate::stage) fn pile_under(law: ContactLaw, mu: f64, sleep: SleepConfig) -> World {
-        pile_of(law, mu, sleep, false)
-    }
-
-    /// [`pile_under`], with every third particle of a second material when `mixed` (its
-    /// pairs stiffer and with less friction), so that neighbouring pairs differ.
-    pub(in crate::stage) fn pile_of(
-        law: ContactLaw,
-        mu: f64,
-        sleep: SleepConfig,
-        mixed: bool,
-    ) -> World {
         let cfg = WorldConfig {
             law,
             sleep,
             ..WorldConfig::default()
         };
-        pile_in(cfg, mu, mixed)
+        pile_in(cfg, mu, false)
     }
 
-    /// [`pile_of`] under the configuration `cfg` (its law, sleeping, skin …).
+    /// [`pile_under`] under the configuration `cfg` (its law, sleeping, skin …), with
+    /// every third particle of a second material when `mixed` (its pairs stiffer and
+    /// with less friction), so that neighbouring pairs differ.
     pub(in crate::stage) fn pile_in(cfg: WorldConfig, mu: f64, mixed: bool) -> World {
         let r = 7e-3;
         let mut m = MaterialTable::new();

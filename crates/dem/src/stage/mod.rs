@@ -118,6 +118,11 @@ pub enum VectorCopy {
 }
 
 impl VectorCopy {
+    /// Whether it was compiled with AVX2 or wider (the bench records' `avx2`).
+    pub fn wide(self) -> bool {
+        self != VectorCopy::Baseline
+    }
+
     /// Its name in records and reports: `baseline`, `avx2` or `avx512`.
     pub fn name(self) -> &'static str {
         match self {
@@ -164,12 +169,6 @@ impl VectorUnits {
             VectorUnits::Detect if avx512 => VectorCopy::Avx512,
             VectorUnits::Avx2 | VectorUnits::Detect => VectorCopy::Avx2,
         }
-    }
-
-    /// Whether a copy compiled with AVX2 (or wider) is used on this processor under
-    /// this choice.
-    pub fn avx2(self) -> bool {
-        self.copy() != VectorCopy::Baseline
     }
 }
 

@@ -194,8 +194,7 @@ fn batches<L: LawOf>(
         if m == 0 {
             continue;
         }
-        let uniform = read(inp, ch, m, b);
-        let turning = b.still[..m].contains(&0);
+        let (uniform, turning) = read(inp, ch, m, b);
         match (uniform, turning) {
             (Some(p), false) => law_loop::<L, _, false>(lw, b, m, inp.dt, &Uniform(p)),
             (Some(p), true) => law_loop::<L, _, true>(lw, b, m, inp.dt, &Uniform(p)),
@@ -297,7 +296,8 @@ fn test(
 }
 
 /// Loop 2: what the law reads of the batch's `m` touching entries. Returns the pair
-/// parameters when every entry has the same pair of materials; else they are in `b.p`.
+/// parameters when every entry has the same pair of materials (else they are in `b.p`),
+/// and whether some pair turns (its angular velocities are then in `b.wo`, `b.wj`).
 /// (Indexed loops: one index into a dozen of the batch's arrays at once.)
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
@@ -306,7 +306,7 @@ fn read<'a>(
     ch: &BatchChunk<'_>,
     m: usize,
     b: &mut Batch,
-) -> Option<&'a ContactParams> {
+) -> (Option<&'a ContactParams>, bool) {
     let (kin, nm) = (inp.kin, inp.nm);
     let mut pairs = [0u32; BATCH];
     for s in 0..m.min(BATCH) {
@@ -321,7 +321,8 @@ fn read<'a>(
         (b.xi[0][s], b.xi[1][s], b.xi[2][s]) = (h.xi.x, h.xi.y, h.xi.z);
         b.sliding[s] = h.sliding as u64;
     }
-    if b.still[..m].contains(&0) {
+    let turning = b.still[..m].contains(&0);
+    if turning {
         for s in 0..m {
             let k = b.entry[s] as usize;
             let (a, c) = (
@@ -334,12 +335,12 @@ fn read<'a>(
     }
     let first = pairs[0];
     if pairs[..m].iter().all(|&p| p == first) {
-        return Some(&inp.params[first as usize]);
+        return (Some(&inp.params[first as usize]), turning);
     }
     for s in 0..m {
         b.p[s] = inp.params[pairs[s] as usize];
     }
-    None
+    (None, turning)
 }
 
 /// Loop 3: the law for the batch's first `n` entries, in three loops over them: the
@@ -426,9 +427,7 @@ fn law_loop<L: LawOf, P: PairParams, const TURN: bool>(
 mod tests {
     use glam::DVec3;
 
-    use super::super::kinematics::tests::{
-        bits, carving_law, pile_in, pile_of, slump_side_by_side,
-    };
+    use super::super::kinematics::tests::{bits, carving_law, pile_in, slump_side_by_side};
     use crate::{SleepConfig, VectorUnits, World};
 
     /// The batches give the same run, bit for bit, as the entry-by-entry pass, under the
@@ -441,9 +440,13 @@ mod tests {
     #[test]
     fn batches_run_as_the_entry_by_entry_pass() {
         let law = carving_law();
-        let sleep = SleepConfig {
-            enabled: false,
-            ..SleepConfig::default()
+        let cfg = crate::WorldConfig {
+            law,
+            sleep: SleepConfig {
+                enabled: false,
+                ..SleepConfig::default()
+            },
+            ..crate::WorldConfig::default()
         };
         let cases = [(false, false), (true, false), (false, true), (true, true)];
         for ((mixed, spinning), units) in cases.into_iter().flat_map(|c| {
@@ -455,7 +458,7 @@ mod tests {
             .map(|u| (c, u))
         }) {
             let build = || {
-                let mut w = pile_of(law, 0.285, sleep, mixed);
+                let mut w = pile_in(cfg, 0.285, mixed);
                 if spinning {
                     let p = w.particles_mut();
                     for (i, om) in p.angular_velocity.iter_mut().enumerate() {
